@@ -1,0 +1,23 @@
+cmake_minimum_required(VERSION 3.16)
+project(hexguide LANGUAGES CXX)
+
+# Built by scikit-build-core (pip install .); HEXGUIDE_INPLACE puts the module next to the
+# Python sources for a development loop with PYTHONPATH=python.
+option(HEXGUIDE_INPLACE "Write hexguide/_core into python/hexguide" OFF)
+
+add_subdirectory(cpp)
+
+set(PYBIND11_FINDPYTHON ON)
+find_package(pybind11 CONFIG REQUIRED)
+
+file(GLOB HEXGUIDE_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.cpp)
+pybind11_add_module(_core ${HEXGUIDE_BINDING_SOURCES})
+target_link_libraries(_core PRIVATE hexguide::core)
+target_compile_options(_core PRIVATE -Wall -Wextra)
+
+if(HEXGUIDE_INPLACE)
+  set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY
+                                         ${CMAKE_CURRENT_SOURCE_DIR}/python/hexguide)
+else()
+  install(TARGETS _core LIBRARY DESTINATION hexguide)
+endif()

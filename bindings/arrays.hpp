@@ -1,0 +1,66 @@
+// Argument checks shared by the binding files: every array argument is checked here so the
+// error names the argument and says what was expected.
+#pragma once
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <cstddef>
+#include <string>
+
+namespace hexguide::bindings {
+
+namespace py = pybind11;
+
+// A C-contiguous float64 view of `obj`; converts other real dtypes, rejects the rest.
+inline py::array_t<double, py::array::c_style> as_double_array(const py::handle& obj,
+                                                               const char* name) {
+  if (!py::isinstance<py::array>(obj) && !py::isinstance<py::sequence>(obj)) {
+    throw py::type_error(std::string(name) + " must be an array-like of numbers");
+  }
+  auto arr = py::array::ensure(obj);
+  if (!arr) {
+    throw py::type_error(std::string(name) + " could not be converted to an array");
+  }
+  const char kind = arr.dtype().kind();
+  if (kind != 'f' && kind != 'i' && kind != 'u') {
+    throw py::type_error(std::string(name) + " must hold real numbers, got dtype " +
+                         std::string(py::str(arr.dtype())));
+  }
+  return py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(arr);
+}
+
+// Throws ValueError unless `arr` has `ndim` dimensions; a negative entry in `shape`
+// accepts any size along that axis.
+template <typename Array>
+void require_shape(const Array& arr, const char* name, std::initializer_list<py::ssize_t> shape) {
+  const auto ndim = static_cast<py::ssize_t>(shape.size());
+  auto describe = [&]() {
+    std::string expected = "(";
+    py::ssize_t i = 0;
+    for (auto s : shape) {
+      expected += s < 0 ? std::string("n") : std::to_string(s);
+      expected += (++i < ndim || ndim == 1) ? "," : "";
+    }
+    expected += ")";
+    std::string got = "(";
+    for (py::ssize_t d = 0; d < arr.ndim(); ++d) {
+      got += std::to_string(arr.shape(d));
+      got += (d + 1 < arr.ndim() || arr.ndim() == 1) ? "," : "";
+    }
+    got += ")";
+    return std::string(name) + " must have shape " + expected + ", got " + got;
+  };
+  if (arr.ndim() != ndim) {
+    throw py::value_error(describe());
+  }
+  py::ssize_t axis = 0;
+  for (auto s : shape) {
+    if (s >= 0 && arr.shape(axis) != s) {
+      throw py::value_error(describe());
+    }
+    ++axis;
+  }
+}
+
+}  // namespace hexguide::bindings

@@ -1,0 +1,44 @@
+cmake_minimum_required(VERSION 3.16)
+# 3.16 is what JetPack 5 (Ubuntu 20.04) ships; stay within it.
+project(hexguide_core LANGUAGES CXX)
+
+option(HEXGUIDE_BUILD_TESTS "Build the GoogleTest suite in tests/cpp" OFF)
+option(HEXGUIDE_WITH_PCL "Build the pcl::PointCloud adapter" ON)
+option(HEXGUIDE_WERROR "Treat compiler warnings as errors" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+file(GLOB HEXGUIDE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+file(GLOB HEXGUIDE_PCL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/pcl/*.cpp)
+
+add_library(hexguide_core STATIC ${HEXGUIDE_CORE_SOURCES})
+add_library(hexguide::core ALIAS hexguide_core)
+target_include_directories(hexguide_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(hexguide_core PUBLIC Eigen3::Eigen)
+target_compile_options(hexguide_core PRIVATE -Wall -Wextra -Wpedantic)
+if(HEXGUIDE_WERROR)
+  target_compile_options(hexguide_core PRIVATE -Werror)
+endif()
+
+if(HEXGUIDE_WITH_PCL)
+  # Debian's PCL config drags in VTK (which fails without MPI) unless we ask only for
+  # the components we use.
+  set(CMAKE_DISABLE_FIND_PACKAGE_VTK ON)
+  find_package(PCL 1.10 REQUIRED COMPONENTS common filters)
+  target_sources(hexguide_core PRIVATE ${HEXGUIDE_PCL_SOURCES})
+  target_include_directories(hexguide_core SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+  target_link_libraries(hexguide_core PUBLIC ${PCL_LIBRARIES})
+  target_compile_definitions(hexguide_core PUBLIC HEXGUIDE_WITH_PCL=1)
+endif()
+
+if(HEXGUIDE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../tests/cpp ${CMAKE_CURRENT_BINARY_DIR}/tests)
+endif()

@@ -1,0 +1,12 @@
+"""hexguide: on-board local planning for a hexapod guide robot.
+
+The loop: LiDAR cloud -> perception (elevation grid, Sobel, binary grid, grid DBSCAN, minimum
+bounding ellipses) -> tracking (Hungarian matching, Kalman prediction) -> FC-MPC with robot-user
+control barrier functions; joint torques -> RLS wrench estimate -> force-compliance velocity.
+"""
+
+from __future__ import annotations
+
+from ._version import __version__
+
+__all__ = ["__version__"]

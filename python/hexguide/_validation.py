@@ -1,0 +1,91 @@
+"""Argument checks shared by the public entry points.
+
+Every public function validates its input here so that errors name the argument and say what
+was expected, and so that the C++ kernels only ever see contiguous arrays of the right dtype.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Optional, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def real_array(
+    value: Any,
+    name: str,
+    shape: Optional[Sequence[Optional[int]]] = None,
+    dtype: Any = np.float64,
+    allow_nonfinite: bool = True,
+) -> NDArray[Any]:
+    """Return `value` as a C-contiguous array of `dtype`, checking its shape.
+
+    `shape` entries of None accept any size along that axis. Raises TypeError for non-numeric
+    input and ValueError for a wrong shape or, unless `allow_nonfinite`, NaN/inf entries.
+    """
+    if isinstance(value, (str, bytes)) or value is None:
+        raise TypeError(f"{name} must be an array of real numbers, got {type(value).__name__}")
+    array = np.asarray(value)
+    if array.dtype == object or array.dtype.kind not in "fiub":
+        raise TypeError(f"{name} must hold real numbers, got dtype {array.dtype}")
+    if shape is not None:
+        expected = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
+        if array.ndim != len(shape) or any(
+            s is not None and s != got for s, got in zip(shape, array.shape)
+        ):
+            raise ValueError(f"{name} must have shape {expected}, got {array.shape}")
+    array = np.ascontiguousarray(array, dtype=dtype)
+    if not allow_nonfinite and not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite (no NaN or inf)")
+    return array
+
+
+def positive(value: Any, name: str) -> float:
+    """A finite float > 0."""
+    number = finite(value, name)
+    if number <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {number}")
+    return number
+
+
+def non_negative(value: Any, name: str) -> float:
+    """A finite float >= 0."""
+    number = finite(value, name)
+    if number < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {number}")
+    return number
+
+
+def finite(value: Any, name: str) -> float:
+    """A finite real number as float."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{name} must be finite, got {number}")
+    return number
+
+
+def integer_at_least(value: Any, name: str, minimum: int) -> int:
+    """An int >= minimum (bools are rejected)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
+    number = int(value)
+    if number < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {number}")
+    return number
+
+
+def in_interval(
+    value: Any, name: str, low: float, high: float, low_open: bool, high_open: bool
+) -> float:
+    """A finite float in the interval with the given open/closed ends."""
+    number = finite(value, name)
+    below = number <= low if low_open else number < low
+    above = number >= high if high_open else number > high
+    if below or above:
+        interval = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+        raise ValueError(f"{name} must be in {interval}, got {number}")
+    return number

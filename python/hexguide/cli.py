@@ -1,0 +1,74 @@
+"""The `hexguide` command line: run experiments, benchmarks and the demo.
+
+Subcommands under `bench` and `run` are discovered from the modules of the `hexguide.bench`
+and `hexguide.experiments` packages: each module defines `NAME`, `HELP`,
+`add_arguments(parser)` and `run(args) -> int`, so adding one needs no edit here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+from types import ModuleType
+from typing import List, Optional, Sequence
+
+from ._version import __version__
+
+
+def _commands(package_name: str) -> List[ModuleType]:
+    package = importlib.import_module(package_name)
+    modules = []
+    for info in sorted(pkgutil.iter_modules(package.__path__), key=lambda i: i.name):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{package_name}.{info.name}")
+        if all(hasattr(module, attr) for attr in ("NAME", "HELP", "add_arguments", "run")):
+            modules.append(module)
+    return modules
+
+
+def _add_group(
+    subparsers: argparse._SubParsersAction, name: str, help_text: str, package: str
+) -> None:
+    group = subparsers.add_parser(name, help=help_text)
+    commands = group.add_subparsers(dest="command", metavar="NAME", required=True)
+    for module in _commands(package):
+        parser = commands.add_parser(module.NAME, help=module.HELP, description=module.HELP)
+        module.add_arguments(parser)
+        parser.set_defaults(handler=module.run)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="hexguide", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"hexguide {__version__}")
+    subparsers = parser.add_subparsers(dest="group", metavar="COMMAND", required=True)
+    _add_group(subparsers, "bench", "measure speed against reference implementations",
+               "hexguide.bench")
+    _add_group(subparsers, "run", "run an experiment or scenario", "hexguide.experiments")
+    demo = subparsers.add_parser("demo", help="the main job: a simulated scene end to end")
+    demo.add_argument("--out", default="out/demo", help="directory for the figures and logs")
+    demo.add_argument("--seed", type=int, default=0, help="seed of the simulated scene")
+    demo.set_defaults(handler=_run_demo)
+    return parser
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from . import demo  # imported on use: it pulls in the simulator and matplotlib
+
+    return demo.run(args)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except (ValueError, TypeError) as error:
+        print(f"hexguide: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Experiments and scenarios, each a `hexguide run NAME` subcommand (see hexguide.cli)."""

@@ -1,0 +1,44 @@
+import numpy as np
+import pytest
+
+from hexguide import _validation as v
+
+
+def test_real_array_accepts_and_converts():
+    out = v.real_array([[1, 2, 3]], "cloud", shape=(None, 3))
+    assert out.dtype == np.float64 and out.flags.c_contiguous and out.shape == (1, 3)
+
+
+@pytest.mark.parametrize(
+    "value, error, fragment",
+    [
+        ("abc", TypeError, "cloud must be an array"),
+        (np.array([["a", "b", "c"]]), TypeError, "real numbers"),
+        (np.zeros((4, 2)), ValueError, r"shape \(n, 3\), got \(4, 2\)"),
+        (np.zeros(3), ValueError, "shape"),
+    ],
+)
+def test_real_array_rejects(value, error, fragment):
+    with pytest.raises(error, match=fragment):
+        v.real_array(value, "cloud", shape=(None, 3))
+
+
+def test_real_array_nonfinite_flag():
+    with pytest.raises(ValueError, match="finite"):
+        v.real_array([np.nan], "state", allow_nonfinite=False)
+    assert np.isnan(v.real_array([np.nan], "state")[0])
+
+
+def test_scalars():
+    assert v.positive(0.1, "resolution") == 0.1
+    with pytest.raises(ValueError, match="resolution must be > 0"):
+        v.positive(0.0, "resolution")
+    with pytest.raises(TypeError, match="k must be an integer"):
+        v.integer_at_least(1.5, "k", 1)
+    with pytest.raises(ValueError, match="k must be >= 1"):
+        v.integer_at_least(0, "k", 1)
+    with pytest.raises(TypeError):
+        v.finite(True, "x")
+    with pytest.raises(ValueError, match=r"alpha must be in \(0.0, 1.0\]"):
+        v.in_interval(0.0, "alpha", 0.0, 1.0, low_open=True, high_open=False)
+    assert v.in_interval(1.0, "alpha", 0.0, 1.0, low_open=True, high_open=False) == 1.0
