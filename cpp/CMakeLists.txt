@@ -42,3 +42,7 @@ if(HEXGUIDE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../tests/cpp ${CMAKE_CURRENT_BINARY_DIR}/tests)
 endif()
+
+include(GNUInstallDirs)
+install(TARGETS hexguide_core ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/hexguide DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
