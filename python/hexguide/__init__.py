@@ -10,3 +10,8 @@ from __future__ import annotations
 from ._version import __version__
 
 __all__ = ["__version__"]
+
+# User-force interaction (Section III.A(1)).
+from .force import ForceCompliance, ForceConfig, RlsEstimator
+
+__all__ += ["ForceCompliance", "ForceConfig", "RlsEstimator"]

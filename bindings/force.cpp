@@ -1,0 +1,143 @@
+// hexguide._core.RlsEstimator: the wrench estimator of the force-interaction loop.
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <Eigen/Core>
+#include <string>
+
+#include "arrays.hpp"
+#include "hexguide/rls.hpp"
+#include "registry.hpp"
+
+namespace hexguide::bindings {
+namespace {
+
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+Eigen::MatrixXd square_or_empty(const py::object& obj, const char* name, py::ssize_t n) {
+  if (obj.is_none()) return Eigen::MatrixXd();
+  auto arr = as_double_array(obj, name);
+  require_shape(arr, name, {n, n});
+  return Eigen::Map<const RowMatrix>(arr.data(), arr.shape(0), arr.shape(1));
+}
+
+py::array_t<double> to_numpy(const Eigen::VectorXd& v) {
+  py::array_t<double> out(v.size());
+  std::copy(v.data(), v.data() + v.size(), out.mutable_data());
+  return out;
+}
+
+py::array_t<double> to_numpy(const Eigen::MatrixXd& m) {
+  py::array_t<double> out({m.rows(), m.cols()});
+  Eigen::Map<RowMatrix>(out.mutable_data(), m.rows(), m.cols()) = m;
+  return out;
+}
+
+void bind_force(py::module_& m) {
+  py::class_<RlsEstimator>(m, "RlsEstimator", R"doc(
+Recursive least squares with exponential forgetting and a measurement weight.
+
+After samples (H_n, y_n), n = 1..N, the estimate minimises
+``sum_n alpha^(N-n) ||y_n - H_n x||^2_D + alpha^N ||x - x_0||^2_(P_0^-1)``.
+For the hexapod, H is the 24x24 generalised Jacobian transpose J^T (eq. 3), y is
+tau_obs = tau_dyn - tau (eq. 4), and ``estimate[:6]`` is the base wrench (eq. 9).
+
+Parameters
+----------
+dim : int
+    Number of unknowns n (>= 1).
+forgetting : float
+    alpha in (0, 1]; 1 is ordinary least squares.
+weight : (m, m) array, optional
+    Measurement weight D, symmetric positive definite; fixes the measurement size m.
+    None means D = I for samples of any size.
+initial : (n,) array, optional
+    Prior estimate x_0 (default zeros).
+initial_covariance : (n, n) array, optional
+    Prior covariance P_0, symmetric positive definite (default the identity).
+)doc")
+      .def(py::init([](int dim, double forgetting, const py::object& weight,
+                       const py::object& initial, const py::object& initial_covariance) {
+             if (dim < 1) throw py::value_error("dim must be >= 1, got " + std::to_string(dim));
+             Eigen::MatrixXd d;
+             if (!weight.is_none()) {
+               auto arr = as_double_array(weight, "weight");
+               require_shape(arr, "weight", {-1, -1});
+               if (arr.shape(0) != arr.shape(1)) {
+                 throw py::value_error("weight must be square (m, m), got (" +
+                                       std::to_string(arr.shape(0)) + ", " +
+                                       std::to_string(arr.shape(1)) + ")");
+               }
+               d = square_or_empty(weight, "weight", arr.shape(0));
+             }
+             Eigen::VectorXd x0;
+             if (!initial.is_none()) {
+               auto arr = as_double_array(initial, "initial");
+               require_shape(arr, "initial", {dim});
+               x0 = Eigen::Map<const Eigen::VectorXd>(arr.data(), dim);
+             }
+             Eigen::MatrixXd p0 = square_or_empty(initial_covariance, "initial_covariance", dim);
+             return RlsEstimator(dim, forgetting, d, x0, p0);
+           }),
+           py::arg("dim"), py::arg("forgetting"), py::arg("weight") = py::none(),
+           py::arg("initial") = py::none(), py::arg("initial_covariance") = py::none())
+      .def(
+          "update",
+          [](RlsEstimator& self, const py::object& H, const py::object& y) {
+            auto h = as_double_array(H, "H");
+            const py::ssize_t rows = self.measurement_dim();
+            require_shape(h, "H", {rows, self.dim()});
+            auto v = as_double_array(y, "y");
+            require_shape(v, "y", {h.shape(0)});
+            // numpy's C order is the transpose of Eigen's default: map it row-major.
+            const Eigen::Map<const RowMatrix> hm(h.data(), h.shape(0), h.shape(1));
+            const Eigen::Map<const Eigen::VectorXd> vm(v.data(), v.shape(0));
+            self.update(hm, vm);
+            return to_numpy(self.estimate());
+          },
+          py::arg("H"), py::arg("y"), R"doc(
+Add one sample and return the new estimate.
+
+Parameters
+----------
+H : (m, n) array
+    Regressor (for the hexapod J^T, 24 x 24).
+y : (m,) array
+    Measurement (tau_obs).
+
+Returns
+-------
+(n,) array
+    The estimate after the sample. A sample with NaN/inf in H or y is rejected (counted in
+    ``rejected_nonfinite``) and the estimate is returned unchanged.
+)doc")
+      .def("reset", &RlsEstimator::reset, "Return to the prior estimate and covariance.")
+      .def_property_readonly("dim", &RlsEstimator::dim)
+      .def_property_readonly("forgetting", &RlsEstimator::forgetting)
+      .def_property_readonly(
+          "estimate", [](const RlsEstimator& self) { return to_numpy(self.estimate()); },
+          "(n,) current estimate (a copy).")
+      .def_property_readonly(
+          "covariance", [](const RlsEstimator& self) { return to_numpy(self.covariance()); },
+          "(n, n) current covariance P (a copy), symmetric positive definite.")
+      .def_property_readonly("accepted", &RlsEstimator::accepted, "Samples used.")
+      .def_property_readonly("rejected_nonfinite", &RlsEstimator::rejected_nonfinite,
+                             "Samples rejected for NaN/inf in H or y.")
+      .def_property_readonly("rejected_numerical", &RlsEstimator::rejected_numerical,
+                             "Samples rejected because the innovation matrix was not SPD.")
+      .def_property_readonly(
+          "rejected",
+          [](const RlsEstimator& self) {
+            return self.rejected_nonfinite() + self.rejected_numerical();
+          },
+          "All rejected samples.")
+      .def_property_readonly("covariance_repairs", &RlsEstimator::covariance_repairs,
+                             "Updates after which P was rebuilt to stay positive definite.");
+}
+
+}  // namespace
+
+HEXGUIDE_REGISTER_BINDINGS(force, bind_force);
+
+}  // namespace hexguide::bindings
