@@ -1,0 +1,1 @@
+"""Simulation: the MuJoCo hexapod, its controllers and the force-sensing models."""
