@@ -205,6 +205,7 @@ class HexapodSim:
         self.weight = float(np.sum(m.body_mass)) * 9.81
         self.user_wrench_base = np.zeros(6)
         self.motor_torque = np.zeros(18)
+        self.applied_torque = np.zeros(18)
         self._jacp = np.zeros((3, m.nv))
         self.reset()
 
@@ -220,6 +221,8 @@ class HexapodSim:
         self.data.qpos[self.joint_qpos] = self._joint_targets(self.gait.feet)
         mj.mj_forward(self.model, self.data)
         self.user_wrench_base = np.zeros(6)
+        self.pre_qpos = self.data.qpos.copy()
+        self.pre_qvel = self.data.qvel.copy()
 
     def _joint_targets(self, feet_base: np.ndarray) -> np.ndarray:
         q = np.empty(18)
@@ -282,4 +285,8 @@ class HexapodSim:
         self.motor_torque = np.clip(tau, lo, hi)
         d.ctrl[self.actuators] = self.motor_torque
         self._apply_user_wrench()
+        # The sensors are evaluated at the state the step starts from; keep it for them.
+        self.pre_qpos = d.qpos.copy()
+        self.pre_qvel = d.qvel.copy()
+        self.applied_torque = self.motor_torque.copy()
         mj.mj_step(m, d)
