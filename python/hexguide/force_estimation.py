@@ -7,10 +7,14 @@ estimator) — it evaluates the model's inverse dynamics tau_dyn = M(q) qdd + C(
 tau_obs = tau_dyn - tau and runs the RLS estimator; the first six entries of the estimate are
 the user's wrench on the base (eq. 9), in the base frame about the base origin.
 
-The robot's model is the simulator's model with the cane hinge removed: the cane is a stiff,
-spring-loaded yaw hinge, so the estimator treats it as welded to the base at its neutral angle
-and the wrench the user puts on the handle reaches the base through it (24 DOF: 6 base + 18
-motors, as in the paper).
+The robot's model is the full hexapod with the cane: the cane is a passive, spring-loaded yaw
+hinge with an encoder, so the model has 25 DOF. Its dynamics are evaluated with the measured
+cane angle, rate and (differenced) acceleration, and the cane's own row is dropped: the cane's
+inertia then reaches the base rows through M(q) and C(q, qd) exactly, while the spring torque
+(which acts on the cane row only) needs no model. What remains is the paper's 24 x 24 problem
+(6 base + 18 motor rows; 6 wrench + 18 foot-force unknowns). The wrench the user puts on the
+handle acts on the base rows as the same wrench moved to the base origin, so the base columns of
+J^T are those of a wrench at the base.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from .force import RlsEstimator
 
 N_DOF = 24
 N_MOTORS = 18
+FORMULATIONS = ("feet-per-sample", "joint")
 
 
 @dataclass(frozen=True)
@@ -47,6 +52,13 @@ class EstimatorConfig:
     accel_filter : float
         Time constant of the first-order low-pass on the differentiated joint velocities, gyro
         rate and measured base acceleration, s (0 disables it).
+    formulation : str
+        "joint": the paper's RLS on all 24 unknowns of eq. 2 (6 wrench + 18 foot forces), which
+        assumes the foot forces as constant over the forgetting memory as the wrench.
+        "feet-per-sample" (default): the same weighted least squares with the foot forces free
+        at every sample — each sample is projected onto the part of tau_obs the feet cannot
+        explain, and the RLS runs on the 6 wrench unknowns. While walking the foot forces move
+        between tripods every half cycle, faster than the memory, and the joint form is biased.
     """
 
     dt: float = 0.002
@@ -55,8 +67,11 @@ class EstimatorConfig:
     torque_sigma: float = 0.05
     prior_sigma: float = 100.0
     accel_filter: float = 0.004
+    formulation: str = "feet-per-sample"
 
     def __post_init__(self) -> None:
+        if self.formulation not in FORMULATIONS:
+            raise ValueError(f"formulation must be one of {FORMULATIONS}, got {self.formulation!r}")
         positive(self.dt, "dt")
         in_interval(self.forgetting, "forgetting", 0.0, 1.0, True, False)
         positive(self.base_sigma, "base_sigma")
@@ -70,12 +85,51 @@ class EstimatorConfig:
         return np.diag(1.0 / sig**2)
 
     def make_rls(self) -> RlsEstimator:
+        """The 24-unknown RLS of the paper's formulation (weight D, P_0 = prior_sigma^2 I)."""
         return RlsEstimator(
             N_DOF,
             self.forgetting,
             weight=self.weight(),
             initial_covariance=np.eye(N_DOF) * self.prior_sigma**2,
         )
+
+
+class WrenchRls:
+    """The RLS of eqs. 5-9 fed with (H = J^T, tau_obs), in either formulation of
+    `EstimatorConfig.formulation`; `wrench` is the base wrench (eq. 9)."""
+
+    def __init__(self, config: EstimatorConfig) -> None:
+        self.config = config
+        self._sqrt_d = 1.0 / np.concatenate(
+            [np.full(6, config.base_sigma), np.full(N_MOTORS, config.torque_sigma)]
+        )
+        if config.formulation == "joint":
+            self.rls = config.make_rls()
+        else:
+            # Whitened 6-row samples: unit weight.
+            self.rls = RlsEstimator(
+                6, config.forgetting, initial_covariance=np.eye(6) * config.prior_sigma**2
+            )
+
+    def reset(self) -> None:
+        self.rls.reset()
+
+    @property
+    def wrench(self) -> np.ndarray:
+        return self.rls.estimate[:6]
+
+    def update(self, H: np.ndarray, tau_obs: np.ndarray) -> np.ndarray:
+        """One sample; H (24, 24), tau_obs (24,). Non-finite samples are rejected by the RLS."""
+        if self.config.formulation == "joint":
+            return self.rls.update(H, tau_obs)[:6]
+        if not (np.isfinite(H).all() and np.isfinite(tau_obs).all()):
+            return self.rls.update(np.full((6, 6), np.nan), np.zeros(6))[:6]
+        # With W = D^(1/2): the columns of Q2 span the complement of W H_feet, so Q2^T W tau_obs
+        # = Q2^T W H_base w + unit-variance noise, free of the foot forces.
+        wh = H * self._sqrt_d[:, None]
+        q, _ = np.linalg.qr(wh[:, 6:], mode="complete")
+        q2 = q[:, 18:]
+        return self.rls.update(q2.T @ wh[:, :6], q2.T @ (self._sqrt_d * tau_obs))
 
 
 @dataclass
@@ -85,7 +139,8 @@ class Measurement:
     base_quat (4,) w, x, y, z orientation (IMU); base_velocity (3,) linear velocity in the world
     frame (state estimator); gyro (3,) angular rate in the base frame; accel (3,) specific force
     in the base frame (accelerometer, gravity included); joint_pos, joint_vel, motor_torque (18,)
-    in the model's leg order (LF, LM, LR, RF, RM, RR; coxa, femur, tibia).
+    in the model's leg order (LF, LM, LR, RF, RM, RR; coxa, femur, tibia); cane_angle and
+    cane_rate from the cane hinge's encoder (rad, rad/s).
     """
 
     base_quat: np.ndarray
@@ -95,21 +150,20 @@ class Measurement:
     joint_pos: np.ndarray
     joint_vel: np.ndarray
     motor_torque: np.ndarray
+    cane_angle: float = 0.0
+    cane_rate: float = 0.0
 
 
 def estimation_model(path: Optional[Any] = None) -> Any:
-    """The robot's 24-DOF model: the hexapod with the cane welded at its neutral angle."""
-    import mujoco
+    """The robot's model (the shipped hexapod unless `path` is given), 25 DOF with the cane."""
+    from .sim.hexapod import load_model
 
-    from .sim.hexapod import MODEL_PATH
-
-    spec = mujoco.MjSpec.from_file(str(MODEL_PATH if path is None else path))
-    spec.delete(spec.joint("cane_yaw"))
-    return spec.compile()
+    return load_model(path)
 
 
 class GeneralisedJacobian:
-    """tau_dyn and H = J^T (eq. 3) of the 24-DOF model at a given state.
+    """tau_dyn and H = J^T (eq. 3) of the robot's model at a given state, on the 24 rows of
+    the base (6) and the motors (18); the cane's row is dropped (see the module docstring).
 
     Columns of H: the base wrench (Fx, Fy, Fz, Mx, My, Mz) in the base frame about the base
     origin, then the world-frame forces at the six foot contact points (bottom of each sphere).
@@ -122,8 +176,8 @@ class GeneralisedJacobian:
 
         self._mj = mujoco
         self.model = estimation_model() if model is None else model
-        if self.model.nv != N_DOF:
-            raise ValueError(f"model must have {N_DOF} DOF, got {self.model.nv}")
+        if self.model.nv != N_DOF + 1:
+            raise ValueError(f"model must have {N_DOF + 1} DOF, got {self.model.nv}")
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.base_body = m.body("base").id
@@ -133,6 +187,11 @@ class GeneralisedJacobian:
         names = [f"{leg}_{j}" for leg in LEGS for j in ("coxa", "femur", "tibia")]
         self.joint_qpos = np.array([m.joint(n).qposadr[0] for n in names])
         self.joint_dof = np.array([m.joint(n).dofadr[0] for n in names])
+        self.cane_qpos = int(m.joint("cane_yaw").qposadr[0])
+        self.cane_dof = int(m.joint("cane_yaw").dofadr[0])
+        # Rows kept: base then motors, in the model's DOF order; motor k sits at motor_rows[k].
+        self.rows = np.array([i for i in range(m.nv) if i != self.cane_dof])
+        self.motor_rows = np.searchsorted(self.rows, self.joint_dof)
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
         self._mq = np.zeros(m.nv)
@@ -144,8 +203,14 @@ class GeneralisedJacobian:
         gyro: np.ndarray,
         q: np.ndarray,
         qd: np.ndarray,
+        cane: float = 0.0,
+        cane_rate: float = 0.0,
     ) -> None:
+        """Base orientation (w, x, y, z), world linear velocity, body angular rate, motor
+        angles and rates (18,), cane angle and rate."""
         d = self.data
+        d.qpos[self.cane_qpos] = cane
+        d.qvel[self.cane_dof] = cane_rate
         d.qpos[:3] = (0.0, 0.0, 0.14)  # the dynamics do not depend on the base position
         d.qpos[3:7] = quat / np.linalg.norm(quat)
         d.qpos[self.joint_qpos] = q
@@ -156,14 +221,15 @@ class GeneralisedJacobian:
         self._mj.mj_fwdVelocity(self.model, d)
 
     def tau_dyn(self, qacc: np.ndarray) -> np.ndarray:
-        """M(q) qacc + C(q, qd) + G(q) at the state last set (passive forces excluded)."""
+        """(24,) rows of M(q) qacc + C(q, qd) + G(q) at the state last set, for the model's
+        (25,) `qacc`."""
         self._mj.mj_mulM(self.model, self.data, self._mq, qacc)
-        return self._mq + self.data.qfrc_bias
+        return (self._mq + self.data.qfrc_bias)[self.rows]
 
     def regressor(self) -> np.ndarray:
         """(24, 24) H = J^T at the state last set."""
         mj, m, d = self._mj, self.model, self.data
-        h = np.empty((N_DOF, N_DOF))
+        h = np.empty((m.nv, N_DOF))
         rot = d.xmat[self.base_body].reshape(3, 3)
         mj.mj_jac(m, d, self._jacp, self._jacr, d.xpos[self.base_body], self.base_body)
         h[:, 0:3] = self._jacp.T @ rot
@@ -172,10 +238,7 @@ class GeneralisedJacobian:
             point = d.site_xpos[site] - np.array([0.0, 0.0, self.foot_radius])
             mj.mj_jac(m, d, self._jacp, None, point, body)
             h[:, 6 + 3 * i : 9 + 3 * i] = self._jacp.T
-        return h
-
-    def motor_rows(self) -> np.ndarray:
-        return self.joint_dof
+        return h[self.rows]
 
 
 class ForceEstimator:
@@ -191,27 +254,27 @@ class ForceEstimator:
     ) -> None:
         self.config = config or EstimatorConfig()
         self.jacobian = GeneralisedJacobian(model)
-        self.rls = self.config.make_rls()
+        self.rls = WrenchRls(self.config)
         self._gravity = np.array([0.0, 0.0, -9.81])
         self.reset()
 
     def reset(self) -> None:
         self.rls.reset()
-        self._prev_gyro: Optional[np.ndarray] = None
-        self._prev_qd: Optional[np.ndarray] = None
-        self._acc = np.zeros(N_DOF)
+        self._prev_rates: Optional[np.ndarray] = None
+        self._acc = np.zeros(N_DOF + 1)
         self.tare = np.zeros(6)
         self.last_tau_obs = np.zeros(N_DOF)
+        self.rejected = 0
 
     @property
     def wrench(self) -> np.ndarray:
         """(6,) the estimated user wrench on the base, minus the tare."""
-        return self.rls.estimate[:6] - self.tare
+        return self.rls.wrench - self.tare
 
     def zero(self) -> None:
         """Tare: take the current estimate as the no-user offset (the motor-torque biases seen
         through the standing pose); call while nobody holds the cane."""
-        self.tare = self.rls.estimate[:6].copy()
+        self.tare = self.rls.wrench.copy()
 
     def update(self, z: Measurement) -> np.ndarray:
         """Add one measurement; returns the (6,) wrench estimate (base frame)."""
@@ -223,32 +286,36 @@ class ForceEstimator:
         q = real_array(z.joint_pos, "joint_pos", shape=(N_MOTORS,))
         qd = real_array(z.joint_vel, "joint_vel", shape=(N_MOTORS,))
         tau_m = real_array(z.motor_torque, "motor_torque", shape=(N_MOTORS,))
+        cane = real_array([z.cane_angle, z.cane_rate], "cane_angle and cane_rate", shape=(2,))
         jac = self.jacobian
-        if not np.isfinite(quat).all() or np.linalg.norm(quat) < 1e-6:
+        values = np.concatenate([quat, vel, gyro, accel, q, qd, tau_m, cane])
+        if not np.isfinite(values).all() or np.linalg.norm(quat) < 1e-6:
             # A sample the RLS must reject: it counts it and keeps its estimate.
             self.rls.update(np.full((N_DOF, N_DOF), np.nan), np.zeros(N_DOF))
+            self.rejected += 1
             return self.wrench
-        jac.set_state(quat, vel, gyro, q, qd)
+        jac.set_state(quat, vel, gyro, q, qd, cane[0], cane[1])
         rot = jac.data.xmat[jac.base_body].reshape(3, 3)
-        raw = np.empty(N_DOF)
+        # Accelerations in this order: base linear (IMU), base angular, motors, cane.
+        rates = np.concatenate([gyro, qd, cane[1:]])
+        raw = np.empty(N_DOF + 1)
         raw[:3] = rot @ accel + self._gravity
-        if self._prev_gyro is None:
-            raw[3:6] = 0.0
-            raw[6:] = 0.0
+        if self._prev_rates is None:
+            raw[3:] = 0.0
         else:
-            raw[3:6] = (gyro - self._prev_gyro) / cfg.dt
-            raw[6:] = (qd - self._prev_qd) / cfg.dt
-        self._prev_gyro, self._prev_qd = gyro.copy(), qd.copy()
+            raw[3:] = (rates - self._prev_rates) / cfg.dt
+        self._prev_rates = rates
         if cfg.accel_filter > 0:
             a = cfg.dt / (cfg.dt + cfg.accel_filter)
             self._acc += a * (raw - self._acc)
         else:
             self._acc = raw
-        qacc = np.empty(N_DOF)
+        qacc = np.empty(N_DOF + 1)
         qacc[:6] = self._acc[:6]
-        qacc[jac.joint_dof] = self._acc[6:]
+        qacc[jac.joint_dof] = self._acc[6:-1]
+        qacc[jac.cane_dof] = self._acc[-1]
         tau = np.zeros(N_DOF)
-        tau[jac.joint_dof] = tau_m
+        tau[jac.motor_rows] = tau_m
         tau_obs = jac.tau_dyn(qacc) - tau
         self.last_tau_obs = tau_obs
         self.rls.update(jac.regressor(), tau_obs)

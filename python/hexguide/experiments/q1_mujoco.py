@@ -40,7 +40,13 @@ class Trace:
     t_end: float
 
 
-def simulate(mode: str, hold: float = 2.0, rest: float = 2.0, seed: int = 0) -> Trace:
+def simulate(
+    mode: str,
+    hold: float = 2.0,
+    rest: float = 2.0,
+    seed: int = 0,
+    formulation: str = "feet-per-sample",
+) -> Trace:
     """Run one Q1 trial; `mode` is "standing" or "walking"."""
     from ..force import ForceCompliance, ForceConfig
     from ..force_estimation import EstimatorConfig, ForceEstimator
@@ -51,7 +57,7 @@ def simulate(mode: str, hold: float = 2.0, rest: float = 2.0, seed: int = 0) -> 
         raise ValueError(f"mode must be one of {sorted(BOUNDS)}, got {mode!r}")
     sim = HexapodSim()
     sensors = RobotSensors(sim, seed=seed)
-    est_cfg = EstimatorConfig()
+    est_cfg = EstimatorConfig(formulation=formulation)
     estimator = ForceEstimator(est_cfg)
     mass = float(np.sum(sim.model.body_mass))
     fc = ForceCompliance(
@@ -151,7 +157,9 @@ def plot(traces: Dict[str, Trace], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, len(traces), figsize=(6.5 * len(traces), 8), sharex="col", squeeze=False)
+    fig, axes = plt.subplots(
+        3, len(traces), figsize=(6.5 * len(traces), 8), sharex="col", squeeze=False
+    )
     for col, (mode, tr) in enumerate(traces.items()):
         for row, (index, unit, vlabel, vunit) in enumerate(
             ((0, "N", "vx", "m/s"), (1, "N", "vy", "m/s"), (5, "N m", "wz", "rad/s"))
@@ -169,16 +177,29 @@ def plot(traces: Dict[str, Trace], path: Path) -> None:
                 tl = twin.get_legend_handles_labels()
                 ax.legend(lines[0] + tl[0], lines[1] + tl[1], loc="upper right", fontsize=8)
         axes[-1, col].set_xlabel("time (s)")
-    fig.suptitle("Q1 in MuJoCo: user wrench estimated from motor torques and the compliant velocity")
+    fig.suptitle(
+        "Q1 in MuJoCo: user wrench estimated from motor torques and the compliant velocity"
+    )
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
-def run_q1(hold: float = 2.0, rest: float = 2.0, seed: int = 0, out: Optional[Path] = None) -> Dict[str, Any]:
-    traces = {mode: simulate(mode, hold, rest, seed) for mode in ("standing", "walking")}
+def run_q1(
+    hold: float = 2.0,
+    rest: float = 2.0,
+    seed: int = 0,
+    out: Optional[Path] = None,
+    formulation: str = "feet-per-sample",
+) -> Dict[str, Any]:
+    """Both trials, scored; writes the figure into `out` if given."""
+    traces = {
+        mode: simulate(mode, hold, rest, seed, formulation) for mode in ("standing", "walking")
+    }
     results = {mode: score(tr, mode) for mode, tr in traces.items()}
+    for res in results.values():
+        res["formulation"] = formulation
     if out is not None:
         plot(traces, Path(out) / "q1_mujoco.png")
     return results
@@ -189,27 +210,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hold", type=float, default=2.0, help="seconds each force is held")
     parser.add_argument("--rest", type=float, default=2.0, help="seconds between forces")
     parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    parser.add_argument(
+        "--formulation",
+        default="feet-per-sample",
+        choices=("feet-per-sample", "joint"),
+        help="estimator formulation (see hexguide.force_estimation.EstimatorConfig)",
+    )
     parser.add_argument("--json", action="store_true", help="print results as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
     if args.hold <= SETTLE or args.rest <= SETTLE:
         raise ValueError(f"hold and rest must exceed the {SETTLE} s settling time")
-    results = run_q1(args.hold, args.rest, args.seed, Path(args.out))
+    results = run_q1(args.hold, args.rest, args.seed, Path(args.out), args.formulation)
     if args.json:
         print(json.dumps(results, indent=2))
     else:
         for mode, res in results.items():
-            print(f"{mode}: bound {res['bound']:.0%} of each step")
-            print("| step | onset RMS | onset % | release RMS | release % | peak speed | speed at rest |")
-            print("|---|---|---|---|---|---|---|")
+            print(f"{mode} ({res['formulation']}): bound {res['bound']:.0%} of each step")
+            print(
+                "| step | onset RMS | onset % | release RMS | release % | peak speed "
+                "| speed at rest | v_tgt at rest |"
+            )
+            print("|---|---|---|---|---|---|---|---|")
             for s in res["steps"]:
                 print(
                     f"| {s['axis']} {s['size']:+g} | {s['onset']['rms']:.3f} | "
                     f"{100 * s['onset']['fraction']:.1f} | {s['release']['rms']:.3f} | "
                     f"{100 * s['release']['fraction']:.1f} | {s['peak_velocity']:.3f} | "
-                    f"{s['speed_at_rest']:.3f} |"
+                    f"{s['speed_at_rest']:.3f} | {s['v_tgt_at_rest']:.3f} |"
                 )
-            print(f"worst {100 * res['worst_fraction']:.1f} % -> {'PASS' if res['passed'] else 'FAIL'}\n")
+            print(
+                f"worst {100 * res['worst_fraction']:.1f} % -> {'PASS' if res['passed'] else 'FAIL'}\n"
+            )
         print(f"figure: {Path(args.out) / 'q1_mujoco.png'}")
     return 0 if all(r["passed"] for r in results.values()) else 1

@@ -17,7 +17,14 @@ from typing import Any, Optional
 import numpy as np
 
 from .._validation import integer_at_least, non_negative, real_array
-from ..force_estimation import N_DOF, N_MOTORS, EstimatorConfig, GeneralisedJacobian, Measurement
+from ..force_estimation import (
+    N_DOF,
+    N_MOTORS,
+    EstimatorConfig,
+    GeneralisedJacobian,
+    Measurement,
+    WrenchRls,
+)
 
 
 @dataclass(frozen=True)
@@ -97,6 +104,8 @@ class RobotSensors:
             motor_torque=sim.applied_torque
             + self.torque_bias
             + rng.normal(size=N_MOTORS) * n.torque_sigma,
+            cane_angle=float(qpos[sim.cane_qpos] + rng.normal() * n.encoder_sigma),
+            cane_rate=float(qvel[sim.cane_dof] + rng.normal() * n.joint_vel_sigma),
         )
 
 
@@ -126,9 +135,9 @@ class StandingForceSensing:
         quat = sim.data.qpos[3:7].copy()
         jac.set_state(quat, np.zeros(3), np.zeros(3), sim.data.qpos[sim.joint_qpos], np.zeros(18))
         self.H = jac.regressor()
-        self.gravity = jac.tau_dyn(np.zeros(N_DOF))  # G(q) at the standing pose
+        self.gravity = jac.tau_dyn(np.zeros(N_DOF + 1))  # G(q) at the standing pose
         base = np.arange(6)
-        self._joint_rows = jac.joint_dof
+        self._joint_rows = jac.motor_rows
         # Foot forces f from the base rows: H[base, 6:] f = G_base - H[base, :6] w.
         self._foot_map = np.linalg.pinv(self.H[np.ix_(base, np.arange(6, N_DOF))])
         self._base_sigma = np.concatenate(
@@ -138,7 +147,7 @@ class StandingForceSensing:
             ]
         )
         self.torque_bias = self.rng.uniform(-1.0, 1.0, N_MOTORS) * self.noise.torque_bias
-        self.rls = self.config.make_rls()
+        self.rls = WrenchRls(self.config)
         self.tare = np.zeros(6)
 
     def foot_forces(self, wrench: np.ndarray) -> np.ndarray:
@@ -163,12 +172,12 @@ class StandingForceSensing:
         samples = integer_at_least(samples, "samples", 1)
         for _ in range(samples):
             self.rls.update(self.H, self.tau_obs(np.zeros(6)))
-        self.tare = self.rls.estimate[:6].copy()
+        self.tare = self.rls.wrench.copy()
 
     def step(self, wrench: Any) -> np.ndarray:
         """One estimator period under the true wrench; returns the (6,) estimate."""
         self.rls.update(self.H, self.tau_obs(wrench))
-        return self.rls.estimate[:6] - self.tare
+        return self.rls.wrench - self.tare
 
     def run(self, wrenches: Any) -> np.ndarray:
         """Estimates (n, 6) for a sequence of true wrenches (n, 6), one per period."""

@@ -201,7 +201,8 @@ class HexapodSim:
         self.joint_qpos = np.array([m.joint(n).qposadr[0] for n in names])
         self.joint_dof = np.array([m.joint(n).dofadr[0] for n in names])
         self.actuators = np.array([m.actuator(n).id for n in names])
-        self.cane_qpos = m.joint("cane_yaw").qposadr[0]
+        self.cane_qpos = int(m.joint("cane_yaw").qposadr[0])
+        self.cane_dof = int(m.joint("cane_yaw").dofadr[0])
         self.weight = float(np.sum(m.body_mass)) * 9.81
         self.user_wrench_base = np.zeros(6)
         self.motor_torque = np.zeros(18)
