@@ -13,5 +13,13 @@ __all__ = ["__version__"]
 
 # User-force interaction (Section III.A(1)).
 from .force import ForceCompliance, ForceConfig, RlsEstimator
+from .force_estimation import EstimatorConfig, ForceEstimator, Measurement
 
-__all__ += ["ForceCompliance", "ForceConfig", "RlsEstimator"]
+__all__ += [
+    "EstimatorConfig",
+    "ForceCompliance",
+    "ForceConfig",
+    "ForceEstimator",
+    "Measurement",
+    "RlsEstimator",
+]

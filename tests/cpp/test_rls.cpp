@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <cmath>
+#include <iostream>
 #include <limits>
 #include <random>
 #include <stdexcept>
@@ -138,7 +139,33 @@ TEST(Rls, CovarianceStaysSpdOverAMillionUpdates) {
   EXPECT_LT((rls.covariance() - P_ss).norm() / P_ss.norm(), 1e-6);
   EXPECT_LT(rel(rls.estimate(), truth), 1e-3);
   EXPECT_EQ(rls.accepted(), 1000000);
+  EXPECT_EQ(rls.covariance_repairs(), 0);
   EXPECT_GT(min_eig, 0.0);
+}
+
+// A measurement far more precise than the prior along one direction makes P - K S K^T cancel
+// to rounding; the update must still leave P symmetric positive definite.
+TEST(Rls, CovarianceStaysSpdUnderCatastrophicCancellation) {
+  MatrixXd P0 = MatrixXd::Identity(3, 3);
+  P0(0, 0) = 1e16;
+  P0(0, 1) = P0(1, 0) = 0.9999999e8;
+  MatrixXd D = MatrixXd::Identity(1, 1) * 1e16;
+  hexguide::RlsEstimator rls(3, 0.999, D, VectorXd(), P0);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> normal;
+  for (int k = 0; k < 2000; ++k) {
+    MatrixXd H = MatrixXd::Zero(1, 3);
+    H(0, 0) = 1.0;
+    H(0, k % 3) += 1e-9 * normal(rng);
+    VectorXd y(1);
+    y(0) = normal(rng);
+    rls.update(H, y);
+    Eigen::LLT<MatrixXd> llt(rls.covariance());
+    ASSERT_EQ(llt.info(), Eigen::Success) << "step " << k;
+    ASSERT_EQ((rls.covariance() - rls.covariance().transpose()).cwiseAbs().maxCoeff(), 0.0);
+    ASSERT_TRUE(rls.estimate().allFinite());
+  }
+  std::cout << "covariance repairs: " << rls.covariance_repairs() << "\n";
 }
 
 TEST(Rls, NonFiniteSamplesAreRejectedAndCounted) {

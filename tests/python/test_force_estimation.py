@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 pytest.importorskip("mujoco")
-import mujoco  # noqa: E402
+import mujoco
 
-from hexguide.force_estimation import (  # noqa: E402
+from hexguide.force_estimation import (
     N_DOF,
     EstimatorConfig,
     ForceEstimator,
@@ -17,8 +17,8 @@ from hexguide.force_estimation import (  # noqa: E402
     Measurement,
     WrenchRls,
 )
-from hexguide.sim.force_sensing import RobotSensors, SensorNoise, StandingForceSensing  # noqa: E402
-from hexguide.sim.hexapod import HexapodSim  # noqa: E402
+from hexguide.sim.force_sensing import RobotSensors, SensorNoise, StandingForceSensing
+from hexguide.sim.hexapod import HexapodSim
 
 QUIET = SensorNoise(**{f.name: 0.0 for f in dataclasses.fields(SensorNoise)})
 
@@ -27,7 +27,13 @@ def exact_sample(sim, jac):
     """(H, tau_obs) at the state of the last physics step, with MuJoCo's true qacc."""
     q, v = sim.pre_qpos, sim.pre_qvel
     jac.set_state(
-        q[3:7], v[:3], v[3:6], q[sim.joint_qpos], v[sim.joint_dof], q[sim.cane_qpos], v[sim.cane_dof]
+        q[3:7],
+        v[:3],
+        v[3:6],
+        q[sim.joint_qpos],
+        v[sim.joint_dof],
+        q[sim.cane_qpos],
+        v[sim.cane_dof],
     )
     tau = np.zeros(N_DOF)
     tau[jac.motor_rows] = sim.applied_torque
@@ -65,7 +71,10 @@ def test_exact_sample_recovers_mujoco_contact_forces_and_the_user_wrench():
     np.testing.assert_allclose(lam[:6], wrench, atol=0.05)
     # Feet: MuJoCo's contact forces (world frame), summed per foot geom.
     d = sim.data
-    feet = {sim.model.geom(f"{leg}_foot").id: i for i, leg in enumerate(("LF", "LM", "LR", "RF", "RM", "RR"))}
+    feet = {
+        sim.model.geom(f"{leg}_foot").id: i
+        for i, leg in enumerate(("LF", "LM", "LR", "RF", "RM", "RR"))
+    }
     truth = np.zeros((6, 3))
     local = np.zeros(6)
     for c in range(d.ncon):

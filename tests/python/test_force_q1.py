@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from hexguide.experiments import q1_mujoco  # noqa: E402
+from hexguide.experiments import q1_mujoco
 
 
 @pytest.fixture(scope="module")

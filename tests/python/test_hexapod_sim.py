@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from hexguide.sim.hexapod import (  # noqa: E402
+from hexguide.sim.hexapod import (
     COXA,
     FEMUR,
     MODEL_PATH,

@@ -75,7 +75,7 @@ def simulate(
     )
     base = np.array([WALK_SPEED if mode == "walking" else 0.0, 0.0, 0.0])
     dt = sim.dt
-    every = int(round(est_cfg.dt / dt))
+    every = round(est_cfg.dt / dt)
     warmup = 1.0
     schedule = []
     t = warmup
@@ -83,7 +83,7 @@ def simulate(
         schedule.append((t, t + hold, index, size))
         t += hold + rest
     t_end = t
-    n = int(round(t_end / dt))
+    n = round(t_end / dt)
     rows: Dict[str, List[Any]] = {k: [] for k in ("t", "truth", "est", "vt", "cmd", "vel")}
     v_tgt = np.zeros(3)
     for k in range(n):
@@ -240,8 +240,7 @@ def run(args: argparse.Namespace) -> int:
                     f"{100 * s['release']['fraction']:.1f} | {s['peak_velocity']:.3f} | "
                     f"{s['speed_at_rest']:.3f} | {s['v_tgt_at_rest']:.3f} |"
                 )
-            print(
-                f"worst {100 * res['worst_fraction']:.1f} % -> {'PASS' if res['passed'] else 'FAIL'}\n"
-            )
+            verdict = "PASS" if res["passed"] else "FAIL"
+            print(f"worst {100 * res['worst_fraction']:.1f} % -> {verdict}\n")
         print(f"figure: {Path(args.out) / 'q1_mujoco.png'}")
     return 0 if all(r["passed"] for r in results.values()) else 1
