@@ -110,6 +110,9 @@ class WrenchRls:
             self.rls = RlsEstimator(
                 6, config.forgetting, initial_covariance=np.eye(6) * config.prior_sigma**2
             )
+        self._last_h: Optional[np.ndarray] = None
+        self._q2t = np.zeros((6, N_DOF))
+        self._hw = np.zeros((6, 6))
 
     def reset(self) -> None:
         self.rls.reset()
@@ -126,10 +129,13 @@ class WrenchRls:
             return self.rls.update(np.full((6, 6), np.nan), np.zeros(6))[:6]
         # With W = D^(1/2): the columns of Q2 span the complement of W H_feet, so Q2^T W tau_obs
         # = Q2^T W H_base w + unit-variance noise, free of the foot forces.
-        wh = H * self._sqrt_d[:, None]
-        q, _ = np.linalg.qr(wh[:, 6:], mode="complete")
-        q2 = q[:, 18:]
-        return self.rls.update(q2.T @ wh[:, :6], q2.T @ (self._sqrt_d * tau_obs))
+        if self._last_h is None or not np.array_equal(H, self._last_h):
+            wh = H * self._sqrt_d[:, None]
+            q, _ = np.linalg.qr(wh[:, 6:], mode="complete")
+            q2t = np.ascontiguousarray(q[:, 18:].T)
+            # A fixed pose (the cheap standing path) reuses the projection.
+            self._last_h, self._q2t, self._hw = np.array(H), q2t, q2t @ wh[:, :6]
+        return self.rls.update(self._hw, self._q2t @ (self._sqrt_d * tau_obs))
 
 
 @dataclass
