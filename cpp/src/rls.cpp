@@ -121,8 +121,9 @@ bool RlsEstimator::step(const Eigen::Ref<const Matrix>& H, const Eigen::Ref<cons
   } else {
     s.diagonal().array() += alpha_;
   }
+  // Overflow (inf/NaN) slips through Cholesky's pivot test, so check for it explicitly.
   const Eigen::LLT<MatMM> llt(s);
-  if (llt.info() != Eigen::Success) {
+  if (!all_finite(s) || llt.info() != Eigen::Success) {
     ++rejected_numerical_;
     return false;
   }
@@ -139,6 +140,10 @@ bool RlsEstimator::step(const Eigen::Ref<const Matrix>& H, const Eigen::Ref<cons
   p_new.template selfadjointView<Eigen::Lower>().rankUpdate(gt.transpose(), -1.0);
   p_new.template triangularView<Eigen::StrictlyUpper>() = p_new.transpose();
   p_new /= alpha_;
+  if (!all_finite(p_new)) {
+    ++rejected_numerical_;
+    return false;
+  }
   if (Eigen::LLT<MatNN>(p_new).info() == Eigen::Success) {
     P_ = p_new;
   } else {

@@ -183,3 +183,24 @@ def test_reset_returns_to_prior():
 
 def test_exported_from_package():
     assert hexguide.RlsEstimator is RlsEstimator
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    h=st.lists(st.floats(-1e200, 1e200, allow_nan=False), min_size=9, max_size=9),
+    y=st.lists(st.floats(-1e200, 1e200, allow_nan=False), min_size=3, max_size=3),
+)
+def test_estimate_and_covariance_stay_finite_for_any_finite_sample(h, y):
+    rls = RlsEstimator(3, 0.9)
+    rls.update(np.eye(3), [1.0, 2.0, 3.0])
+    good = rls.estimate
+    out = rls.update(np.array(h).reshape(3, 3), np.array(y))
+    assert np.all(np.isfinite(out)) and np.all(np.isfinite(rls.covariance))
+    p = rls.covariance
+    np.testing.assert_array_equal(p, p.T)
+    assert np.linalg.eigvalsh(p).min() > 0 or rls.covariance_repairs > 0
+    if rls.rejected:
+        np.testing.assert_array_equal(out, good)
+    # The estimator keeps working afterwards.
+    after = rls.update(np.eye(3), [1.0, 2.0, 3.0])
+    assert np.all(np.isfinite(after))
