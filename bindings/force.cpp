@@ -93,6 +93,7 @@ initial_covariance : (n, n) array, optional
             // numpy's C order is the transpose of Eigen's default: map it row-major.
             const Eigen::Map<const RowMatrix> hm(h.data(), h.shape(0), h.shape(1));
             const Eigen::Map<const Eigen::VectorXd> vm(v.data(), v.shape(0));
+            // About 10 us at the hexapod's size: releasing the GIL would cost more than it frees.
             self.update(hm, vm);
             return to_numpy(self.estimate());
           },

@@ -150,7 +150,7 @@ def test_standing_foot_forces_balance_gravity_and_the_wrench():
     path = StandingForceSensing(noise=QUIET)
     w = np.array([10.0, 5.0, -20.0, 0.0, 0.0, 3.0])
     f = path.foot_forces(w).reshape(6, 3)
-    weight = 10.3 * 9.81
+    weight = float(np.sum(HexapodSim().model.body_mass)) * 9.81
     # The ground takes the weight and the user's push: the foot forces sum to -F (+ weight).
     np.testing.assert_allclose(f.sum(axis=0), [-w[0], -w[1], weight - w[2]], rtol=1e-6, atol=1e-6)
 
