@@ -10,3 +10,16 @@ from __future__ import annotations
 from ._version import __version__
 
 __all__ = ["__version__"]
+
+# User-force interaction (Section III.A(1)).
+from .force import ForceCompliance, ForceConfig, RlsEstimator
+from .force_estimation import EstimatorConfig, ForceEstimator, Measurement
+
+__all__ += [
+    "EstimatorConfig",
+    "ForceCompliance",
+    "ForceConfig",
+    "ForceEstimator",
+    "Measurement",
+    "RlsEstimator",
+]
