@@ -44,8 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hexguide", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"hexguide {__version__}")
     subparsers = parser.add_subparsers(dest="group", metavar="COMMAND", required=True)
-    _add_group(subparsers, "bench", "measure speed against reference implementations",
-               "hexguide.bench")
+    _add_group(
+        subparsers, "bench", "measure speed against reference implementations", "hexguide.bench"
+    )
     _add_group(subparsers, "run", "run an experiment or scenario", "hexguide.experiments")
     demo = subparsers.add_parser("demo", help="the main job: a simulated scene end to end")
     demo.add_argument("--out", default="out/demo", help="directory for the figures and logs")

@@ -60,7 +60,7 @@ def measure(
 
 def summarize(times: Sequence[float]) -> Timing:
     ordered = sorted(times)
-    p99_index = min(len(ordered) - 1, int(round(0.99 * (len(ordered) - 1))))
+    p99_index = min(len(ordered) - 1, round(0.99 * (len(ordered) - 1)))
     return Timing(
         median=statistics.median(ordered),
         mean=statistics.fmean(ordered),
