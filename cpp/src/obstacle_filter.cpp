@@ -1,0 +1,510 @@
+#include "hexguide/obstacle_filter.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace hexguide {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kHalfPi = kPi / 2.0;
+// Probabilities are floored so a model that the data ruled out can still come back, and the
+// mixing weights never divide by zero.
+constexpr double kMinProbability = 1e-9;
+
+using Matrix5 = Eigen::Matrix<double, kEllipseDim, kEllipseDim>;
+using Gain = Eigen::Matrix<double, kObstacleStateDim, kEllipseDim>;
+
+void require(bool ok, const std::string& message) {
+  if (!ok) {
+    throw std::invalid_argument(message);
+  }
+}
+
+void require_non_negative(double value, const char* name) {
+  require(std::isfinite(value) && value >= 0.0,
+          std::string(name) + " must be finite and >= 0, got " + std::to_string(value));
+}
+
+void require_positive(double value, const char* name) {
+  require(std::isfinite(value) && value > 0.0,
+          std::string(name) + " must be finite and > 0, got " + std::to_string(value));
+}
+
+// The state components each model holds at zero.
+void pin(MotionModel model, ObstacleState& x, ObstacleCovariance& P) {
+  const int first = model == MotionModel::kStatic ? 2 : model == MotionModel::kConstantVelocity ? 4 : 6;
+  for (int i = first; i < 6; ++i) {
+    x(i) = 0.0;
+    P.row(i).setZero();
+    P.col(i).setZero();
+  }
+}
+
+// Measurement index -> state index.
+constexpr std::array<int, kEllipseDim> kMeasured{{0, 1, 6, 7, 8}};
+
+double wrap_near(double angle, double reference) {
+  return angle - kPi * std::round((angle - reference) / kPi);
+}
+
+}  // namespace
+
+void ObstacleFilterConfig::validate() const {
+  require_positive(sigma_position, "sigma_position");
+  require_positive(sigma_axis, "sigma_axis");
+  require_positive(sigma_theta, "sigma_theta");
+  require_non_negative(q_static, "q_static");
+  require_non_negative(q_velocity, "q_velocity");
+  require_non_negative(q_jerk, "q_jerk");
+  require_non_negative(q_axis, "q_axis");
+  require_non_negative(q_theta, "q_theta");
+  require_positive(sigma_velocity0, "sigma_velocity0");
+  require_positive(sigma_acceleration0, "sigma_acceleration0");
+  double total = 0.0;
+  for (double p : initial_probability) {
+    require(std::isfinite(p) && p > 0.0, "initial_probability entries must be > 0");
+    total += p;
+  }
+  require(std::abs(total - 1.0) < 1e-6, "initial_probability must sum to 1");
+  for (double r : leave_rate) {
+    require_non_negative(r, "leave_rate");
+  }
+  require_positive(min_axis, "min_axis");
+}
+
+void TrackLifecycleConfig::validate() const {
+  require(confirm_hits >= 1, "confirm_hits must be >= 1, got " + std::to_string(confirm_hits));
+  require_non_negative(tentative_timeout, "tentative_timeout");
+  require_non_negative(coast_timeout, "coast_timeout");
+}
+
+ObstacleCovariance obstacle_transition(double dt) {
+  ObstacleCovariance A = ObstacleCovariance::Identity();
+  for (int i = 0; i < 2; ++i) {
+    A(i, 2 + i) = dt;
+    A(i, 4 + i) = 0.5 * dt * dt;
+    A(2 + i, 4 + i) = dt;
+  }
+  return A;
+}
+
+ObstacleCovariance obstacle_process_noise(MotionModel model, double dt,
+                                          const ObstacleFilterConfig& config) {
+  ObstacleCovariance Q = ObstacleCovariance::Zero();
+  const double t2 = dt * dt, t3 = t2 * dt, t4 = t3 * dt, t5 = t4 * dt;
+  for (int i = 0; i < 2; ++i) {
+    const int p = i, v = 2 + i, a = 4 + i;
+    switch (model) {
+      case MotionModel::kStatic:
+        Q(p, p) = config.q_static * dt;
+        break;
+      case MotionModel::kConstantVelocity: {
+        const double q = config.q_velocity;
+        Q(p, p) = q * t3 / 3.0;
+        Q(p, v) = Q(v, p) = q * t2 / 2.0;
+        Q(v, v) = q * dt;
+        break;
+      }
+      case MotionModel::kConstantAcceleration: {
+        const double q = config.q_jerk;
+        Q(p, p) = q * t5 / 20.0;
+        Q(p, v) = Q(v, p) = q * t4 / 8.0;
+        Q(p, a) = Q(a, p) = q * t3 / 6.0;
+        Q(v, v) = q * t3 / 3.0;
+        Q(v, a) = Q(a, v) = q * t2 / 2.0;
+        Q(a, a) = q * dt;
+        break;
+      }
+    }
+  }
+  Q(6, 6) = config.q_axis * dt;
+  Q(7, 7) = config.q_axis * dt;
+  Q(8, 8) = config.q_theta * dt;
+  return Q;
+}
+
+double theta_variance(double a, double b, const ObstacleFilterConfig& config) {
+  // Harmonic blend of (sigma_axis / |a - b|)^2 and (pi/2)^2: the angle error of a fit whose axes
+  // differ by |a - b|, never more than a quarter turn.
+  const double d2 = (a - b) * (a - b);
+  const double s2 = config.sigma_axis * config.sigma_axis;
+  const double cap = kHalfPi * kHalfPi;
+  return config.sigma_theta * config.sigma_theta + s2 * cap / (d2 * cap + s2);
+}
+
+EllipseVector normalize_ellipse(const EllipseVector& ellipse) {
+  EllipseVector out = ellipse;
+  double theta = ellipse(4);
+  if (out(2) < out(3)) {
+    std::swap(out(2), out(3));
+    theta += kHalfPi;
+  }
+  // Into (-pi/2, pi/2].
+  theta = std::fmod(theta, kPi);
+  if (theta > kHalfPi) {
+    theta -= kPi;
+  } else if (theta <= -kHalfPi) {
+    theta += kPi;
+  }
+  out(4) = theta;
+  return out;
+}
+
+EllipseVector align_ellipse(const EllipseVector& measured, double a_ref, double b_ref,
+                            double theta_ref, const ObstacleFilterConfig& config) {
+  const double s2 = config.sigma_axis * config.sigma_axis;
+  const double t2 = theta_variance(a_ref, b_ref, config);
+  auto cost = [&](double a, double b, double theta) {
+    const double dt = theta - theta_ref;
+    return ((a - a_ref) * (a - a_ref) + (b - b_ref) * (b - b_ref)) / s2 + dt * dt / t2;
+  };
+  const double same = wrap_near(measured(4), theta_ref);
+  const double swapped = wrap_near(measured(4) + kHalfPi, theta_ref);
+  EllipseVector out = measured;
+  if (cost(measured(3), measured(2), swapped) < cost(measured(2), measured(3), same)) {
+    out(2) = measured(3);
+    out(3) = measured(2);
+    out(4) = swapped;
+  } else {
+    out(4) = same;
+  }
+  return out;
+}
+
+ObstacleFilter::ObstacleFilter(const ObstacleFilterConfig& config,
+                               const EllipseVector& measurement)
+    : config_(config) {
+  require(measurement.allFinite(), "measurement must be finite");
+  const EllipseVector z = normalize_ellipse(measurement);
+  require(z(3) > 0.0, "measurement semi-axes must be > 0");
+  ObstacleState x = ObstacleState::Zero();
+  x(0) = z(0);
+  x(1) = z(1);
+  x(6) = z(2);
+  x(7) = z(3);
+  x(8) = z(4);
+  ObstacleCovariance P = ObstacleCovariance::Zero();
+  const double sp2 = config.sigma_position * config.sigma_position;
+  const double sv2 = config.sigma_velocity0 * config.sigma_velocity0;
+  const double sa2 = config.sigma_acceleration0 * config.sigma_acceleration0;
+  const double sx2 = config.sigma_axis * config.sigma_axis;
+  P.diagonal() << sp2, sp2, sv2, sv2, sa2, sa2, sx2, sx2, theta_variance(z(2), z(3), config);
+  for (int j = 0; j < kMotionModels; ++j) {
+    x_[j] = x;
+    P_[j] = P;
+    pin(static_cast<MotionModel>(j), x_[j], P_[j]);
+    probability_[j] = config.initial_probability[j];
+  }
+}
+
+void ObstacleFilter::predict(double dt) {
+  require(std::isfinite(dt) && dt >= 0.0, "dt must be finite and >= 0");
+  if (dt == 0.0) {
+    return;
+  }
+  // Markov switching over dt: model i is left with probability 1 - exp(-rate_i dt), the mass
+  // split equally between the others.
+  double Pi[kMotionModels][kMotionModels];
+  for (int i = 0; i < kMotionModels; ++i) {
+    const double leave = -std::expm1(-config_.leave_rate[i] * dt);
+    for (int j = 0; j < kMotionModels; ++j) {
+      Pi[i][j] = i == j ? 1.0 - leave : leave / (kMotionModels - 1);
+    }
+  }
+  std::array<double, kMotionModels> predicted{};
+  for (int j = 0; j < kMotionModels; ++j) {
+    for (int i = 0; i < kMotionModels; ++i) {
+      predicted[j] += Pi[i][j] * probability_[i];
+    }
+  }
+  const ObstacleCovariance A = obstacle_transition(dt);
+  std::array<ObstacleState, kMotionModels> mixed_x;
+  std::array<ObstacleCovariance, kMotionModels> mixed_P;
+  for (int j = 0; j < kMotionModels; ++j) {
+    ObstacleState x = ObstacleState::Zero();
+    double w[kMotionModels];
+    for (int i = 0; i < kMotionModels; ++i) {
+      w[i] = Pi[i][j] * probability_[i] / predicted[j];
+      x += w[i] * x_[i];
+    }
+    ObstacleCovariance P = ObstacleCovariance::Zero();
+    for (int i = 0; i < kMotionModels; ++i) {
+      const ObstacleState d = x_[i] - x;
+      P += w[i] * (P_[i] + d * d.transpose());
+    }
+    const auto model = static_cast<MotionModel>(j);
+    pin(model, x, P);
+    mixed_x[j] = A * x;
+    mixed_P[j] = A * P * A.transpose() + obstacle_process_noise(model, dt, config_);
+  }
+  x_ = mixed_x;
+  P_ = mixed_P;
+  probability_ = predicted;
+}
+
+void ObstacleFilter::update(const EllipseVector& measurement) {
+  require(measurement.allFinite(), "measurement must be finite");
+  require(measurement(2) > 0.0 && measurement(3) > 0.0, "measurement semi-axes must be > 0");
+  const ObstacleState xc = state();
+  const EllipseVector z = align_ellipse(measurement, xc(6), xc(7), xc(8), config_);
+  Matrix5 R = Matrix5::Zero();
+  const double sp2 = config_.sigma_position * config_.sigma_position;
+  const double sx2 = config_.sigma_axis * config_.sigma_axis;
+  R.diagonal() << sp2, sp2, sx2, sx2, theta_variance(xc(6), xc(7), config_);
+
+  std::array<double, kMotionModels> log_likelihood{};
+  for (int j = 0; j < kMotionModels; ++j) {
+    ObstacleState& x = x_[j];
+    ObstacleCovariance& P = P_[j];
+    // H selects rows, so H P H^T and P H^T are picked out rather than multiplied.
+    EllipseVector y;
+    Gain PHt;
+    Matrix5 S;
+    for (int r = 0; r < kEllipseDim; ++r) {
+      y(r) = z(r) - x(kMeasured[r]);
+      PHt.col(r) = P.col(kMeasured[r]);
+    }
+    for (int r = 0; r < kEllipseDim; ++r) {
+      for (int c = 0; c < kEllipseDim; ++c) {
+        S(r, c) = P(kMeasured[r], kMeasured[c]);
+      }
+    }
+    S += R;
+    const Eigen::LLT<Matrix5> llt(S);
+    const Gain K = llt.solve(PHt.transpose()).transpose();
+    x += K * y;
+    // Joseph form: (I - K H) P (I - K H)^T + K R K^T stays symmetric positive semi-definite.
+    ObstacleCovariance IKH = ObstacleCovariance::Identity();
+    for (int r = 0; r < kEllipseDim; ++r) {
+      IKH.col(kMeasured[r]) -= K.col(r);
+    }
+    P = IKH * P * IKH.transpose() + K * R * K.transpose();
+    P = 0.5 * (P + P.transpose()).eval();
+    // Models differ only in their kinematics, so they are weighed on the centre alone.
+    const Eigen::Matrix2d S2 = S.topLeftCorner<2, 2>();
+    const Eigen::Vector2d y2 = y.head<2>();
+    log_likelihood[j] = -0.5 * (y2.dot(S2.ldlt().solve(y2)) + std::log(S2.determinant()));
+  }
+  const double top = *std::max_element(log_likelihood.begin(), log_likelihood.end());
+  double total = 0.0;
+  for (int j = 0; j < kMotionModels; ++j) {
+    probability_[j] *= std::exp(log_likelihood[j] - top);
+    total += probability_[j];
+  }
+  double floored = 0.0;
+  for (int j = 0; j < kMotionModels; ++j) {
+    probability_[j] = std::max(probability_[j] / total, kMinProbability);
+    floored += probability_[j];
+  }
+  for (double& p : probability_) {
+    p /= floored;
+  }
+  normalize_labels();
+}
+
+void ObstacleFilter::normalize_labels() {
+  double theta = 0.0;
+  for (int j = 0; j < kMotionModels; ++j) {
+    theta += probability_[j] * x_[j](8);
+  }
+  // Shift every model by the same multiple of pi so they stay comparable when mixed.
+  const double shift = kPi * std::round(theta / kPi);
+  for (auto& x : x_) {
+    x(8) -= shift;
+    x(6) = std::max(x(6), config_.min_axis);
+    x(7) = std::max(x(7), config_.min_axis);
+  }
+}
+
+ObstacleState ObstacleFilter::state() const {
+  ObstacleState x = ObstacleState::Zero();
+  for (int j = 0; j < kMotionModels; ++j) {
+    x += probability_[j] * x_[j];
+  }
+  return x;
+}
+
+ObstacleCovariance ObstacleFilter::covariance() const {
+  const ObstacleState x = state();
+  ObstacleCovariance P = ObstacleCovariance::Zero();
+  for (int j = 0; j < kMotionModels; ++j) {
+    const ObstacleState d = x_[j] - x;
+    P += probability_[j] * (P_[j] + d * d.transpose());
+  }
+  return P;
+}
+
+EllipseVector ObstacleFilter::ellipse() const {
+  const ObstacleState x = state();
+  EllipseVector e;
+  e << x(0), x(1), std::max(x(6), config_.min_axis), std::max(x(7), config_.min_axis), x(8);
+  return normalize_ellipse(e);
+}
+
+void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas,
+                                     double* out) const {
+  require(steps >= 0, "steps must be >= 0");
+  require(std::isfinite(dt) && dt > 0.0, "dt must be finite and > 0");
+  require(std::isfinite(inflate_sigmas) && inflate_sigmas >= 0.0,
+          "inflate_sigmas must be finite and >= 0");
+  const ObstacleState xc = state();
+  EllipseVector shape;
+  shape << 0.0, 0.0, std::max(xc(6), config_.min_axis), std::max(xc(7), config_.min_axis), xc(8);
+  shape = normalize_ellipse(shape);
+  for (int k = 0; k <= steps; ++k) {
+    const double T = k * dt;
+    // Row of A(T) acting on (p, v, a) of one axis; the transition is exact for any T, so the
+    // horizon needs no step-by-step propagation.
+    const Eigen::Vector3d c(1.0, T, 0.5 * T * T);
+    Eigen::Vector2d mean_j[kMotionModels];
+    Eigen::Matrix2d cov_j[kMotionModels];
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (int j = 0; j < kMotionModels; ++j) {
+      const ObstacleState& x = x_[j];
+      const ObstacleCovariance& P = P_[j];
+      mean_j[j] << c.dot(Eigen::Vector3d(x(0), x(2), x(4))),
+          c.dot(Eigen::Vector3d(x(1), x(3), x(5)));
+      mean += probability_[j] * mean_j[j];
+      if (inflate_sigmas > 0.0) {
+        Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
+        for (int r = 0; r < 3; ++r) {
+          for (int s = 0; s < 3; ++s) {
+            const double w = c(r) * c(s);
+            S(0, 0) += w * P(2 * r, 2 * s);
+            S(0, 1) += w * P(2 * r, 2 * s + 1);
+            S(1, 1) += w * P(2 * r + 1, 2 * s + 1);
+          }
+        }
+        const ObstacleCovariance Q = obstacle_process_noise(static_cast<MotionModel>(j), T, config_);
+        S(0, 0) += Q(0, 0);
+        S(1, 1) += Q(1, 1);
+        S(1, 0) = S(0, 1);
+        cov_j[j] = S;
+      }
+    }
+    double grow = 0.0;
+    if (inflate_sigmas > 0.0) {
+      Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
+      for (int j = 0; j < kMotionModels; ++j) {
+        const Eigen::Vector2d d = mean_j[j] - mean;
+        S += probability_[j] * (cov_j[j] + d * d.transpose());
+      }
+      // Largest eigenvalue of the 2x2 position covariance.
+      const double half_trace = 0.5 * (S(0, 0) + S(1, 1));
+      const double half_diff = 0.5 * (S(0, 0) - S(1, 1));
+      const double lambda = half_trace + std::sqrt(half_diff * half_diff + S(0, 1) * S(0, 1));
+      grow = inflate_sigmas * std::sqrt(std::max(lambda, 0.0));
+    }
+    double* row = out + static_cast<std::ptrdiff_t>(k) * kEllipseDim;
+    row[0] = mean(0);
+    row[1] = mean(1);
+    row[2] = shape(2) + grow;
+    row[3] = shape(3) + grow;
+    row[4] = shape(4);
+  }
+}
+
+ObstacleTrackSet::ObstacleTrackSet(const ObstacleFilterConfig& filter,
+                                   const TrackLifecycleConfig& lifecycle)
+    : filter_config_(filter), lifecycle_(lifecycle) {
+  filter_config_.validate();
+  lifecycle_.validate();
+}
+
+void ObstacleTrackSet::advance(double t) {
+  require(std::isfinite(t), "t must be finite");
+  if (has_time_) {
+    require(t > time_, "t must increase from frame to frame");
+    const double dt = t - time_;
+    for (auto& track : tracks_) {
+      track.filter.predict(dt);
+    }
+  }
+  time_ = t;
+  has_time_ = true;
+}
+
+void ObstacleTrackSet::apply(const std::vector<int>& track_rows, const std::vector<int>& det_rows,
+                             const double* detections, int m) {
+  require(has_time_, "advance() must be called before apply()");
+  require(track_rows.size() == det_rows.size(), "track_rows and det_rows must have equal length");
+  require(m >= 0, "m must be >= 0");
+  const int n = size();
+  for (int d = 0; d < m; ++d) {
+    const double* row = detections + static_cast<std::ptrdiff_t>(d) * kEllipseDim;
+    for (int c = 0; c < kEllipseDim; ++c) {
+      require(std::isfinite(row[c]), "detections must be finite");
+    }
+    require(row[2] > 0.0 && row[3] > 0.0, "detection semi-axes must be > 0");
+  }
+  std::vector<char> track_hit(n, 0), det_used(m, 0);
+  for (std::size_t i = 0; i < track_rows.size(); ++i) {
+    const int r = track_rows[i], d = det_rows[i];
+    require(r >= 0 && r < n, "track row out of range");
+    require(d >= 0 && d < m, "detection row out of range");
+    require(!track_hit[r] && !det_used[d], "a track or detection is matched twice");
+    track_hit[r] = 1;
+    det_used[d] = 1;
+  }
+  auto detection = [&](int d) {
+    return Eigen::Map<const EllipseVector>(detections + static_cast<std::ptrdiff_t>(d) * kEllipseDim);
+  };
+  for (std::size_t i = 0; i < track_rows.size(); ++i) {
+    Track& track = tracks_[track_rows[i]];
+    track.filter.update(detection(det_rows[i]));
+    ++track.hits;
+    track.last_hit = time_;
+    if (track.status == TrackStatus::kCoasting ||
+        (track.status == TrackStatus::kTentative && track.hits >= lifecycle_.confirm_hits)) {
+      track.status = TrackStatus::kConfirmed;
+    }
+  }
+  std::vector<Track> kept;
+  kept.reserve(tracks_.size() + static_cast<std::size_t>(m));
+  for (int r = 0; r < n; ++r) {
+    Track& track = tracks_[r];
+    if (!track_hit[r]) {
+      const bool tentative = track.status == TrackStatus::kTentative;
+      const double timeout = tentative ? lifecycle_.tentative_timeout : lifecycle_.coast_timeout;
+      if (time_ - track.last_hit > timeout) {
+        continue;
+      }
+      if (!tentative) {
+        track.status = TrackStatus::kCoasting;
+      }
+    }
+    kept.push_back(std::move(track));
+  }
+  for (int d = 0; d < m; ++d) {
+    if (!det_used[d]) {
+      const TrackStatus status =
+          lifecycle_.confirm_hits <= 1 ? TrackStatus::kConfirmed : TrackStatus::kTentative;
+      kept.push_back(Track{next_id_++, status, 1, time_, ObstacleFilter(filter_config_, detection(d))});
+    }
+  }
+  tracks_ = std::move(kept);
+}
+
+void ObstacleTrackSet::clear() {
+  tracks_.clear();
+  has_time_ = false;
+  time_ = 0.0;
+}
+
+std::vector<int> ObstacleTrackSet::reported(bool include_tentative) const {
+  std::vector<int> rows;
+  rows.reserve(tracks_.size());
+  for (int i = 0; i < size(); ++i) {
+    if (include_tentative || tracks_[i].status != TrackStatus::kTentative) {
+      rows.push_back(i);
+    }
+  }
+  return rows;
+}
+
+}  // namespace hexguide
