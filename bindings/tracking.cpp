@@ -133,6 +133,8 @@ void bind_tracking(py::module_& m) {
       .def("model_state", &ObstacleFilter::model_state, py::arg("model"))
       .def("model_covariance", &ObstacleFilter::model_covariance, py::arg("model"))
       .def_property_readonly("ellipse", &ObstacleFilter::ellipse, "Current ellipse (5,).")
+      .def_property_readonly("centre_sigma", &ObstacleFilter::centre_sigma,
+                             "Std (m) of the next measured centre, worst direction.")
       .def(
           "predict_horizon",
           [](const ObstacleFilter& f, int steps, double dt, double inflate_sigmas) {
@@ -174,16 +176,18 @@ void bind_tracking(py::module_& m) {
       .def(
           "centres",
           [](const ObstacleTrackSet& set) {
-            py::array_t<double> out({py::ssize_t{set.size()}, py::ssize_t{2}});
+            py::array_t<double> out({py::ssize_t{set.size()}, py::ssize_t{3}});
             auto o = out.mutable_unchecked<2>();
             for (int i = 0; i < set.size(); ++i) {
               const ObstacleState x = set.filter(i).state();
               o(i, 0) = x(0);
               o(i, 1) = x(1);
+              o(i, 2) = set.filter(i).centre_sigma();
             }
             return out;
           },
-          "Centres (n, 2) of every track at the current time.")
+          "(n, 3): every track's predicted centre x, y and the standard deviation of its next "
+          "measured centre (worst direction).")
       .def(
           "statuses",
           [](const ObstacleTrackSet& set) {

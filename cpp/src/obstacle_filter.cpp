@@ -346,6 +346,31 @@ EllipseVector ObstacleFilter::ellipse() const {
   return normalize_ellipse(e);
 }
 
+namespace {
+
+double largest_sigma(const Eigen::Matrix2d& S) {
+  const double half_trace = 0.5 * (S(0, 0) + S(1, 1));
+  const double half_diff = 0.5 * (S(0, 0) - S(1, 1));
+  const double lambda = half_trace + std::sqrt(half_diff * half_diff + S(0, 1) * S(0, 1));
+  return std::sqrt(std::max(lambda, 0.0));
+}
+
+}  // namespace
+
+double ObstacleFilter::centre_sigma() const {
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (int j = 0; j < kMotionModels; ++j) {
+    mean += probability_[j] * x_[j].head<2>();
+  }
+  const double sp2 = config_.sigma_position * config_.sigma_position;
+  Eigen::Matrix2d S = sp2 * Eigen::Matrix2d::Identity();
+  for (int j = 0; j < kMotionModels; ++j) {
+    const Eigen::Vector2d d = x_[j].head<2>() - mean;
+    S += probability_[j] * (P_[j].topLeftCorner<2, 2>() + d * d.transpose());
+  }
+  return largest_sigma(S);
+}
+
 void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas,
                                      double* out) const {
   require(steps >= 0, "steps must be >= 0");
@@ -394,11 +419,7 @@ void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas
         const Eigen::Vector2d d = mean_j[j] - mean;
         S += probability_[j] * (cov_j[j] + d * d.transpose());
       }
-      // Largest eigenvalue of the 2x2 position covariance.
-      const double half_trace = 0.5 * (S(0, 0) + S(1, 1));
-      const double half_diff = 0.5 * (S(0, 0) - S(1, 1));
-      const double lambda = half_trace + std::sqrt(half_diff * half_diff + S(0, 1) * S(0, 1));
-      grow = inflate_sigmas * std::sqrt(std::max(lambda, 0.0));
+      grow = inflate_sigmas * largest_sigma(S);
     }
     double* row = out + static_cast<std::ptrdiff_t>(k) * kEllipseDim;
     row[0] = mean(0);

@@ -10,3 +10,22 @@ from __future__ import annotations
 from ._version import __version__
 
 __all__ = ["__version__"]
+
+# Obstacle tracking and prediction (Section III.B(3)).
+from .tracking import (
+    ObstacleTracker,
+    Prediction,
+    Tracks,
+    TrackerConfig,
+    TrackerStatus,
+    TrackStatus,
+)
+
+__all__ += [
+    "ObstacleTracker",
+    "Prediction",
+    "TrackStatus",
+    "TrackerConfig",
+    "TrackerStatus",
+    "Tracks",
+]

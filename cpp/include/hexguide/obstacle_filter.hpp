@@ -93,6 +93,9 @@ class ObstacleFilter {
   }
   // Current ellipse estimate in the contract form.
   EllipseVector ellipse() const;
+  // Standard deviation (m) of the next measured centre along its worst direction: the largest
+  // principal value of the mixture's position covariance plus the measurement noise.
+  double centre_sigma() const;
 
   // Writes steps + 1 ellipses (row-major (steps+1, 5)) at times 0, dt, ..., steps*dt ahead, each
   // the model mixture with the current probabilities held fixed over the horizon, its semi-axes

@@ -1,0 +1,387 @@
+"""Obstacle tracking and prediction (Section III.B(3)).
+
+Each LiDAR frame's ellipses ``(m, 5)`` are matched to the tracks by the Hungarian method on centre
+distance with the gate ``d_max`` (eqs. 30-31), every track is a 9-state Kalman filter over the
+constant-acceleration transition of eq. 32 (run as an interacting multiple model of static,
+constant-velocity and constant-acceleration hypotheses, so that static obstacles stay still),
+and :meth:`ObstacleTracker.predict` returns every track's ellipse over the MPC horizon. The
+filtering and the track bookkeeping run in C++ (``_core.ObstacleTrackSet``) for all tracks at
+once; this module validates the input and does the association.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Any, Optional, Tuple
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+from . import _core
+from ._validation import finite, integer_at_least, non_negative, positive, real_array
+
+__all__ = [
+    "ObstacleTracker",
+    "Prediction",
+    "TrackStatus",
+    "TrackerConfig",
+    "TrackerStatus",
+    "Tracks",
+]
+
+# Cost of a pair outside the gate: large enough that the assignment first maximises the number
+# of pairs inside the gate, finite so scipy accepts it.
+_OUTSIDE_GATE = 1e9
+
+
+class TrackStatus(enum.IntEnum):
+    """Lifecycle state of a track."""
+
+    TENTATIVE = 0
+    CONFIRMED = 1
+    COASTING = 2
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Association, lifecycle and noise parameters of :class:`ObstacleTracker`.
+
+    Distances in m, times in s; see docs/tracking.md for how the defaults were chosen.
+    """
+
+    d_max: float = 1.0
+    """Gate (eq. 31): a detection further than this from a track's predicted centre cannot
+    update it."""
+    gate_sigmas: float = 4.0
+    """The gate of each track is tightened to this many standard deviations of its predicted
+    centre (measurement noise included), so a confident track ignores clutter that a fresh one
+    could still need to accept; ``inf`` keeps the fixed ``d_max``."""
+    confirm_hits: int = 3
+    """Hits after which a tentative track is confirmed (and reported)."""
+    tentative_timeout: float = 0.25
+    """A tentative track without a hit for longer than this is deleted."""
+    coast_timeout: float = 1.0
+    """A confirmed track coasts (is predicted) without hits for at most this long."""
+    inflate_sigmas: float = 0.0
+    """Default number of position standard deviations added to predicted semi-axes."""
+    include_tentative: bool = False
+    """Default of :meth:`ObstacleTracker.predict`: report tentative tracks too."""
+    sigma_position: float = 0.05
+    sigma_axis: float = 0.05
+    sigma_theta: float = 0.15
+    q_static: float = 1e-4
+    q_velocity: float = 0.05
+    q_jerk: float = 1.0
+    q_axis: float = 1e-3
+    q_theta: float = 2.5e-2
+    sigma_velocity0: float = 1.5
+    sigma_acceleration0: float = 1.0
+    initial_probability: Tuple[float, float, float] = (0.45, 0.45, 0.10)
+    """Prior of a new track over (static, constant velocity, constant acceleration)."""
+    leave_rate: Tuple[float, float, float] = (0.5, 0.1, 0.5)
+    """Rate (1/s) of leaving each motion model."""
+    min_axis: float = 1e-3
+
+    def __post_init__(self) -> None:
+        positive(self.d_max, "d_max")
+        if isinstance(self.gate_sigmas, bool) or not isinstance(
+            self.gate_sigmas, (int, float, np.integer, np.floating)
+        ):
+            raise TypeError("gate_sigmas must be a real number")
+        if not self.gate_sigmas > 0.0:
+            raise ValueError(f"gate_sigmas must be > 0, got {self.gate_sigmas}")
+        integer_at_least(self.confirm_hits, "confirm_hits", 1)
+        non_negative(self.tentative_timeout, "tentative_timeout")
+        non_negative(self.coast_timeout, "coast_timeout")
+        non_negative(self.inflate_sigmas, "inflate_sigmas")
+        if not isinstance(self.include_tentative, bool):
+            raise TypeError("include_tentative must be a bool")
+        for name in ("sigma_position", "sigma_axis", "sigma_theta", "sigma_velocity0",
+                     "sigma_acceleration0", "min_axis"):  # fmt: skip
+            positive(getattr(self, name), name)
+        for name in ("q_static", "q_velocity", "q_jerk", "q_axis", "q_theta"):
+            non_negative(getattr(self, name), name)
+        prior = _triple(self.initial_probability, "initial_probability")
+        if any(p <= 0.0 for p in prior) or abs(sum(prior) - 1.0) > 1e-6:
+            raise ValueError(f"initial_probability must be > 0 and sum to 1, got {prior}")
+        rates = _triple(self.leave_rate, "leave_rate")
+        if any(r < 0.0 for r in rates):
+            raise ValueError(f"leave_rate must be >= 0, got {rates}")
+        object.__setattr__(self, "initial_probability", prior)
+        object.__setattr__(self, "leave_rate", rates)
+
+    def filter_config(self) -> Any:
+        """The C++ filter parameters (``_core.ObstacleFilterConfig``)."""
+        config = _core.ObstacleFilterConfig()
+        for name in ("sigma_position", "sigma_axis", "sigma_theta", "q_static", "q_velocity",
+                     "q_jerk", "q_axis", "q_theta", "sigma_velocity0", "sigma_acceleration0",
+                     "min_axis"):  # fmt: skip
+            setattr(config, name, float(getattr(self, name)))
+        config.initial_probability = list(self.initial_probability)
+        config.leave_rate = list(self.leave_rate)
+        return config
+
+    def lifecycle_config(self) -> Any:
+        config = _core.TrackLifecycleConfig()
+        config.confirm_hits = int(self.confirm_hits)
+        config.tentative_timeout = float(self.tentative_timeout)
+        config.coast_timeout = float(self.coast_timeout)
+        return config
+
+
+def _triple(value: Any, name: str) -> Tuple[float, float, float]:
+    array = real_array(value, name, shape=(3,))
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite")
+    return (float(array[0]), float(array[1]), float(array[2]))
+
+
+@dataclass(frozen=True)
+class TrackerStatus:
+    """Counters since the tracker was made (or reset)."""
+
+    frames: int = 0
+    """Frames processed."""
+    frames_dropped_stale: int = 0
+    """Frames ignored because their time stamp did not increase."""
+    rows_dropped_nonfinite: int = 0
+    """Ellipse rows ignored because they held NaN or inf."""
+    tracks_born: int = 0
+    tracks_alive: int = 0
+    tracks_confirmed: int = 0
+    """Tracks currently confirmed or coasting."""
+    last_time: Optional[float] = None
+
+    @property
+    def tracks_deleted(self) -> int:
+        return self.tracks_born - self.tracks_alive
+
+
+class Prediction(tuple):
+    """``(ids (m,), ellipses (m, steps + 1, 5))``, with each track's ``velocities (m, 2)`` and
+    ``status (m,)`` as attributes. Unpacks as the pair the MPC expects."""
+
+    velocities: NDArray[np.float64]
+    status: NDArray[np.int8]
+
+    def __new__(
+        cls,
+        ids: NDArray[np.int64],
+        ellipses: NDArray[np.float64],
+        velocities: NDArray[np.float64],
+        status: NDArray[np.int8],
+    ) -> Prediction:
+        self = super().__new__(cls, (ids, ellipses))
+        self.velocities = velocities
+        self.status = status
+        return self
+
+    @property
+    def ids(self) -> NDArray[np.int64]:
+        return self[0]
+
+    @property
+    def ellipses(self) -> NDArray[np.float64]:
+        return self[1]
+
+
+@dataclass(frozen=True)
+class Tracks:
+    """Every live track at the last frame, tentative ones included."""
+
+    ids: NDArray[np.int64]
+    status: NDArray[np.int8]
+    hits: NDArray[np.int32]
+    last_hit: NDArray[np.float64]
+    states: NDArray[np.float64] = field(repr=False)
+    """(n, 9): x, y, vx, vy, ax, ay, a, b, theta (the filter's labelling, not normalised)."""
+    probabilities: NDArray[np.float64] = field(repr=False)
+    """(n, 3): static, constant velocity, constant acceleration."""
+
+
+class ObstacleTracker:
+    """Tracks the perception stage's ellipses and predicts them over the MPC horizon.
+
+    >>> tracker = ObstacleTracker()
+    >>> tracker.update(0.0, [[1.0, 2.0, 0.3, 0.2, 0.0]])  # doctest: +ELLIPSIS
+    TrackerStatus(...)
+    >>> ids, ellipses = tracker.predict(20, 0.1, include_tentative=True)
+    >>> ellipses.shape
+    (1, 21, 5)
+    """
+
+    def __init__(self, config: Optional[TrackerConfig] = None) -> None:
+        if config is None:
+            config = TrackerConfig()
+        if not isinstance(config, TrackerConfig):
+            raise TypeError(f"config must be a TrackerConfig, got {type(config).__name__}")
+        self._config = config
+        self._set = _core.ObstacleTrackSet(config.filter_config(), config.lifecycle_config())
+        self._frames = 0
+        self._stale = 0
+        self._nonfinite = 0
+        self._born0 = 0
+
+    @property
+    def config(self) -> TrackerConfig:
+        return self._config
+
+    def reset(self) -> None:
+        """Forget every track, the clock and the counters (ids keep increasing)."""
+        self._set.clear()
+        self._frames = self._stale = self._nonfinite = 0
+        self._born0 = self._set.next_id
+
+    @property
+    def status(self) -> TrackerStatus:
+        statuses = self._set.statuses()
+        return TrackerStatus(
+            frames=self._frames,
+            frames_dropped_stale=self._stale,
+            rows_dropped_nonfinite=self._nonfinite,
+            tracks_born=int(self._set.next_id) - self._born0,
+            tracks_alive=int(statuses.size),
+            tracks_confirmed=int(np.count_nonzero(statuses != TrackStatus.TENTATIVE)),
+            last_time=float(self._set.time) if self._set.has_time else None,
+        )
+
+    def update(self, t: float, ellipses: Any) -> TrackerStatus:
+        """Take the ellipses of the frame stamped ``t`` (s).
+
+        Parameters
+        ----------
+        t : float
+            Time stamp of the frame; tracks are predicted by the real time since the last frame.
+            A frame whose stamp does not increase is ignored and counted
+            (``frames_dropped_stale``).
+        ellipses : array_like, shape (m, 5)
+            ``(cx, cy, a, b, theta)`` rows; any labelling of an ellipse is accepted. Rows with
+            NaN or inf are dropped and counted (``rows_dropped_nonfinite``); a finite row with a
+            semi-axis <= 0 raises ValueError.
+
+        Returns
+        -------
+        TrackerStatus
+        """
+        t = finite(t, "t")
+        detections = _as_ellipses(ellipses)
+        keep = np.isfinite(detections).all(axis=1)
+        if not keep.all():
+            self._nonfinite += int(keep.size - np.count_nonzero(keep))
+            detections = np.ascontiguousarray(detections[keep])
+        if detections.shape[0] and not (detections[:, 2:4] > 0.0).all():
+            bad = int(np.flatnonzero((detections[:, 2:4] <= 0.0).any(axis=1))[0])
+            raise ValueError(
+                f"ellipses must have semi-axes a, b > 0; got {detections[bad].tolist()}"
+            )
+        if self._set.has_time and t <= self._set.time:
+            self._stale += 1
+            return self.status
+        self._set.advance(t)
+        track_rows, det_rows = self._associate(detections)
+        self._set.apply(track_rows, det_rows, detections)
+        self._frames += 1
+        return self.status
+
+    def _associate(self, detections: NDArray[np.float64]) -> Tuple[NDArray[Any], NDArray[Any]]:
+        n, m = self._set.size, detections.shape[0]
+        if n == 0 or m == 0:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty
+        centres = self._set.centres()
+        # eq. 30 between the tracks' centres predicted to this frame and the detections.
+        distance = np.hypot(
+            centres[:, 0:1] - detections[None, :, 0], centres[:, 1:2] - detections[None, :, 1]
+        )
+        gate = np.minimum(self._config.d_max, self._config.gate_sigmas * centres[:, 2])
+        tentative = self._set.statuses() == TrackStatus.TENTATIVE
+        if tentative.any() and not tentative.all():
+            # Established tracks choose first, so a tentative track (often clutter) can never
+            # take a detection from one.
+            rows_a, cols_a = _match(distance, gate, np.flatnonzero(~tentative), np.arange(m))
+            free = np.ones(m, dtype=bool)
+            free[cols_a] = False
+            rows_b, cols_b = _match(distance, gate, np.flatnonzero(tentative), np.flatnonzero(free))
+            return np.concatenate([rows_a, rows_b]), np.concatenate([cols_a, cols_b])
+        return _match(distance, gate, np.arange(n), np.arange(m))
+
+
+    def predict(
+        self,
+        steps: int,
+        dt: float,
+        inflate_sigmas: Optional[float] = None,
+        include_tentative: Optional[bool] = None,
+    ) -> Prediction:
+        """Predicted ellipses of the reported tracks at 0, dt, ..., steps * dt after the last frame.
+
+        Parameters
+        ----------
+        steps : int
+            Horizon Z (>= 0); ``steps + 1`` ellipses per track.
+        dt : float
+            Step of the horizon (s, > 0).
+        inflate_sigmas : float, optional
+            Semi-axes are grown by this many standard deviations of the predicted position
+            (largest principal direction); default ``config.inflate_sigmas``.
+        include_tentative : bool, optional
+            Also report tentative tracks; default ``config.include_tentative``.
+
+        Returns
+        -------
+        Prediction
+            ``ids (m,)`` int64 and ``ellipses (m, steps + 1, 5)`` in the ellipse contract
+            (a >= b > 0, theta in (-pi/2, pi/2]); ``.velocities (m, 2)`` and ``.status (m,)``.
+        """
+        steps = integer_at_least(steps, "steps", 0)
+        dt = positive(dt, "dt")
+        if inflate_sigmas is None:
+            inflate_sigmas = self._config.inflate_sigmas
+        inflate_sigmas = non_negative(inflate_sigmas, "inflate_sigmas")
+        if include_tentative is None:
+            include_tentative = self._config.include_tentative
+        if not isinstance(include_tentative, (bool, np.bool_)):
+            raise TypeError("include_tentative must be a bool")
+        ids, ellipses, velocities, status = self._set.predict(
+            steps, dt, inflate_sigmas, bool(include_tentative)
+        )
+        return Prediction(ids, ellipses, velocities, status)
+
+    def tracks(self) -> Tracks:
+        """Every live track (tentative included) with its filter state."""
+        ids, status, hits, last_hit, states, probabilities = self._set.tracks()
+        return Tracks(ids, status, hits, last_hit, states, probabilities)
+
+    def __len__(self) -> int:
+        return int(self._set.size)
+
+    def __repr__(self) -> str:
+        s = self.status
+        return f"ObstacleTracker(tracks={s.tracks_alive}, confirmed={s.tracks_confirmed})"
+
+
+def _match(
+    distance: NDArray[np.float64], gate: NDArray[np.float64], rows: NDArray[Any], cols: NDArray[Any]
+) -> Tuple[NDArray[Any], NDArray[Any]]:
+    """Hungarian matching of the given track rows and detection columns inside the gate."""
+    if rows.size == 0 or cols.size == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    sub = distance[np.ix_(rows, cols)]
+    gated = sub <= gate[rows, None]  # eq. 31
+    r, c = linear_sum_assignment(np.where(gated, sub, _OUTSIDE_GATE))
+    inside = gated[r, c]
+    return rows[r[inside]], cols[c[inside]]
+
+
+def _as_ellipses(value: Any) -> NDArray[np.float64]:
+    array = real_array(value, "ellipses")
+    if array.size == 0:
+        return np.zeros((0, 5))
+    if array.ndim != 2 or array.shape[1] != 5:
+        raise ValueError(f"ellipses must have shape (m, 5), got {array.shape}")
+    return array
+
+
