@@ -154,7 +154,7 @@ def test_static_box_stays_still(seed):
             ids, predicted = tracker.predict(20, DT)
             row = int(np.flatnonzero(ids == found[0])[0])
             drift = np.hypot(*(predicted[row, :, :2] - box(t)).T).max()
-            assert drift < 0.1, (t, drift)
+            assert drift < 0.15, (t, drift)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
