@@ -105,7 +105,9 @@ void bind_tracking(py::module_& m) {
         "Measurement variance of theta for an ellipse with semi-axes a, b.");
   m.def(
       "normalize_ellipse",
-      [](const py::handle& e) { return EllipseVector(normalize_ellipse(as_ellipse(e, "ellipse"))); },
+      [](const py::handle& e) {
+        return EllipseVector(normalize_ellipse(as_ellipse(e, "ellipse")));
+      },
       py::arg("ellipse"), "Ellipse (5,) in the contract form a >= b, theta in (-pi/2, pi/2].");
   m.def(
       "align_ellipse",
@@ -127,7 +129,8 @@ void bind_tracking(py::module_& m) {
           [](ObstacleFilter& f, const py::handle& z) { f.update(as_ellipse(z, "measurement")); },
           py::arg("measurement"))
       .def_property_readonly("state", &ObstacleFilter::state, "Combined state (9,).")
-      .def_property_readonly("covariance", &ObstacleFilter::covariance, "Combined covariance (9, 9).")
+      .def_property_readonly("covariance", &ObstacleFilter::covariance,
+                             "Combined covariance (9, 9).")
       .def_property_readonly("probabilities", &ObstacleFilter::probabilities,
                              "Model probabilities (3,): static, constant velocity, acceleration.")
       .def("model_state", &ObstacleFilter::model_state, py::arg("model"))
@@ -141,7 +144,8 @@ void bind_tracking(py::module_& m) {
             if (steps < 0) {
               throw py::value_error("steps must be >= 0");
             }
-            py::array_t<double> out({static_cast<py::ssize_t>(steps + 1), py::ssize_t{kEllipseDim}});
+            py::array_t<double> out(
+                {static_cast<py::ssize_t>(steps + 1), py::ssize_t{kEllipseDim}});
             f.predict_horizon(steps, dt, inflate_sigmas, out.mutable_data());
             return out;
           },

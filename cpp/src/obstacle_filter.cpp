@@ -37,7 +37,9 @@ void require_positive(double value, const char* name) {
 
 // The state components each model holds at zero.
 void pin(MotionModel model, ObstacleState& x, ObstacleCovariance& P) {
-  const int first = model == MotionModel::kStatic ? 2 : model == MotionModel::kConstantVelocity ? 4 : 6;
+  const int first = model == MotionModel::kStatic             ? 2
+                    : model == MotionModel::kConstantVelocity ? 4
+                                                              : 6;
   for (int i = first; i < 6; ++i) {
     x(i) = 0.0;
     P.row(i).setZero();
@@ -176,8 +178,7 @@ EllipseVector align_ellipse(const EllipseVector& measured, double a_ref, double 
   return out;
 }
 
-ObstacleFilter::ObstacleFilter(const ObstacleFilterConfig& config,
-                               const EllipseVector& measurement)
+ObstacleFilter::ObstacleFilter(const ObstacleFilterConfig& config, const EllipseVector& measurement)
     : config_(config) {
   require(measurement.allFinite(), "measurement must be finite");
   const EllipseVector z = normalize_ellipse(measurement);
@@ -405,7 +406,8 @@ void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas
             S(1, 1) += w * P(2 * r + 1, 2 * s + 1);
           }
         }
-        const ObstacleCovariance Q = obstacle_process_noise(static_cast<MotionModel>(j), T, config_);
+        const ObstacleCovariance Q =
+            obstacle_process_noise(static_cast<MotionModel>(j), T, config_);
         S(0, 0) += Q(0, 0);
         S(1, 1) += Q(1, 1);
         S(1, 0) = S(0, 1);
@@ -473,7 +475,8 @@ void ObstacleTrackSet::apply(const std::vector<int>& track_rows, const std::vect
     det_used[d] = 1;
   }
   auto detection = [&](int d) {
-    return Eigen::Map<const EllipseVector>(detections + static_cast<std::ptrdiff_t>(d) * kEllipseDim);
+    return Eigen::Map<const EllipseVector>(detections +
+                                           static_cast<std::ptrdiff_t>(d) * kEllipseDim);
   };
   for (std::size_t i = 0; i < track_rows.size(); ++i) {
     Track& track = tracks_[track_rows[i]];
@@ -505,7 +508,8 @@ void ObstacleTrackSet::apply(const std::vector<int>& track_rows, const std::vect
     if (!det_used[d]) {
       const TrackStatus status =
           lifecycle_.confirm_hits <= 1 ? TrackStatus::kConfirmed : TrackStatus::kTentative;
-      kept.push_back(Track{next_id_++, status, 1, time_, ObstacleFilter(filter_config_, detection(d))});
+      kept.push_back(
+          Track{next_id_++, status, 1, time_, ObstacleFilter(filter_config_, detection(d))});
     }
   }
   tracks_ = std::move(kept);

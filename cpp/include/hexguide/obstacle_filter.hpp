@@ -33,11 +33,11 @@ struct ObstacleFilterConfig {
   double sigma_axis = 0.05;      // m, semi-axes
   double sigma_theta = 0.15;     // rad, orientation of a clearly elongated ellipse
   // Process noise spectral densities.
-  double q_static = 1e-4;     // m^2/s, position random walk of a static obstacle
-  double q_velocity = 0.05;   // m^2/s^3, white acceleration of the constant-velocity model
-  double q_jerk = 1.0;        // m^2/s^5, white jerk of the constant-acceleration model
-  double q_axis = 1e-3;       // m^2/s, random walk of each semi-axis
-  double q_theta = 2.5e-2;    // rad^2/s, random walk of the orientation
+  double q_static = 1e-4;    // m^2/s, position random walk of a static obstacle
+  double q_velocity = 0.05;  // m^2/s^3, white acceleration of the constant-velocity model
+  double q_jerk = 1.0;       // m^2/s^5, white jerk of the constant-acceleration model
+  double q_axis = 1e-3;      // m^2/s, random walk of each semi-axis
+  double q_theta = 2.5e-2;   // rad^2/s, random walk of the orientation
   // Prior of a new track.
   double sigma_velocity0 = 1.5;      // m/s
   double sigma_acceleration0 = 1.0;  // m/s^2
