@@ -50,6 +50,20 @@ void pin(MotionModel model, ObstacleState& x, ObstacleCovariance& P) {
 // Measurement index -> state index.
 constexpr std::array<int, kEllipseDim> kMeasured{{0, 1, 6, 7, 8}};
 
+// P <- A(dt) P A(dt)^T by row and column operations: A is the identity plus a few kinematic
+// entries, so the dense 9x9 products would be almost all multiplications by zero.
+void propagate_covariance(ObstacleCovariance& P, double dt) {
+  const double h = 0.5 * dt * dt;
+  for (int i = 0; i < 2; ++i) {
+    P.row(i) += dt * P.row(2 + i) + h * P.row(4 + i);
+    P.row(2 + i) += dt * P.row(4 + i);
+  }
+  for (int i = 0; i < 2; ++i) {
+    P.col(i) += dt * P.col(2 + i) + h * P.col(4 + i);
+    P.col(2 + i) += dt * P.col(4 + i);
+  }
+}
+
 double wrap_near(double angle, double reference) {
   return angle - kPi * std::round((angle - reference) / kPi);
 }
@@ -241,7 +255,8 @@ void ObstacleFilter::predict(double dt) {
     const auto model = static_cast<MotionModel>(j);
     pin(model, x, P);
     mixed_x[j] = A * x;
-    mixed_P[j] = A * P * A.transpose() + obstacle_process_noise(model, dt, config_);
+    propagate_covariance(P, dt);
+    mixed_P[j] = P + obstacle_process_noise(model, dt, config_);
   }
   x_ = mixed_x;
   P_ = mixed_P;
@@ -279,12 +294,14 @@ void ObstacleFilter::update(const EllipseVector& measurement) {
     const Eigen::LLT<Matrix5> llt(S);
     const Gain K = llt.solve(PHt.transpose()).transpose();
     x += K * y;
-    // Joseph form: (I - K H) P (I - K H)^T + K R K^T stays symmetric positive semi-definite.
-    ObstacleCovariance IKH = ObstacleCovariance::Identity();
+    // Joseph form (I - K H) P (I - K H)^T + K R K^T, which stays symmetric positive
+    // semi-definite, evaluated as M = P - K (H P), then M - (M H^T - K R) K^T.
+    const ObstacleCovariance M = P - K * PHt.transpose();
+    Gain MHt;
     for (int r = 0; r < kEllipseDim; ++r) {
-      IKH.col(kMeasured[r]) -= K.col(r);
+      MHt.col(r) = M.col(kMeasured[r]);
     }
-    P = IKH * P * IKH.transpose() + K * R * K.transpose();
+    P = M - (MHt - K * R) * K.transpose();
     P = 0.5 * (P + P.transpose()).eval();
     // Models differ only in their kinematics, so they are weighed on the centre alone.
     const Eigen::Matrix2d S2 = S.topLeftCorner<2, 2>();
