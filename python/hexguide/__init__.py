@@ -15,9 +15,9 @@ __all__ = ["__version__"]
 from .tracking import (
     ObstacleTracker,
     Prediction,
-    Tracks,
     TrackerConfig,
     TrackerStatus,
+    Tracks,
     TrackStatus,
 )
 

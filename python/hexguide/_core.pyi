@@ -1,5 +1,106 @@
 # Type stubs of the private C++ extension; the public API is the hexguide package.
+import enum
+from typing import List, Tuple
+
 import numpy as np
 from numpy.typing import NDArray
 
 with_pcl: bool
+
+# --- tracking (bindings/tracking.cpp) -------------------------------------------------------
+class MotionModel(enum.IntEnum):
+    STATIC = 0
+    CONSTANT_VELOCITY = 1
+    CONSTANT_ACCELERATION = 2
+
+class ObstacleFilterConfig:
+    sigma_position: float
+    sigma_axis: float
+    sigma_theta: float
+    q_static: float
+    q_velocity: float
+    q_jerk: float
+    q_axis: float
+    q_theta: float
+    sigma_velocity0: float
+    sigma_acceleration0: float
+    initial_probability: List[float]
+    leave_rate: List[float]
+    min_axis: float
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class TrackLifecycleConfig:
+    confirm_hits: int
+    tentative_timeout: float
+    coast_timeout: float
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+def obstacle_transition(dt: float) -> NDArray[np.float64]: ...
+def obstacle_process_noise(
+    model: MotionModel, dt: float, config: ObstacleFilterConfig
+) -> NDArray[np.float64]: ...
+def theta_variance(a: float, b: float, config: ObstacleFilterConfig) -> float: ...
+def normalize_ellipse(ellipse: NDArray[np.float64]) -> NDArray[np.float64]: ...
+def align_ellipse(
+    ellipse: NDArray[np.float64],
+    a_ref: float,
+    b_ref: float,
+    theta_ref: float,
+    config: ObstacleFilterConfig,
+) -> NDArray[np.float64]: ...
+
+class ObstacleFilter:
+    def __init__(self, config: ObstacleFilterConfig, measurement: NDArray[np.float64]) -> None: ...
+    def predict(self, dt: float) -> None: ...
+    def update(self, measurement: NDArray[np.float64]) -> None: ...
+    @property
+    def state(self) -> NDArray[np.float64]: ...
+    @property
+    def covariance(self) -> NDArray[np.float64]: ...
+    @property
+    def probabilities(self) -> List[float]: ...
+    def model_state(self, model: MotionModel) -> NDArray[np.float64]: ...
+    def model_covariance(self, model: MotionModel) -> NDArray[np.float64]: ...
+    @property
+    def ellipse(self) -> NDArray[np.float64]: ...
+    @property
+    def centre_sigma(self) -> float: ...
+    def predict_horizon(
+        self, steps: int, dt: float, inflate_sigmas: float = 0.0
+    ) -> NDArray[np.float64]: ...
+
+class ObstacleTrackSet:
+    def __init__(self, filter: ObstacleFilterConfig, lifecycle: TrackLifecycleConfig) -> None: ...
+    def advance(self, t: float) -> None: ...
+    def apply(
+        self,
+        track_rows: NDArray[np.int64],
+        det_rows: NDArray[np.int64],
+        detections: NDArray[np.float64],
+    ) -> None: ...
+    def clear(self) -> None: ...
+    @property
+    def size(self) -> int: ...
+    @property
+    def has_time(self) -> bool: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def next_id(self) -> int: ...
+    def centres(self) -> NDArray[np.float64]: ...
+    def statuses(self) -> NDArray[np.int8]: ...
+    def tracks(
+        self,
+    ) -> Tuple[
+        NDArray[np.int64],
+        NDArray[np.int8],
+        NDArray[np.int32],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+    ]: ...
+    def predict(
+        self, steps: int, dt: float, inflate_sigmas: float = 0.0, include_tentative: bool = False
+    ) -> Tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int8]]: ...

@@ -98,8 +98,14 @@ class TrackerConfig:
         non_negative(self.inflate_sigmas, "inflate_sigmas")
         if not isinstance(self.include_tentative, bool):
             raise TypeError("include_tentative must be a bool")
-        for name in ("sigma_position", "sigma_axis", "sigma_theta", "sigma_velocity0",
-                     "sigma_acceleration0", "min_axis"):  # fmt: skip
+        for name in (
+            "sigma_position",
+            "sigma_axis",
+            "sigma_theta",
+            "sigma_velocity0",
+            "sigma_acceleration0",
+            "min_axis",
+        ):
             positive(getattr(self, name), name)
         for name in ("q_static", "q_velocity", "q_jerk", "q_axis", "q_theta"):
             non_negative(getattr(self, name), name)
@@ -115,9 +121,19 @@ class TrackerConfig:
     def filter_config(self) -> Any:
         """The C++ filter parameters (``_core.ObstacleFilterConfig``)."""
         config = _core.ObstacleFilterConfig()
-        for name in ("sigma_position", "sigma_axis", "sigma_theta", "q_static", "q_velocity",
-                     "q_jerk", "q_axis", "q_theta", "sigma_velocity0", "sigma_acceleration0",
-                     "min_axis"):  # fmt: skip
+        for name in (
+            "sigma_position",
+            "sigma_axis",
+            "sigma_theta",
+            "q_static",
+            "q_velocity",
+            "q_jerk",
+            "q_axis",
+            "q_theta",
+            "sigma_velocity0",
+            "sigma_acceleration0",
+            "min_axis",
+        ):
             setattr(config, name, float(getattr(self, name)))
         config.initial_probability = list(self.initial_probability)
         config.leave_rate = list(self.leave_rate)
@@ -307,7 +323,6 @@ class ObstacleTracker:
             return np.concatenate([rows_a, rows_b]), np.concatenate([cols_a, cols_b])
         return _match(distance, gate, np.arange(n), np.arange(m))
 
-
     def predict(
         self,
         steps: int,
@@ -383,5 +398,3 @@ def _as_ellipses(value: Any) -> NDArray[np.float64]:
     if array.ndim != 2 or array.shape[1] != 5:
         raise ValueError(f"ellipses must have shape (m, 5), got {array.shape}")
     return array
-
-

@@ -8,13 +8,11 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hexguide import ObstacleTracker, TrackerConfig, TrackStatus
-from hexguide import _core
+from hexguide import ObstacleTracker, TrackerConfig, TrackStatus, _core
 
 HALF_PI = np.pi / 2
 MEASURED = [0, 1, 6, 7, 8]
 PINNED = {0: [2, 3, 4, 5], 1: [4, 5], 2: []}
-
 
 
 # --- model matrices -------------------------------------------------------------------------
@@ -72,9 +70,13 @@ def reference_imm(c, measurements, dt):
     z0 = measurements[0]
     x = np.zeros(9)
     x[[0, 1, 6, 7, 8]] = z0
-    P0 = np.diag([c.sigma_position**2] * 2 + [c.sigma_velocity0**2] * 2
-                 + [c.sigma_acceleration0**2] * 2 + [c.sigma_axis**2] * 2
-                 + [theta_var(c, z0[2], z0[3])])  # fmt: skip
+    P0 = np.diag(
+        [c.sigma_position**2] * 2
+        + [c.sigma_velocity0**2] * 2
+        + [c.sigma_acceleration0**2] * 2
+        + [c.sigma_axis**2] * 2
+        + [theta_var(c, z0[2], z0[3])]
+    )
     xs, Ps = [], []
     for j in range(3):
         xj, Pj = x.copy(), P0.copy()
@@ -104,8 +106,9 @@ def reference_imm(c, measurements, dt):
             new_P.append(A @ P0 @ A.T + Q)
         xs, Ps, mu = new_x, new_P, cbar
         xc = sum(m * xx for m, xx in zip(mu, xs))
-        R = np.diag([c.sigma_position**2] * 2 + [c.sigma_axis**2] * 2
-                    + [theta_var(c, xc[6], xc[7])])  # fmt: skip
+        R = np.diag(
+            [c.sigma_position**2] * 2 + [c.sigma_axis**2] * 2 + [theta_var(c, xc[6], xc[7])]
+        )
         loglik = np.zeros(3)
         for j in range(3):
             y = z - H @ xs[j]
@@ -129,8 +132,10 @@ def test_filter_matches_reference_imm(seed):
     rng = np.random.default_rng(seed)
     c = _core.ObstacleFilterConfig()
     # Elongated, unambiguous shape so both sides use the same labelling.
-    zs = [np.array([0.1 * k * (seed + 1), 0.05 * k, 0.5, 0.2, 0.3]) + rng.normal(0, 0.02, 5)
-          for k in range(25)]  # fmt: skip
+    zs = [
+        np.array([0.1 * k * (seed + 1), 0.05 * k, 0.5, 0.2, 0.3]) + rng.normal(0, 0.02, 5)
+        for k in range(25)
+    ]
     f = _core.ObstacleFilter(c, zs[0])
     for z in zs[1:]:
         f.predict(0.1)
@@ -186,9 +191,12 @@ def quadric(e):
 
 
 ellipses = st.tuples(
-    st.floats(-10, 10), st.floats(-10, 10), st.floats(0.05, 2.0), st.floats(0.05, 2.0),
+    st.floats(-10, 10),
+    st.floats(-10, 10),
+    st.floats(0.05, 2.0),
+    st.floats(0.05, 2.0),
     st.floats(-20, 20),
-).map(np.array)  # fmt: skip
+).map(np.array)
 
 
 @settings(max_examples=200, deadline=None)
@@ -245,8 +253,12 @@ def test_lifecycle_confirm_coast_delete_and_stable_ids():
     for k in range(4):
         tracker.update(0.1 * k, box)
         statuses.append(int(tracker.tracks().status[0]))
-    assert statuses == [TrackStatus.TENTATIVE, TrackStatus.TENTATIVE, TrackStatus.CONFIRMED,
-                        TrackStatus.CONFIRMED]  # fmt: skip
+    assert statuses == [
+        TrackStatus.TENTATIVE,
+        TrackStatus.TENTATIVE,
+        TrackStatus.CONFIRMED,
+        TrackStatus.CONFIRMED,
+    ]
     assert tracker.predict(3, 0.1, include_tentative=False).ids.tolist() == [0]
     tracker.update(0.4, np.zeros((0, 5)))
     assert tracker.tracks().status.tolist() == [TrackStatus.COASTING]
@@ -302,12 +314,13 @@ def test_inflation_grows_with_uncertainty_and_horizon():
 @given(
     st.lists(
         st.lists(ellipses, min_size=0, max_size=6),
-        min_size=1, max_size=12,
+        min_size=1,
+        max_size=12,
     ),
     st.lists(st.floats(0.01, 0.6), min_size=12, max_size=12),
     st.integers(0, 25),
     st.floats(0.0, 3.0),
-)  # fmt: skip
+)
 def test_prediction_contract(frames, gaps, steps, inflate):
     tracker = ObstacleTracker(TrackerConfig(confirm_hits=1))
     t = 0.0
@@ -328,8 +341,9 @@ def test_prediction_contract(frames, gaps, steps, inflate):
 
 def test_nonfinite_rows_are_dropped_and_counted():
     tracker = ObstacleTracker()
-    rows = np.array([[0.0, 0.0, 0.3, 0.2, 0.0], [np.nan, 1.0, 0.3, 0.2, 0.0],
-                     [1.0, np.inf, 0.3, 0.2, 0.0]])  # fmt: skip
+    rows = np.array(
+        [[0.0, 0.0, 0.3, 0.2, 0.0], [np.nan, 1.0, 0.3, 0.2, 0.0], [1.0, np.inf, 0.3, 0.2, 0.0]]
+    )
     status = tracker.update(0.0, rows)
     assert status.rows_dropped_nonfinite == 2 and status.tracks_alive == 1
     status = tracker.update(0.1, [[0.0, 0.0, np.nan, 0.2, 0.0]])

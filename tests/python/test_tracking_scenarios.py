@@ -39,7 +39,7 @@ def scene(
     """Frames (t, ellipses (m, 5), detected flag per object), rows shuffled."""
     rng = np.random.default_rng(seed)
     frames = []
-    for k in range(int(round(duration / DT)) + 1):
+    for k in range(round(duration / DT) + 1):
         t = k * DT
         rows, seen = [], []
         for trajectory, (a, b, th) in objects:

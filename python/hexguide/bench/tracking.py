@@ -39,8 +39,13 @@ def make_frames(tracks: int, frames: int, seed: int) -> List[np.ndarray]:
     heading = rng.uniform(-np.pi, np.pi, tracks)
     speed = rng.uniform(0.5, 3.0, tracks)
     velocity = speed[:, None] * np.column_stack([np.cos(heading), np.sin(heading)])
-    shape = np.column_stack([rng.uniform(0.25, 0.35, tracks), rng.uniform(0.15, 0.25, tracks),
-                             rng.uniform(-1.5, 1.5, tracks)])  # fmt: skip
+    shape = np.column_stack(
+        [
+            rng.uniform(0.25, 0.35, tracks),
+            rng.uniform(0.15, 0.25, tracks),
+            rng.uniform(-1.5, 1.5, tracks),
+        ]
+    )
     out = []
     for k in range(frames):
         centres = start + velocity * k * DT + rng.normal(0.0, 0.02, (tracks, 2))
@@ -71,8 +76,13 @@ class NumpyPeer:
     @staticmethod
     def noise(T: float) -> np.ndarray:
         Q = np.zeros((9, 9))
-        block = 1.0 * np.array([[T**5 / 20, T**4 / 8, T**3 / 6], [T**4 / 8, T**3 / 3, T**2 / 2],
-                                [T**3 / 6, T**2 / 2, T]])  # fmt: skip
+        block = 1.0 * np.array(
+            [
+                [T**5 / 20, T**4 / 8, T**3 / 6],
+                [T**4 / 8, T**3 / 3, T**2 / 2],
+                [T**3 / 6, T**2 / 2, T],
+            ]
+        )
         for i in range(2):
             idx = [i, 2 + i, 4 + i]
             Q[np.ix_(idx, idx)] = block
@@ -167,8 +177,13 @@ def run(args: argparse.Namespace) -> int:
         ["implementation", "median (us)", "p99 (us)", "samples", "speed-up"],
         [
             ["hexguide.ObstacleTracker", ours.median * 1e6, ours.p99 * 1e6, ours.samples, ratio],
-            ["numpy per-track KF (peer)", theirs.median * 1e6, theirs.p99 * 1e6, theirs.samples,
-             1.0],  # fmt: skip
+            [
+                "numpy per-track KF (peer)",
+                theirs.median * 1e6,
+                theirs.p99 * 1e6,
+                theirs.samples,
+                1.0,
+            ],
         ],
     )
     table += (
