@@ -172,6 +172,21 @@ void bind_tracking(py::module_& m) {
           },
           py::arg("track_rows"), py::arg("det_rows"), py::arg("detections"),
           "Apply the frame's association: detections (m, 5), rows (k,) of matched pairs.")
+      .def(
+          "gated_distances",
+          [](const ObstacleTrackSet& set, const py::handle& detections, double d_max,
+             double gate_sigmas, double outside) {
+            auto det = as_double_array(detections, "detections");
+            require_shape(det, "detections", {-1, kEllipseDim});
+            const auto m = static_cast<py::ssize_t>(det.shape(0));
+            py::array_t<double> out({static_cast<py::ssize_t>(set.size()), m});
+            set.gated_distances(det.data(), static_cast<int>(m), d_max, gate_sigmas, outside,
+                                out.mutable_data());
+            return out;
+          },
+          py::arg("detections"), py::arg("d_max"), py::arg("gate_sigmas"), py::arg("outside"),
+          "(n, m) centre distances from the tracks to detections (m, 5); pairs outside the gate "
+          "hold `outside`.")
       .def("clear", &ObstacleTrackSet::clear)
       .def_property_readonly("size", &ObstacleTrackSet::size)
       .def_property_readonly("has_time", &ObstacleTrackSet::has_time)

@@ -532,6 +532,23 @@ void ObstacleTrackSet::apply(const std::vector<int>& track_rows, const std::vect
   tracks_ = std::move(kept);
 }
 
+void ObstacleTrackSet::gated_distances(const double* detections, int m, double d_max,
+                                       double gate_sigmas, double outside, double* out) const {
+  require(m >= 0, "m must be >= 0");
+  require(d_max > 0.0 && gate_sigmas > 0.0, "d_max and gate_sigmas must be > 0");
+  for (int i = 0; i < size(); ++i) {
+    const ObstacleFilter& f = tracks_[i].filter;
+    const ObstacleState x = f.state();
+    const double gate = std::min(d_max, gate_sigmas * f.centre_sigma());
+    double* row = out + static_cast<std::ptrdiff_t>(i) * m;
+    for (int d = 0; d < m; ++d) {
+      const double* det = detections + static_cast<std::ptrdiff_t>(d) * kEllipseDim;
+      const double dist = std::hypot(det[0] - x(0), det[1] - x(1));
+      row[d] = dist <= gate ? dist : outside;
+    }
+  }
+}
+
 void ObstacleTrackSet::clear() {
   tracks_.clear();
   has_time_ = false;

@@ -306,22 +306,22 @@ class ObstacleTracker:
         if n == 0 or m == 0:
             empty = np.zeros(0, dtype=np.int64)
             return empty, empty
-        centres = self._set.centres()
-        # eq. 30 between the tracks' centres predicted to this frame and the detections.
-        distance = np.hypot(
-            centres[:, 0:1] - detections[None, :, 0], centres[:, 1:2] - detections[None, :, 1]
+        # eq. 30 from the tracks' centres predicted to this frame, gated as in eq. 31.
+        cost = self._set.gated_distances(
+            detections, self._config.d_max, self._config.gate_sigmas, _OUTSIDE_GATE
         )
-        gate = np.minimum(self._config.d_max, self._config.gate_sigmas * centres[:, 2])
         tentative = self._set.statuses() == TrackStatus.TENTATIVE
         if tentative.any() and not tentative.all():
             # Established tracks choose first, so a tentative track (often clutter) can never
             # take a detection from one.
-            rows_a, cols_a = _match(distance, gate, np.flatnonzero(~tentative), np.arange(m))
+            rows_a, cols_a = _match(cost, np.flatnonzero(~tentative), np.arange(m))
             free = np.ones(m, dtype=bool)
             free[cols_a] = False
-            rows_b, cols_b = _match(distance, gate, np.flatnonzero(tentative), np.flatnonzero(free))
+            rows_b, cols_b = _match(cost, np.flatnonzero(tentative), np.flatnonzero(free))
             return np.concatenate([rows_a, rows_b]), np.concatenate([cols_a, cols_b])
-        return _match(distance, gate, np.arange(n), np.arange(m))
+        r, c = linear_sum_assignment(cost)
+        inside = cost[r, c] < _OUTSIDE_GATE
+        return r[inside], c[inside]
 
     def predict(
         self,
@@ -378,16 +378,15 @@ class ObstacleTracker:
 
 
 def _match(
-    distance: NDArray[np.float64], gate: NDArray[np.float64], rows: NDArray[Any], cols: NDArray[Any]
+    cost: NDArray[np.float64], rows: NDArray[Any], cols: NDArray[Any]
 ) -> Tuple[NDArray[Any], NDArray[Any]]:
     """Hungarian matching of the given track rows and detection columns inside the gate."""
     if rows.size == 0 or cols.size == 0:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
-    sub = distance[np.ix_(rows, cols)]
-    gated = sub <= gate[rows, None]  # eq. 31
-    r, c = linear_sum_assignment(np.where(gated, sub, _OUTSIDE_GATE))
-    inside = gated[r, c]
+    sub = cost[np.ix_(rows, cols)]
+    r, c = linear_sum_assignment(sub)
+    inside = sub[r, c] < _OUTSIDE_GATE
     return rows[r[inside]], cols[c[inside]]
 
 

@@ -138,6 +138,11 @@ class ObstacleTrackSet {
   // `detections` is row-major (m, 5). Then tracks past their timeout are deleted.
   void apply(const std::vector<int>& track_rows, const std::vector<int>& det_rows,
              const double* detections, int m);
+  // Centre distances (eq. 30) from every track's predicted centre to every detection, row-major
+  // (size(), m) into `out`; pairs outside the gate (eq. 31) -- further than d_max, or than
+  // gate_sigmas standard deviations of the track's next measured centre -- get `outside`.
+  void gated_distances(const double* detections, int m, double d_max, double gate_sigmas,
+                       double outside, double* out) const;
   // Removes every track and forgets the time (ids keep counting).
   void clear();
 
