@@ -172,6 +172,35 @@ def test_running_pedestrians_keep_one_id_each(seed):
         assert len(set(history[j])) == 1, history[j]
 
 
+def turn_then_stop(t: float) -> np.ndarray:
+    """1.5 m/s east for 2 s, a quarter circle of radius 1 m (2.25 m/s^2), north for 1.5 s, then a
+    stop within 0.5 s (3 m/s^2)."""
+    v, r = 1.5, 1.0
+    t_arc = np.pi / 2 * r / v
+    if t < 2.0:
+        return np.array([-3.0 + v * t, 0.0])
+    if t < 2.0 + t_arc:
+        phi = v * (t - 2.0) / r
+        return np.array([r * np.sin(phi), r * (1 - np.cos(phi))])
+    t3 = t - 2.0 - t_arc
+    if t3 < 1.5:
+        return np.array([r, r + v * t3])
+    t4 = min(t3 - 1.5, 0.5)
+    return np.array([r, r + v * 1.5 + v * t4 - v * t4 * t4])
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_turning_and_stopping_pedestrian_keeps_its_id(seed):
+    objects = [(turn_then_stop, (0.3, 0.25, 0.0))]
+    frames = scene(objects, seed, duration=7.0)
+    tracker = ObstacleTracker()
+    history = id_history(objects, frames, tracker)
+    assert len(history[0]) >= 0.8 * len(frames)
+    assert len(set(history[0])) == 1, history[0]
+    found = nearest_track(tracker, turn_then_stop(7.0), confirmed=True)
+    assert found is not None and np.hypot(*found[1][2:4]) < 0.1  # stopped for 2 s
+
+
 def test_dropped_frames_use_the_real_time_step():
     walk = line((0.0, 0.0), (1.5, 0.0))
     tracker = ObstacleTracker()
