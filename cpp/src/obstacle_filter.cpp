@@ -399,45 +399,50 @@ void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas
   EllipseVector shape;
   shape << 0.0, 0.0, std::max(xc(6), config_.min_axis), std::max(xc(7), config_.min_axis), xc(8);
   shape = normalize_ellipse(shape);
+  // Per model, the (p, v, a) blocks of one axis and the cross-axis block, gathered once.
+  Eigen::Matrix3d Pxx[kMotionModels], Pxy[kMotionModels], Pyy[kMotionModels];
+  Eigen::Vector3d kx[kMotionModels], ky[kMotionModels];
+  for (int j = 0; j < kMotionModels; ++j) {
+    const ObstacleState& x = x_[j];
+    const ObstacleCovariance& P = P_[j];
+    kx[j] << x(0), x(2), x(4);
+    ky[j] << x(1), x(3), x(5);
+    for (int r = 0; r < 3; ++r) {
+      for (int s = 0; s < 3; ++s) {
+        Pxx[j](r, s) = P(2 * r, 2 * s);
+        Pxy[j](r, s) = P(2 * r, 2 * s + 1);
+        Pyy[j](r, s) = P(2 * r + 1, 2 * s + 1);
+      }
+    }
+  }
   for (int k = 0; k <= steps; ++k) {
     const double T = k * dt;
     // Row of A(T) acting on (p, v, a) of one axis; the transition is exact for any T, so the
     // horizon needs no step-by-step propagation.
     const Eigen::Vector3d c(1.0, T, 0.5 * T * T);
+    // Position variance each model's process noise adds over T (the (0, 0) entries of Q(T)).
+    const double q_position[kMotionModels] = {config_.q_static * T,
+                                              config_.q_velocity * T * T * T / 3.0,
+                                              config_.q_jerk * T * T * T * T * T / 20.0};
     Eigen::Vector2d mean_j[kMotionModels];
-    Eigen::Matrix2d cov_j[kMotionModels];
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();
     for (int j = 0; j < kMotionModels; ++j) {
-      const ObstacleState& x = x_[j];
-      const ObstacleCovariance& P = P_[j];
-      mean_j[j] << c.dot(Eigen::Vector3d(x(0), x(2), x(4))),
-          c.dot(Eigen::Vector3d(x(1), x(3), x(5)));
+      mean_j[j] << c.dot(kx[j]), c.dot(ky[j]);
       mean += probability_[j] * mean_j[j];
-      if (inflate_sigmas > 0.0) {
-        Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
-        for (int r = 0; r < 3; ++r) {
-          for (int s = 0; s < 3; ++s) {
-            const double w = c(r) * c(s);
-            S(0, 0) += w * P(2 * r, 2 * s);
-            S(0, 1) += w * P(2 * r, 2 * s + 1);
-            S(1, 1) += w * P(2 * r + 1, 2 * s + 1);
-          }
-        }
-        const ObstacleCovariance Q =
-            obstacle_process_noise(static_cast<MotionModel>(j), T, config_);
-        S(0, 0) += Q(0, 0);
-        S(1, 1) += Q(1, 1);
-        S(1, 0) = S(0, 1);
-        cov_j[j] = S;
-      }
     }
     double grow = 0.0;
     if (inflate_sigmas > 0.0) {
       Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
       for (int j = 0; j < kMotionModels; ++j) {
         const Eigen::Vector2d d = mean_j[j] - mean;
-        S += probability_[j] * (cov_j[j] + d * d.transpose());
+        const double sxx = c.dot(Pxx[j] * c) + q_position[j];
+        const double sxy = c.dot(Pxy[j] * c);
+        const double syy = c.dot(Pyy[j] * c) + q_position[j];
+        S(0, 0) += probability_[j] * (sxx + d(0) * d(0));
+        S(0, 1) += probability_[j] * (sxy + d(0) * d(1));
+        S(1, 1) += probability_[j] * (syy + d(1) * d(1));
       }
+      S(1, 0) = S(0, 1);
       grow = inflate_sigmas * largest_sigma(S);
     }
     double* row = out + static_cast<std::ptrdiff_t>(k) * kEllipseDim;

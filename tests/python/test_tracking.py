@@ -307,6 +307,34 @@ def test_inflation_grows_with_uncertainty_and_horizon():
     assert pred.velocities[0, 0] == pytest.approx(1.5, abs=0.1)
 
 
+def test_horizon_matches_a_direct_mixture_computation():
+    c = _core.ObstacleFilterConfig()
+    f = _core.ObstacleFilter(c, [0.0, 0.0, 0.5, 0.3, 0.1])
+    rng = np.random.default_rng(4)
+    for k in range(1, 8):  # few frames: the three models still disagree
+        f.predict(0.1)
+        f.update([0.12 * k + rng.normal(0, 0.02), 0.03 * k, 0.5, 0.3, 0.1])
+    steps, dt, k_sigma = 15, 0.2, 2.5
+    got = f.predict_horizon(steps, dt, k_sigma)
+    mu = np.array(f.probabilities)
+    for k in range(steps + 1):
+        T = k * dt
+        A = _core.obstacle_transition(T)
+        means, covs = [], []
+        for j in range(3):
+            m = _core.MotionModel(j)
+            means.append((A @ f.model_state(m))[:2])
+            Q = _core.obstacle_process_noise(m, T, c)
+            covs.append((A @ f.model_covariance(m) @ A.T + Q)[:2, :2])
+        mean = sum(w * x for w, x in zip(mu, means))
+        cov = sum(w * (P + np.outer(x - mean, x - mean)) for w, x, P in zip(mu, means, covs))
+        grow = k_sigma * np.sqrt(np.linalg.eigvalsh(cov)[-1])
+        shape = _core.normalize_ellipse([0, 0, *f.state[6:9]])
+        np.testing.assert_allclose(got[k, :2], mean, atol=1e-12)
+        np.testing.assert_allclose(got[k, 2:4], shape[2:4] + grow, atol=1e-12)
+        assert got[k, 4] == pytest.approx(shape[4])
+
+
 # --- prediction contract under arbitrary input ----------------------------------------------
 
 
