@@ -157,5 +157,34 @@ TEST(ObstacleTrackSet, LifecycleAndIds) {
   EXPECT_THROW(set.apply({3}, {0}, det, 1), std::invalid_argument);
 }
 
+TEST(ObstacleTrackSet, GatedDistancesTightenForConfidentTracks) {
+  TrackLifecycleConfig lifecycle;
+  ObstacleTrackSet set(ObstacleFilterConfig{}, lifecycle);
+  const double first[5] = {0, 0, 0.4, 0.3, 0};
+  set.advance(0.0);
+  set.apply({}, {}, first, 1);
+  set.advance(0.1);
+  const double probe[10] = {0.3, 0, 0.4, 0.3, 0, 0, 0.9, 0.4, 0.3, 0};
+  double young[2];
+  set.gated_distances(probe, 2, 1.0, 4.0, -1.0, young);
+  // A new track's velocity is unknown: its gate is 4 sigma, about 0.5 m, below d_max.
+  const double young_gate = 4.0 * set.filter(0).centre_sigma();
+  EXPECT_GT(young_gate, 0.3);
+  EXPECT_LT(young_gate, 0.9);
+  EXPECT_NEAR(young[0], 0.3, 1e-12);
+  EXPECT_EQ(young[1], -1.0);
+  for (int k = 1; k <= 30; ++k) {
+    set.apply({0}, {0}, first, 1);
+    set.advance(0.1 * (k + 1));
+  }
+  double settled[2];
+  set.gated_distances(probe, 2, 1.0, 4.0, -1.0, settled);
+  EXPECT_EQ(settled[0], -1.0);  // 0.3 m is many sigma off a box seen for 3 s
+  EXPECT_EQ(settled[1], -1.0);
+  const double sigma = set.filter(0).centre_sigma();
+  EXPECT_GT(sigma, ObstacleFilterConfig{}.sigma_position);
+  EXPECT_LT(sigma, 0.07);
+}
+
 }  // namespace
 }  // namespace hexguide

@@ -345,7 +345,7 @@ def test_horizon_matches_a_direct_mixture_computation():
         min_size=1,
         max_size=12,
     ),
-    st.lists(st.floats(0.01, 0.6), min_size=12, max_size=12),
+    st.lists(st.floats(1e-6, 50.0), min_size=12, max_size=12),
     st.integers(0, 25),
     st.floats(0.0, 3.0),
 )
