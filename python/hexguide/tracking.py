@@ -284,8 +284,8 @@ class ObstacleTracker:
         t = finite(t, "t")
         detections = _as_ellipses(ellipses)
         keep = np.isfinite(detections).all(axis=1)
-        if not keep.all():
-            self._nonfinite += int(keep.size - np.count_nonzero(keep))
+        dropped = int(keep.size - np.count_nonzero(keep))
+        if dropped:
             detections = np.ascontiguousarray(detections[keep])
         if detections.shape[0] and not (detections[:, 2:4] > 0.0).all():
             bad = int(np.flatnonzero((detections[:, 2:4] <= 0.0).any(axis=1))[0])
@@ -295,6 +295,7 @@ class ObstacleTracker:
         if self._set.has_time and t <= self._set.time:
             self._stale += 1
             return self.status
+        self._nonfinite += dropped
         self._set.advance(t)
         track_rows, det_rows = self._associate(detections)
         self._set.apply(track_rows, det_rows, detections)

@@ -408,6 +408,10 @@ def test_bad_ellipses_raise(value, error, fragment):
     with pytest.raises(error, match=fragment):
         tracker.update(0.0, value)
     assert len(tracker) == 0 and tracker.status.frames == 0
+    # a bad row next to a NaN row: the frame raises before any counter changes
+    with pytest.raises(ValueError, match="semi-axes"):
+        tracker.update(0.0, [[np.nan] * 5, [0.0, 0.0, -1.0, 0.5, 0.0]])
+    assert tracker.status == ObstacleTracker().status
 
 
 def test_bad_time_and_predict_arguments_raise():
