@@ -16,9 +16,6 @@ constexpr double kHalfPi = kPi / 2.0;
 // mixing weights never divide by zero.
 constexpr double kMinProbability = 1e-9;
 
-using Matrix5 = Eigen::Matrix<double, kEllipseDim, kEllipseDim>;
-using Gain = Eigen::Matrix<double, kObstacleStateDim, kEllipseDim>;
-
 void require(bool ok, const std::string& message) {
   if (!ok) {
     throw std::invalid_argument(message);
@@ -35,8 +32,11 @@ void require_positive(double value, const char* name) {
           std::string(name) + " must be finite and > 0, got " + std::to_string(value));
 }
 
-// The state components each model holds at zero.
-void pin(MotionModel model, ObstacleState& x, ObstacleCovariance& P) {
+using Kinematics = Eigen::Matrix<double, 6, 1>;
+using KinematicCovariance = Eigen::Matrix<double, 6, 6>;
+
+// The kinematic components each model holds at zero.
+void pin(MotionModel model, Kinematics& x, KinematicCovariance& P) {
   const int first = model == MotionModel::kStatic             ? 2
                     : model == MotionModel::kConstantVelocity ? 4
                                                               : 6;
@@ -47,12 +47,9 @@ void pin(MotionModel model, ObstacleState& x, ObstacleCovariance& P) {
   }
 }
 
-// Measurement index -> state index.
-constexpr std::array<int, kEllipseDim> kMeasured{{0, 1, 6, 7, 8}};
-
-// P <- A(dt) P A(dt)^T by row and column operations: A is the identity plus a few kinematic
-// entries, so the dense 9x9 products would be almost all multiplications by zero.
-void propagate_covariance(ObstacleCovariance& P, double dt) {
+// P <- A(dt) P A(dt)^T on the kinematic block by row and column operations: A is the identity
+// plus a few entries, so dense products would be almost all multiplications by zero.
+void propagate_covariance(KinematicCovariance& P, double dt) {
   const double h = 0.5 * dt * dt;
   for (int i = 0; i < 2; ++i) {
     P.row(i) += dt * P.row(2 + i) + h * P.row(4 + i);
@@ -61,6 +58,14 @@ void propagate_covariance(ObstacleCovariance& P, double dt) {
   for (int i = 0; i < 2; ++i) {
     P.col(i) += dt * P.col(2 + i) + h * P.col(4 + i);
     P.col(2 + i) += dt * P.col(4 + i);
+  }
+}
+
+void propagate_state(Kinematics& x, double dt) {
+  const double h = 0.5 * dt * dt;
+  for (int i = 0; i < 2; ++i) {
+    x(i) += dt * x(2 + i) + h * x(4 + i);
+    x(2 + i) += dt * x(4 + i);
   }
 }
 
@@ -197,24 +202,23 @@ ObstacleFilter::ObstacleFilter(const ObstacleFilterConfig& config, const Ellipse
   require(measurement.allFinite(), "measurement must be finite");
   const EllipseVector z = normalize_ellipse(measurement);
   require(z(3) > 0.0, "measurement semi-axes must be > 0");
-  ObstacleState x = ObstacleState::Zero();
+  Kinematics x = Kinematics::Zero();
   x(0) = z(0);
   x(1) = z(1);
-  x(6) = z(2);
-  x(7) = z(3);
-  x(8) = z(4);
-  ObstacleCovariance P = ObstacleCovariance::Zero();
+  KinematicCovariance P = KinematicCovariance::Zero();
   const double sp2 = config.sigma_position * config.sigma_position;
   const double sv2 = config.sigma_velocity0 * config.sigma_velocity0;
   const double sa2 = config.sigma_acceleration0 * config.sigma_acceleration0;
-  const double sx2 = config.sigma_axis * config.sigma_axis;
-  P.diagonal() << sp2, sp2, sv2, sv2, sa2, sa2, sx2, sx2, theta_variance(z(2), z(3), config);
+  P.diagonal() << sp2, sp2, sv2, sv2, sa2, sa2;
   for (int j = 0; j < kMotionModels; ++j) {
-    x_[j] = x;
-    P_[j] = P;
-    pin(static_cast<MotionModel>(j), x_[j], P_[j]);
+    kin_[j] = x;
+    kin_cov_[j] = P;
+    pin(static_cast<MotionModel>(j), kin_[j], kin_cov_[j]);
     probability_[j] = config.initial_probability[j];
   }
+  shape_ << z(2), z(3), z(4);
+  const double sx2 = config.sigma_axis * config.sigma_axis;
+  shape_cov_ = Eigen::Vector3d(sx2, sx2, theta_variance(z(2), z(3), config)).asDiagonal();
 }
 
 void ObstacleFilter::predict(double dt) {
@@ -237,76 +241,72 @@ void ObstacleFilter::predict(double dt) {
       predicted[j] += Pi[i][j] * probability_[i];
     }
   }
-  const ObstacleCovariance A = obstacle_transition(dt);
-  std::array<ObstacleState, kMotionModels> mixed_x;
-  std::array<ObstacleCovariance, kMotionModels> mixed_P;
+  std::array<Kinematics, kMotionModels> mixed_x;
+  std::array<KinematicCovariance, kMotionModels> mixed_P;
   for (int j = 0; j < kMotionModels; ++j) {
-    ObstacleState x = ObstacleState::Zero();
+    Kinematics x = Kinematics::Zero();
     double w[kMotionModels];
     for (int i = 0; i < kMotionModels; ++i) {
       w[i] = Pi[i][j] * probability_[i] / predicted[j];
-      x += w[i] * x_[i];
+      x += w[i] * kin_[i];
     }
-    ObstacleCovariance P = ObstacleCovariance::Zero();
+    KinematicCovariance P = KinematicCovariance::Zero();
     for (int i = 0; i < kMotionModels; ++i) {
-      const ObstacleState d = x_[i] - x;
-      P += w[i] * (P_[i] + d * d.transpose());
+      const Kinematics d = kin_[i] - x;
+      P += w[i] * (kin_cov_[i] + d * d.transpose());
     }
     const auto model = static_cast<MotionModel>(j);
     pin(model, x, P);
-    mixed_x[j] = A * x;
+    propagate_state(x, dt);
     propagate_covariance(P, dt);
-    mixed_P[j] = P + obstacle_process_noise(model, dt, config_);
+    mixed_x[j] = x;
+    mixed_P[j] = P + obstacle_process_noise(model, dt, config_).topLeftCorner<6, 6>();
   }
-  x_ = mixed_x;
-  P_ = mixed_P;
+  kin_ = mixed_x;
+  kin_cov_ = mixed_P;
   probability_ = predicted;
+  shape_cov_(0, 0) += config_.q_axis * dt;
+  shape_cov_(1, 1) += config_.q_axis * dt;
+  shape_cov_(2, 2) += config_.q_theta * dt;
 }
 
 void ObstacleFilter::update(const EllipseVector& measurement) {
   require(measurement.allFinite(), "measurement must be finite");
   require(measurement(2) > 0.0 && measurement(3) > 0.0, "measurement semi-axes must be > 0");
-  const ObstacleState xc = state();
-  const EllipseVector z = align_ellipse(measurement, xc(6), xc(7), xc(8), config_);
-  Matrix5 R = Matrix5::Zero();
+  const EllipseVector z = align_ellipse(measurement, shape_(0), shape_(1), shape_(2), config_);
   const double sp2 = config_.sigma_position * config_.sigma_position;
   const double sx2 = config_.sigma_axis * config_.sigma_axis;
-  R.diagonal() << sp2, sp2, sx2, sx2, theta_variance(xc(6), xc(7), config_);
+  const Eigen::Matrix3d R_shape =
+      Eigen::Vector3d(sx2, sx2, theta_variance(shape_(0), shape_(1), config_)).asDiagonal();
 
+  // Joseph form (I - K H) P (I - K H)^T + K R K^T, which stays symmetric positive
+  // semi-definite, evaluated as M = P - K (H P), then M - (M H^T - K R) K^T; H selects the
+  // leading rows of each block, so H P and P H^T are picked out rather than multiplied.
   std::array<double, kMotionModels> log_likelihood{};
+  const Eigen::Vector2d zp = z.head<2>();
   for (int j = 0; j < kMotionModels; ++j) {
-    ObstacleState& x = x_[j];
-    ObstacleCovariance& P = P_[j];
-    // H selects rows, so H P H^T and P H^T are picked out rather than multiplied.
-    EllipseVector y;
-    Gain PHt;
-    Matrix5 S;
-    for (int r = 0; r < kEllipseDim; ++r) {
-      y(r) = z(r) - x(kMeasured[r]);
-      PHt.col(r) = P.col(kMeasured[r]);
-    }
-    for (int r = 0; r < kEllipseDim; ++r) {
-      for (int c = 0; c < kEllipseDim; ++c) {
-        S(r, c) = P(kMeasured[r], kMeasured[c]);
-      }
-    }
-    S += R;
-    const Eigen::LLT<Matrix5> llt(S);
-    const Gain K = llt.solve(PHt.transpose()).transpose();
+    Kinematics& x = kin_[j];
+    KinematicCovariance& P = kin_cov_[j];
+    const Eigen::Vector2d y = zp - x.head<2>();
+    const Eigen::Matrix<double, 6, 2> PHt = P.leftCols<2>();
+    const Eigen::Matrix2d S = P.topLeftCorner<2, 2>() + sp2 * Eigen::Matrix2d::Identity();
+    const Eigen::Matrix2d S_inv = S.inverse();
+    const Eigen::Matrix<double, 6, 2> K = PHt * S_inv;
     x += K * y;
-    // Joseph form (I - K H) P (I - K H)^T + K R K^T, which stays symmetric positive
-    // semi-definite, evaluated as M = P - K (H P), then M - (M H^T - K R) K^T.
-    const ObstacleCovariance M = P - K * PHt.transpose();
-    Gain MHt;
-    for (int r = 0; r < kEllipseDim; ++r) {
-      MHt.col(r) = M.col(kMeasured[r]);
-    }
-    P = M - (MHt - K * R) * K.transpose();
+    const KinematicCovariance M = P - K * PHt.transpose();
+    P = M - (M.leftCols<2>() - sp2 * K) * K.transpose();
     P = 0.5 * (P + P.transpose()).eval();
-    // Models differ only in their kinematics, so they are weighed on the centre alone.
-    const Eigen::Matrix2d S2 = S.topLeftCorner<2, 2>();
-    const Eigen::Vector2d y2 = y.head<2>();
-    log_likelihood[j] = -0.5 * (y2.dot(S2.ldlt().solve(y2)) + std::log(S2.determinant()));
+    // The models differ only in their kinematics, so they are weighed on the centre alone.
+    log_likelihood[j] = -0.5 * (y.dot(S_inv * y) + std::log(S.determinant()));
+  }
+  {
+    const Eigen::Vector3d y = z.tail<3>() - shape_;
+    const Eigen::Matrix3d S = shape_cov_ + R_shape;
+    const Eigen::Matrix3d K = shape_cov_ * S.inverse();
+    shape_ += K * y;
+    const Eigen::Matrix3d M = shape_cov_ - K * shape_cov_;
+    shape_cov_ = M - (M - K * R_shape) * K.transpose();
+    shape_cov_ = 0.5 * (shape_cov_ + shape_cov_.transpose()).eval();
   }
   const double top = *std::max_element(log_likelihood.begin(), log_likelihood.end());
   double total = 0.0;
@@ -326,42 +326,63 @@ void ObstacleFilter::update(const EllipseVector& measurement) {
 }
 
 void ObstacleFilter::normalize_labels() {
-  double theta = 0.0;
-  for (int j = 0; j < kMotionModels; ++j) {
-    theta += probability_[j] * x_[j](8);
-  }
-  // Shift every model by the same multiple of pi so they stay comparable when mixed.
-  const double shift = kPi * std::round(theta / kPi);
-  for (auto& x : x_) {
-    x(8) -= shift;
-    x(6) = std::max(x(6), config_.min_axis);
-    x(7) = std::max(x(7), config_.min_axis);
-  }
+  // theta is defined modulo pi; keep it near (-pi/2, pi/2] so it never grows without bound.
+  shape_(2) -= kPi * std::round(shape_(2) / kPi);
+  shape_(0) = std::max(shape_(0), config_.min_axis);
+  shape_(1) = std::max(shape_(1), config_.min_axis);
 }
 
-ObstacleState ObstacleFilter::state() const {
-  ObstacleState x = ObstacleState::Zero();
-  for (int j = 0; j < kMotionModels; ++j) {
-    x += probability_[j] * x_[j];
-  }
+ObstacleState ObstacleFilter::model_state(MotionModel m) const {
+  ObstacleState x;
+  x << kin_[static_cast<int>(m)], shape_;
   return x;
 }
 
+ObstacleCovariance ObstacleFilter::model_covariance(MotionModel m) const {
+  ObstacleCovariance P = ObstacleCovariance::Zero();
+  P.topLeftCorner<6, 6>() = kin_cov_[static_cast<int>(m)];
+  P.bottomRightCorner<3, 3>() = shape_cov_;
+  return P;
+}
+
+ObstacleState ObstacleFilter::state() const {
+  Kinematics x = Kinematics::Zero();
+  for (int j = 0; j < kMotionModels; ++j) {
+    x += probability_[j] * kin_[j];
+  }
+  ObstacleState out;
+  out << x, shape_;
+  return out;
+}
+
 ObstacleCovariance ObstacleFilter::covariance() const {
-  const ObstacleState x = state();
+  Kinematics x = Kinematics::Zero();
+  for (int j = 0; j < kMotionModels; ++j) {
+    x += probability_[j] * kin_[j];
+  }
   ObstacleCovariance P = ObstacleCovariance::Zero();
   for (int j = 0; j < kMotionModels; ++j) {
-    const ObstacleState d = x_[j] - x;
-    P += probability_[j] * (P_[j] + d * d.transpose());
+    const Kinematics d = kin_[j] - x;
+    P.topLeftCorner<6, 6>() += probability_[j] * (kin_cov_[j] + d * d.transpose());
   }
+  P.bottomRightCorner<3, 3>() = shape_cov_;
   return P;
 }
 
 EllipseVector ObstacleFilter::ellipse() const {
-  const ObstacleState x = state();
+  const Eigen::Vector2d c = mean_position();
   EllipseVector e;
-  e << x(0), x(1), std::max(x(6), config_.min_axis), std::max(x(7), config_.min_axis), x(8);
+  e << c(0), c(1), std::max(shape_(0), config_.min_axis), std::max(shape_(1), config_.min_axis),
+      shape_(2);
   return normalize_ellipse(e);
+}
+
+Eigen::Vector2d ObstacleFilter::mean_position() const {
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (int j = 0; j < kMotionModels; ++j) {
+    mean += probability_[j] * kin_[j].head<2>();
+  }
+  return mean;
 }
 
 namespace {
@@ -376,15 +397,12 @@ double largest_sigma(const Eigen::Matrix2d& S) {
 }  // namespace
 
 double ObstacleFilter::centre_sigma() const {
-  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-  for (int j = 0; j < kMotionModels; ++j) {
-    mean += probability_[j] * x_[j].head<2>();
-  }
+  const Eigen::Vector2d mean = mean_position();
   const double sp2 = config_.sigma_position * config_.sigma_position;
   Eigen::Matrix2d S = sp2 * Eigen::Matrix2d::Identity();
   for (int j = 0; j < kMotionModels; ++j) {
-    const Eigen::Vector2d d = x_[j].head<2>() - mean;
-    S += probability_[j] * (P_[j].topLeftCorner<2, 2>() + d * d.transpose());
+    const Eigen::Vector2d d = kin_[j].head<2>() - mean;
+    S += probability_[j] * (kin_cov_[j].topLeftCorner<2, 2>() + d * d.transpose());
   }
   return largest_sigma(S);
 }
@@ -395,16 +413,13 @@ void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas
   require(std::isfinite(dt) && dt > 0.0, "dt must be finite and > 0");
   require(std::isfinite(inflate_sigmas) && inflate_sigmas >= 0.0,
           "inflate_sigmas must be finite and >= 0");
-  const ObstacleState xc = state();
-  EllipseVector shape;
-  shape << 0.0, 0.0, std::max(xc(6), config_.min_axis), std::max(xc(7), config_.min_axis), xc(8);
-  shape = normalize_ellipse(shape);
+  const EllipseVector shape = ellipse();
   // Per model, the (p, v, a) blocks of one axis and the cross-axis block, gathered once.
   Eigen::Matrix3d Pxx[kMotionModels], Pxy[kMotionModels], Pyy[kMotionModels];
   Eigen::Vector3d kx[kMotionModels], ky[kMotionModels];
   for (int j = 0; j < kMotionModels; ++j) {
-    const ObstacleState& x = x_[j];
-    const ObstacleCovariance& P = P_[j];
+    const Kinematics& x = kin_[j];
+    const KinematicCovariance& P = kin_cov_[j];
     kx[j] << x(0), x(2), x(4);
     ky[j] << x(1), x(3), x(5);
     for (int r = 0; r < 3; ++r) {

@@ -87,10 +87,9 @@ class ObstacleFilter {
   ObstacleState state() const;
   ObstacleCovariance covariance() const;
   const std::array<double, kMotionModels>& probabilities() const { return probability_; }
-  const ObstacleState& model_state(MotionModel m) const { return x_[static_cast<int>(m)]; }
-  const ObstacleCovariance& model_covariance(MotionModel m) const {
-    return P_[static_cast<int>(m)];
-  }
+  // Model-conditioned state and covariance (the shape part is common to all models).
+  ObstacleState model_state(MotionModel m) const;
+  ObstacleCovariance model_covariance(MotionModel m) const;
   // Current ellipse estimate in the contract form.
   EllipseVector ellipse() const;
   // Standard deviation (m) of the next measured centre along its worst direction: the largest
@@ -103,11 +102,23 @@ class ObstacleFilter {
   void predict_horizon(int steps, double dt, double inflate_sigmas, double* out) const;
 
  private:
+  using Kinematics = Eigen::Matrix<double, 6, 1>;
+  using KinematicCovariance = Eigen::Matrix<double, 6, 6>;
+  using Shape = Eigen::Vector3d;
+
   void normalize_labels();
+  Eigen::Vector2d mean_position() const;
 
   ObstacleFilterConfig config_;
-  std::array<ObstacleState, kMotionModels> x_;
-  std::array<ObstacleCovariance, kMotionModels> P_;
+  // The 9-state of each model is held as its kinematic part (x, y, vx, vy, ax, ay) and one
+  // shape part (a, b, theta) shared by all models. This is exact, not an approximation: the
+  // transition, noises and measurement never couple the two blocks, and the shape evolves the
+  // same way under every model, so the models' shapes and shape covariances are identical and
+  // mixing adds no cross terms. It makes a frame several times cheaper than 9x9 algebra.
+  std::array<Kinematics, kMotionModels> kin_;
+  std::array<KinematicCovariance, kMotionModels> kin_cov_;
+  Shape shape_;
+  Eigen::Matrix3d shape_cov_;
   std::array<double, kMotionModels> probability_;
 };
 
