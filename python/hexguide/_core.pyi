@@ -1,5 +1,4 @@
 # Type stubs of the private C++ extension; the public API is the hexguide package.
-import enum
 from typing import List, Tuple
 
 import numpy as np
@@ -8,10 +7,14 @@ from numpy.typing import NDArray
 with_pcl: bool
 
 # --- tracking (bindings/tracking.cpp) -------------------------------------------------------
-class MotionModel(enum.IntEnum):
-    STATIC = 0
-    CONSTANT_VELOCITY = 1
-    CONSTANT_ACCELERATION = 2
+class MotionModel:
+    STATIC: MotionModel
+    CONSTANT_VELOCITY: MotionModel
+    CONSTANT_ACCELERATION: MotionModel
+    def __init__(self, value: int) -> None: ...
+    def __int__(self) -> int: ...
+    @property
+    def value(self) -> int: ...
 
 class ObstacleFilterConfig:
     sigma_position: float
@@ -80,6 +83,9 @@ class ObstacleTrackSet:
         det_rows: NDArray[np.int64],
         detections: NDArray[np.float64],
     ) -> None: ...
+    def gated_distances(
+        self, detections: NDArray[np.float64], d_max: float, gate_sigmas: float, outside: float
+    ) -> NDArray[np.float64]: ...
     def clear(self) -> None: ...
     @property
     def size(self) -> int: ...
