@@ -23,3 +23,22 @@ __all__ += [
     "Measurement",
     "RlsEstimator",
 ]
+
+# Obstacle tracking and prediction (Section III.B(3)).
+from .tracking import (
+    ObstacleTracker,
+    Prediction,
+    TrackerConfig,
+    TrackerStatus,
+    Tracks,
+    TrackStatus,
+)
+
+__all__ += [
+    "ObstacleTracker",
+    "Prediction",
+    "TrackStatus",
+    "TrackerConfig",
+    "TrackerStatus",
+    "Tracks",
+]
