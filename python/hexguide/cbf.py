@@ -1,0 +1,194 @@
+"""Robot-user control barrier functions against elliptical obstacles (paper eqs. 18-19).
+
+For an ellipse `(cx, cy, a, b, theta)` and a point `p`, with `r = p - c` and `r_e` its
+coordinates in the ellipse frame, the centre-to-boundary distance along the ray towards `p` is
+`d(p) = ||r|| / g(r)` with the ellipse norm `g(r) = sqrt((r_e,x / a)^2 + (r_e,y / b)^2)`, so
+
+    h(p) = ||p - c|| - d(p) - d_safe = ||r|| (1 - 1 / g(r)) - d_safe.
+
+Its gradient is `(1 - 1/g) r / ||r|| + ||r|| M r / g^3` with `M = R diag(a^-2, b^-2) R^T`; both
+stay bounded as `p -> c` (there `h -> -d - d_safe` and the gradient tends to the unit ray), so a
+point exactly at a centre is evaluated along the ellipse's major axis instead of dividing by zero.
+
+The robot sits at `(x, y)` of the state `(x, y, theta)`; the user holds the cane `s` behind it,
+at `(x, y) - s (cos(theta + phi), sin(theta + phi))` with `phi` the measured cane joint angle
+(0 when it is not measured, which is eq. 18). Gradients are with respect to the robot state.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional, Tuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._validation import finite, non_negative, positive, real_array
+
+__all__ = ["cbf_robot", "cbf_user", "ellipse_boundary_distance", "user_position"]
+
+_TINY = 1e-12
+
+
+def _point_cbf(
+    px: NDArray[np.float64],
+    py: NDArray[np.float64],
+    ellipses: NDArray[np.float64],
+    d_safe: float,
+) -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """h and its gradient w.r.t. the point, broadcasting points (...) against ellipses (..., 5)."""
+    cx, cy, a, b, th = (ellipses[..., i] for i in range(5))
+    c = np.cos(th)
+    s = np.sin(th)
+    rx = px - cx
+    ry = py - cy
+    rn = np.hypot(rx, ry)
+    at_centre = rn < _TINY
+    if np.any(at_centre):
+        rx = np.where(at_centre, _TINY * c, rx)
+        ry = np.where(at_centre, _TINY * s, ry)
+        rn = np.where(at_centre, _TINY, rn)
+    xi = c * rx + s * ry
+    eta = c * ry - s * rx
+    ia2 = 1.0 / (a * a)
+    ib2 = 1.0 / (b * b)
+    g = np.sqrt(xi * xi * ia2 + eta * eta * ib2)
+    inv_g = 1.0 / g
+    h = rn * (1.0 - inv_g) - d_safe
+    mx = xi * ia2
+    my = eta * ib2
+    k = rn * inv_g * inv_g * inv_g
+    radial = (1.0 - inv_g) / rn
+    gx = radial * rx + k * (c * mx - s * my)
+    gy = radial * ry + k * (s * mx + c * my)
+    return h, gx, gy
+
+
+def _robot_cbf(
+    states: NDArray[np.float64], ellipses: NDArray[np.float64], d_safe: float
+) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    h, gx, gy = _point_cbf(states[..., 0], states[..., 1], ellipses, d_safe)
+    grad = np.stack([gx, gy, np.zeros_like(gx)], axis=-1)
+    return h, grad
+
+
+def _user_cbf(
+    states: NDArray[np.float64],
+    ellipses: NDArray[np.float64],
+    d_safe: float,
+    s: float,
+    cane_angle: float,
+) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    heading = states[..., 2] + cane_angle
+    ch = np.cos(heading)
+    sh = np.sin(heading)
+    h, gx, gy = _point_cbf(states[..., 0] - s * ch, states[..., 1] - s * sh, ellipses, d_safe)
+    # d p_user / d theta = s (sin, -cos)
+    gth = s * (gx * sh - gy * ch)
+    grad = np.stack([gx, gy, gth], axis=-1)
+    return h, grad
+
+
+def _check_ellipses(ellipses: Any, name: str) -> NDArray[np.float64]:
+    array = real_array(ellipses, name, allow_nonfinite=False)
+    if array.ndim < 1 or array.shape[-1] != 5:
+        raise ValueError(f"{name} must have shape (..., 5) = (cx, cy, a, b, theta), got {array.shape}")
+    if np.any(array[..., 2] <= 0.0) or np.any(array[..., 3] <= 0.0):
+        raise ValueError(f"{name} semi-axes a and b must be > 0")
+    return array
+
+
+def _check_states(states: Any, name: str) -> NDArray[np.float64]:
+    array = real_array(states, name, allow_nonfinite=False)
+    if array.ndim < 1 or array.shape[-1] != 3:
+        raise ValueError(f"{name} must have shape (..., 3) = (x, y, theta), got {array.shape}")
+    return array
+
+
+def _broadcastable(states: NDArray[np.float64], ellipses: NDArray[np.float64]) -> None:
+    try:
+        np.broadcast_shapes(states.shape[:-1], ellipses.shape[:-1])
+    except ValueError:
+        raise ValueError(
+            f"states {states.shape} and ellipses {ellipses.shape} do not broadcast"
+        ) from None
+
+
+def ellipse_boundary_distance(points: Any, ellipses: Any) -> NDArray[np.float64]:
+    """Distance from each ellipse's centre to its boundary along the ray towards each point.
+
+    Parameters
+    ----------
+    points : (..., 2) array
+    ellipses : (..., 5) array of `(cx, cy, a, b, theta)`, broadcast against `points`.
+
+    Returns
+    -------
+    (...) array, between b and a; along the major axis for a point at the centre.
+    """
+    pts = real_array(points, "points", allow_nonfinite=False)
+    if pts.ndim < 1 or pts.shape[-1] != 2:
+        raise ValueError(f"points must have shape (..., 2), got {pts.shape}")
+    ell = _check_ellipses(ellipses, "ellipses")
+    h, _, _ = _point_cbf(pts[..., 0], pts[..., 1], ell, 0.0)
+    dist = np.hypot(pts[..., 0] - ell[..., 0], pts[..., 1] - ell[..., 1])
+    centre = dist < _TINY
+    return np.where(centre, ell[..., 2] + 0.0 * dist, dist - h)
+
+
+def user_position(states: Any, s: float, cane_angle: Optional[float] = None) -> NDArray[np.float64]:
+    """The user's position `(x, y) - s (cos(theta + phi), sin(theta + phi))`, shape (..., 2)."""
+    st = _check_states(states, "states")
+    s = non_negative(s, "s")
+    phi = 0.0 if cane_angle is None else finite(cane_angle, "cane_angle")
+    heading = st[..., 2] + phi
+    return np.stack([st[..., 0] - s * np.cos(heading), st[..., 1] - s * np.sin(heading)], axis=-1)
+
+
+def cbf_robot(
+    states: Any, ellipses: Any, d_safe: float
+) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The robot's barrier `h_1` (eq. 19) and its gradient w.r.t. the state `(x, y, theta)`.
+
+    Parameters
+    ----------
+    states : (..., 3) robot states, broadcast against `ellipses`, e.g. (Z+1, 3) against
+        (m, Z+1, 5) gives every obstacle at every horizon step.
+    ellipses : (..., 5) `(cx, cy, a, b, theta)` with a, b > 0.
+    d_safe : safety distance >= 0.
+
+    Returns
+    -------
+    h : (...) array; grad : (..., 3) array (the theta component is 0).
+    """
+    st = _check_states(states, "states")
+    ell = _check_ellipses(ellipses, "ellipses")
+    _broadcastable(st, ell)
+    return _robot_cbf(st, ell, non_negative(d_safe, "d_safe"))
+
+
+def cbf_user(
+    states: Any,
+    ellipses: Any,
+    d_safe: float,
+    s: float,
+    cane_angle: Optional[float] = None,
+) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The user's barrier `h_2` (eq. 19, user from eq. 18) and its gradient w.r.t. the robot state.
+
+    Parameters
+    ----------
+    states : (..., 3) robot states `(x, y, theta)`, broadcast against `ellipses`.
+    ellipses : (..., 5) `(cx, cy, a, b, theta)` with a, b > 0.
+    d_safe : the user's safety distance >= 0.
+    s : distance from the robot's centre to the user's grasp along the cane, > 0.
+    cane_angle : measured cane joint angle phi (rad); None means 0 (user straight behind).
+
+    Returns
+    -------
+    h : (...) array; grad : (..., 3) array.
+    """
+    st = _check_states(states, "states")
+    ell = _check_ellipses(ellipses, "ellipses")
+    _broadcastable(st, ell)
+    phi = 0.0 if cane_angle is None else finite(cane_angle, "cane_angle")
+    return _user_cbf(st, ell, non_negative(d_safe, "d_safe"), positive(s, "s"), phi)

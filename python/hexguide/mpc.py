@@ -1,0 +1,870 @@
+"""Force-compliance MPC with robot-user control barrier functions on OSQP (paper eqs. 12-23).
+
+One QP per SQP pass over `z = (u_0..u_{Z-1}, x_1..x_Z, delta)`: the kinematics of eq. 12 and the
+CBF rows of eq. 20 are linearised about the shifted previous solution (rolled out exactly from the
+current state), the cost of eq. 22 is quadratic and constant. OSQP is set up once per
+configuration with the sparsity pattern sized for `m_max` obstacles; each cycle writes new values
+into `Ax`, `q`, `l`, `u` through index maps built at set-up, and warm-starts from the shifted
+previous primal and dual solution. See docs/mpc.md for the formulation as implemented.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Dict, List, Optional, Tuple
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from . import _validation as v
+from .cbf import _robot_cbf, _user_cbf
+
+__all__ = ["FCMPC", "MPCConfig", "MPCSolution", "rollout"]
+
+CBF_MODES = ("none", "robot", "robot_user")
+CBF_CONSTRAINTS = ("soft", "hard")
+_INF = np.inf
+
+
+def _weight(value: Any, name: str) -> Tuple[Tuple[float, ...], ...]:
+    """A 3x3 symmetric positive semi-definite weight from a scalar, a diagonal or a matrix."""
+    array = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else None
+    if array is None or array.dtype.kind not in "fiu":
+        raise TypeError(f"{name} must be a scalar, a 3-vector or a 3x3 matrix of reals")
+    if array.ndim == 0:
+        matrix = float(array) * np.eye(3)
+    elif array.shape == (3,):
+        matrix = np.diag(array)
+    elif array.shape == (3, 3):
+        matrix = array.copy()
+    else:
+        raise ValueError(f"{name} must be a scalar, a 3-vector or a 3x3 matrix, got {array.shape}")
+    if not np.all(np.isfinite(matrix)):
+        raise ValueError(f"{name} must be finite")
+    if not np.allclose(matrix, matrix.T, atol=1e-12):
+        raise ValueError(f"{name} must be symmetric")
+    if np.linalg.eigvalsh(matrix).min() < -1e-12:
+        raise ValueError(f"{name} must be positive semi-definite")
+    return tuple(tuple(float(x) for x in row) for row in matrix)
+
+
+@dataclass(frozen=True)
+class MPCConfig:
+    """Settings of the FC-MPC (eqs. 13, 20, 22). Weights take a scalar, a diagonal or a 3x3 matrix.
+
+    Attributes
+    ----------
+    horizon : Z, number of steps.
+    dt : step (s).
+    Q, Q_terminal : stage and terminal route-tracking weights on `(x, y, theta)` (GN).
+    R : force-compliance weight on `u_k - mu^k v_tgt` (FC).
+    S : smoothness weight on `u_k - u_{k-1}`.
+    mu : virtual damping in (0, 1).
+    v_max, w_max : input bounds of eq. 15 (m/s, rad/s).
+    a_max, alpha_max : optional acceleration bounds (m/s^2 on vx, vy; rad/s^2 on wz); None = off.
+    beta : CBF decay rate in (0, 1].
+    d_safe_robot, d_safe_user : safety distances (m).
+    s : cane length from the robot's centre to the user's grasp (m).
+    kappa_robot, kappa_user : slack weights kappa_1, kappa_2 of eq. 22 (soft mode).
+    cbf : "none" (OA off), "robot" or "robot_user".
+    cbf_constraint : "soft" (slack) or "hard" (no slack).
+    m_max : obstacles the QP has rows for; the nearest are kept when more are given.
+    sqp_passes : maximum linearise-and-solve passes per cycle (>= 1).
+    sqp_tol : a pass that moves no input by more than this ends the cycle early.
+    stop_accel : decelerations (vx, vy, wz) of the fallback stop when no acceleration bounds are
+        set; otherwise the bounds are used.
+    osqp_* : OSQP settings (see docs/mpc.md); time limit in seconds, 0 = none.
+    """
+
+    horizon: int = 20
+    dt: float = 0.1
+    Q: Any = (1.0, 1.0, 0.2)
+    Q_terminal: Any = (5.0, 5.0, 1.0)
+    R: Any = (1.0, 1.0, 1.0)
+    S: Any = (0.2, 0.2, 0.2)
+    mu: float = 0.9
+    v_max: float = 0.6
+    w_max: float = 1.0
+    a_max: Optional[float] = None
+    alpha_max: Optional[float] = None
+    beta: float = 0.3
+    d_safe_robot: float = 0.35
+    d_safe_user: float = 0.3
+    s: float = 0.9
+    kappa_robot: float = 1.0e3
+    kappa_user: float = 1.0e5
+    cbf: str = "robot_user"
+    cbf_constraint: str = "soft"
+    m_max: int = 10
+    sqp_passes: int = 1
+    sqp_tol: float = 1e-4
+    stop_accel: Tuple[float, float, float] = (0.5, 0.5, 1.0)
+    osqp_eps_abs: float = 1e-4
+    osqp_eps_rel: float = 1e-4
+    osqp_max_iter: int = 400
+    osqp_time_limit: float = 0.02
+    osqp_polish: bool = False
+    osqp_rho: float = 0.1
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        put(self, "horizon", v.integer_at_least(self.horizon, "horizon", 1))
+        put(self, "dt", v.positive(self.dt, "dt"))
+        for name in ("Q", "Q_terminal", "R", "S"):
+            put(self, name, _weight(getattr(self, name), name))
+        put(self, "mu", v.in_interval(self.mu, "mu", 0.0, 1.0, True, True))
+        put(self, "v_max", v.positive(self.v_max, "v_max"))
+        put(self, "w_max", v.positive(self.w_max, "w_max"))
+        if self.a_max is not None:
+            put(self, "a_max", v.positive(self.a_max, "a_max"))
+        if self.alpha_max is not None:
+            put(self, "alpha_max", v.positive(self.alpha_max, "alpha_max"))
+        put(self, "beta", v.in_interval(self.beta, "beta", 0.0, 1.0, True, False))
+        put(self, "d_safe_robot", v.non_negative(self.d_safe_robot, "d_safe_robot"))
+        put(self, "d_safe_user", v.non_negative(self.d_safe_user, "d_safe_user"))
+        put(self, "s", v.positive(self.s, "s"))
+        put(self, "kappa_robot", v.positive(self.kappa_robot, "kappa_robot"))
+        put(self, "kappa_user", v.positive(self.kappa_user, "kappa_user"))
+        if self.cbf not in CBF_MODES:
+            raise ValueError(f"cbf must be one of {CBF_MODES}, got {self.cbf!r}")
+        if self.cbf_constraint not in CBF_CONSTRAINTS:
+            raise ValueError(
+                f"cbf_constraint must be one of {CBF_CONSTRAINTS}, got {self.cbf_constraint!r}"
+            )
+        put(self, "m_max", v.integer_at_least(self.m_max, "m_max", 0))
+        put(self, "sqp_passes", v.integer_at_least(self.sqp_passes, "sqp_passes", 1))
+        put(self, "sqp_tol", v.non_negative(self.sqp_tol, "sqp_tol"))
+        stop = v.real_array(self.stop_accel, "stop_accel", shape=(3,), allow_nonfinite=False)
+        if np.any(stop <= 0):
+            raise ValueError("stop_accel entries must be > 0")
+        put(self, "stop_accel", tuple(float(x) for x in stop))
+        put(self, "osqp_eps_abs", v.positive(self.osqp_eps_abs, "osqp_eps_abs"))
+        put(self, "osqp_eps_rel", v.non_negative(self.osqp_eps_rel, "osqp_eps_rel"))
+        put(self, "osqp_max_iter", v.integer_at_least(self.osqp_max_iter, "osqp_max_iter", 1))
+        put(self, "osqp_time_limit", v.non_negative(self.osqp_time_limit, "osqp_time_limit"))
+        if not isinstance(self.osqp_polish, bool):
+            raise TypeError("osqp_polish must be a bool")
+        put(self, "osqp_rho", v.positive(self.osqp_rho, "osqp_rho"))
+
+    @classmethod
+    def for_functions(cls, fc: bool, gn: bool, oa: bool, **overrides: Any) -> MPCConfig:
+        """The Table II switches: FC off zeroes R, GN off zeroes Q and Q', OA off drops the CBFs."""
+        config = cls(**overrides)
+        changes: Dict[str, Any] = {}
+        if not fc:
+            changes["R"] = 0.0
+        if not gn:
+            changes["Q"] = 0.0
+            changes["Q_terminal"] = 0.0
+        if not oa:
+            changes["cbf"] = "none"
+        return replace(config, **changes)
+
+    @property
+    def agents(self) -> int:
+        """How many barrier families the QP holds: 0, 1 (robot) or 2 (robot and user)."""
+        return {"none": 0, "robot": 1, "robot_user": 2}[self.cbf]
+
+    @property
+    def soft(self) -> bool:
+        return self.cbf_constraint == "soft" and self.agents > 0
+
+    @property
+    def gn_on(self) -> bool:
+        return bool(np.any(np.asarray(self.Q)) or np.any(np.asarray(self.Q_terminal)))
+
+    def input_bounds(self) -> NDArray[np.float64]:
+        return np.array([self.v_max, self.v_max, self.w_max])
+
+    def accel_bounds(self) -> Optional[NDArray[np.float64]]:
+        """Per-axis |u_k - u_{k-1}| / dt limit, inf on an axis without a bound; None if none."""
+        if self.a_max is None and self.alpha_max is None:
+            return None
+        lin = _INF if self.a_max is None else self.a_max
+        ang = _INF if self.alpha_max is None else self.alpha_max
+        return np.array([lin, lin, ang])
+
+
+@dataclass
+class MPCSolution:
+    """The result of one control cycle.
+
+    Attributes
+    ----------
+    command : (3,) first input `(vx, vy, wz)` to apply; always finite and within the limits.
+    inputs : (Z, 3) planned inputs.
+    states : (Z+1, 3) robot states rolled out exactly (eq. 12) from the current state.
+    user : (Z+1, 2) user positions along the plan.
+    slack : (2, Z) slacks (robot, user); zeros where the mode has none.
+    h_robot, h_user : (m, Z+1) exact barrier values of every given obstacle along the plan.
+    status : "solved", "solved_inaccurate", "fallback_shifted" or "fallback_stop".
+    solver_status : OSQP's status of the last pass ("" when OSQP did not run).
+    fallback : True when the command is not an accepted QP solution.
+    fallback_reason : why, or "".
+    iterations : OSQP iterations summed over the SQP passes.
+    sqp_passes : passes run.
+    solve_time : OSQP solve time summed over passes (s).
+    cycle_time : whole solve() call (s).
+    kept_obstacles : indices of the obstacles that got QP rows.
+    dropped_obstacles : how many were dropped because m > m_max.
+    reference_padded : True when the reference was shorter than Z+1 rows and its last row held.
+    cost : the eq. 22 cost of the returned plan (exact dynamics).
+    """
+
+    command: NDArray[np.float64]
+    inputs: NDArray[np.float64]
+    states: NDArray[np.float64]
+    user: NDArray[np.float64]
+    slack: NDArray[np.float64]
+    h_robot: NDArray[np.float64]
+    h_user: NDArray[np.float64]
+    status: str
+    solver_status: str
+    fallback: bool
+    fallback_reason: str
+    iterations: int
+    sqp_passes: int
+    solve_time: float
+    cycle_time: float
+    kept_obstacles: NDArray[np.int64]
+    dropped_obstacles: int
+    reference_padded: bool
+    cost: float
+    extra: Dict[str, Any] = field(default_factory=dict)
+
+
+def rollout(state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    """States x_0..x_Z of eq. 12 from `state` (3,) under `inputs` (Z, 3); shape (Z+1, 3)."""
+    z = inputs.shape[0]
+    out = np.empty((z + 1, 3))
+    out[0] = state
+    x, y, th = (float(c) for c in state)
+    for k in range(z):
+        vx, vy, wz = inputs[k]
+        c = math.cos(th)
+        s = math.sin(th)
+        x += dt * (c * vx - s * vy)
+        y += dt * (s * vx + c * vy)
+        th += dt * wz
+        out[k + 1, 0] = x
+        out[k + 1, 1] = y
+        out[k + 1, 2] = th
+    return out
+
+
+def _wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class _Pattern:
+    """COO slots of a sparse matrix collected block by block, and the map into CSC order."""
+
+    def __init__(self, shape: Tuple[int, int]) -> None:
+        self.shape = shape
+        self.rows: List[NDArray[np.int64]] = []
+        self.cols: List[NDArray[np.int64]] = []
+        self.count = 0
+
+    def add(self, rows: Any, cols: Any) -> NDArray[np.int64]:
+        rows, cols = np.broadcast_arrays(np.asarray(rows, dtype=np.int64), np.asarray(cols))
+        slots = self.count + np.arange(rows.size, dtype=np.int64).reshape(rows.shape)
+        self.rows.append(rows.ravel())
+        self.cols.append(np.asarray(cols, dtype=np.int64).ravel())
+        self.count += rows.size
+        return slots
+
+    def finish(self) -> Tuple[sp.csc_matrix, NDArray[np.int64]]:
+        rows = np.concatenate(self.rows) if self.rows else np.zeros(0, dtype=np.int64)
+        cols = np.concatenate(self.cols) if self.cols else np.zeros(0, dtype=np.int64)
+        ids = np.arange(1, self.count + 1, dtype=np.float64)
+        matrix = sp.csc_matrix((ids, (rows, cols)), shape=self.shape)
+        matrix.sort_indices()
+        if matrix.nnz != self.count:
+            raise RuntimeError("duplicate entries in the constraint pattern")
+        order = (matrix.data - 1).astype(np.int64)  # CSC position -> COO slot
+        matrix.data = np.ones(self.count)
+        return matrix, order
+
+
+class FCMPC:
+    """The FC-MPC local planner. One instance per configuration; `solve()` once per cycle.
+
+    Parameters
+    ----------
+    config : MPCConfig (defaults if None).
+    """
+
+    def __init__(self, config: Optional[MPCConfig] = None) -> None:
+        if config is None:
+            config = MPCConfig()
+        if not isinstance(config, MPCConfig):
+            raise TypeError(f"config must be an MPCConfig, got {type(config).__name__}")
+        self.config = config
+        self._build()
+        self.reset()
+
+    # ---------------------------------------------------------------- set-up
+    def _build(self) -> None:
+        cfg = self.config
+        z = cfg.horizon
+        n_agents = cfg.agents
+        m = cfg.m_max if n_agents else 0
+        nd = n_agents * z if cfg.soft else 0
+        self._nu, self._nx, self._nd = 3 * z, 3 * z, nd
+        n = 6 * z + nd
+        self._n = n
+        ox = 3 * z  # offset of x_1
+        od = 6 * z
+        accel = cfg.accel_bounds()
+        self._accel = accel
+        ks = np.arange(z)
+
+        # rows
+        r_dyn = 0
+        r_ub = r_dyn + 3 * z
+        r_acc = r_ub + 3 * z
+        n_acc = 3 * z if accel is not None else 0
+        r_slk = r_acc + n_acc
+        r_cbf = r_slk + nd
+        n_cbf = n_agents * m * z
+        n_rows = r_cbf + n_cbf
+        self._rows = dict(dyn=r_dyn, ub=r_ub, acc=r_acc, slk=r_slk, cbf=r_cbf, n=n_rows)
+        self._m = m
+        pat = _Pattern((n_rows, n))
+
+        # dynamics: x_{k+1} - A_k x_k - B_k u_k = c_k (x_0 is data)
+        dyn_row = r_dyn + 3 * ks[:, None] + np.arange(3)[None, :]  # (z, 3)
+        self._s_xnext = pat.add(dyn_row, ox + 3 * ks[:, None] + np.arange(3)[None, :])
+        k1 = ks[1:]
+        self._s_xprev = pat.add(
+            r_dyn + 3 * k1[:, None] + np.arange(3)[None, :],
+            ox + 3 * (k1[:, None] - 1) + np.arange(3)[None, :],
+        )
+        self._s_xth = pat.add(
+            r_dyn + 3 * k1[:, None] + np.arange(2)[None, :], ox + 3 * (k1[:, None] - 1) + 2
+        )  # (z-1, 2)
+        b_rows = np.array([0, 0, 1, 1, 2])
+        b_cols = np.array([0, 1, 0, 1, 2])
+        self._s_b = pat.add(
+            r_dyn + 3 * ks[:, None] + b_rows[None, :], 3 * ks[:, None] + b_cols[None, :]
+        )  # (z, 5)
+
+        # input bounds
+        self._s_ub = pat.add(r_ub + np.arange(3 * z), np.arange(3 * z))
+        # acceleration bounds: u_k - u_{k-1}
+        if accel is not None:
+            self._s_acc_cur = pat.add(r_acc + np.arange(3 * z), np.arange(3 * z))
+            self._s_acc_prev = pat.add(r_acc + np.arange(3, 3 * z), np.arange(3 * z - 3))
+        # slack >= 0
+        if nd:
+            self._s_slk = pat.add(r_slk + np.arange(nd), od + np.arange(nd))
+
+        # CBF rows, ordered (agent, obstacle, k)
+        self._cbf_slots: List[Dict[str, NDArray[np.int64]]] = []
+        for agent in range(n_agents):
+            ncol = 2 if agent == 0 else 3
+            base = r_cbf + agent * m * z
+            rows = base + np.arange(m)[:, None] * z + ks[None, :]  # (m, z)
+            cols_next = ox + 3 * ks[None, :, None] + np.arange(ncol)[None, None, :]
+            slots = {
+                "next": pat.add(rows[:, :, None], np.broadcast_to(cols_next, (m, z, ncol))),
+                "prev": pat.add(
+                    rows[:, 1:, None],
+                    np.broadcast_to(
+                        ox + 3 * (ks[None, 1:, None] - 1) + np.arange(ncol)[None, None, :],
+                        (m, z - 1, ncol),
+                    ),
+                ),
+            }
+            if nd:
+                slots["slack"] = pat.add(rows, np.broadcast_to(od + agent * z + ks[None, :], (m, z)))
+            self._cbf_slots.append(slots)
+
+        a_pattern, self._a_order = pat.finish()
+        self._a_values = np.zeros(pat.count)
+        # constant entries
+        self._a_values[self._s_xnext] = 1.0
+        self._a_values[self._s_xprev] = -1.0
+        self._a_values[self._s_ub] = 1.0
+        if accel is not None:
+            self._a_values[self._s_acc_cur] = 1.0
+            self._a_values[self._s_acc_prev] = -1.0
+        if nd:
+            self._a_values[self._s_slk] = 1.0
+            for slots in self._cbf_slots:
+                self._a_values[slots["slack"]] = 1.0
+        self._b_const = np.array([0.0, 0.0, 0.0, 0.0, -cfg.dt])
+
+        # bounds (constant parts)
+        self._l = np.zeros(n_rows)
+        self._u = np.zeros(n_rows)
+        ub = np.tile(cfg.input_bounds(), z)
+        self._l[r_ub : r_ub + 3 * z] = -ub
+        self._u[r_ub : r_ub + 3 * z] = ub
+        if accel is not None:
+            step = np.tile(accel * cfg.dt, z)
+            self._l[r_acc : r_acc + 3 * z] = -step
+            self._u[r_acc : r_acc + 3 * z] = step
+        if nd:
+            self._l[r_slk : r_slk + nd] = 0.0
+            self._u[r_slk : r_slk + nd] = _INF
+        self._l[r_cbf:] = -_INF
+        self._u[r_cbf:] = _INF
+
+        # cost: 0.5 z'Pz + q'z with P = 2 W
+        qm = np.asarray(cfg.Q)
+        qt = np.asarray(cfg.Q_terminal)
+        rm = np.asarray(cfg.R)
+        sm = np.asarray(cfg.S)
+        x_blocks = [qm] * (z - 1) + [qt]
+        p_x = sp.block_diag(x_blocks, format="csc")
+        tri = sp.diags([np.full(z, 2.0), np.full(z - 1, -1.0), np.full(z - 1, -1.0)], [0, 1, -1])
+        tri = sp.lil_matrix(tri)
+        tri[z - 1, z - 1] = 1.0  # u_{Z-1} appears in one difference only
+        p_u = sp.kron(sp.eye(z), rm) + sp.kron(tri, sm)
+        blocks = [p_u, p_x]
+        kappa = []
+        if nd:
+            kappa = [cfg.kappa_robot] * z + ([cfg.kappa_user] * z if n_agents == 2 else [])
+            blocks.append(sp.diags(kappa))
+        p_full = 2.0 * sp.block_diag(blocks, format="csc")
+        self._p = sp.triu(p_full, format="csc")
+        self._q = np.zeros(n)
+        self._rm, self._sm, self._qm, self._qt = rm, sm, qm, qt
+        self._mu_pow = cfg.mu ** np.arange(z)
+        self._xw = np.stack(x_blocks)  # (z, 3, 3) weights of x_1..x_Z
+
+        self._solver = osqp.OSQP()
+        settings = dict(
+            verbose=False,
+            eps_abs=cfg.osqp_eps_abs,
+            eps_rel=cfg.osqp_eps_rel,
+            max_iter=cfg.osqp_max_iter,
+            polishing=cfg.osqp_polish,
+            warm_starting=True,
+            rho=cfg.osqp_rho,
+            adaptive_rho=True,
+            check_termination=5,
+            time_limit=cfg.osqp_time_limit if cfg.osqp_time_limit > 0 else 1e10,
+        )
+        self._settings = settings
+        a_setup = a_pattern.copy()
+        a_setup.data = self._a_values[self._a_order] + (self._a_values[self._a_order] == 0.0)
+        self._solver.setup(self._p, self._q, a_setup, self._l, self._u, **settings)
+        self._row_shift = self._dual_shift_map()
+
+    def _dual_shift_map(self) -> NDArray[np.int64]:
+        """For each constraint row, the row of the same constraint one step later (itself at Z-1)."""
+        z = self.config.horizon
+        r = self._rows
+        shift = np.arange(r["n"])
+
+        def per_k(start: int, count: int, width: int) -> None:
+            idx = start + np.arange(count * width).reshape(count, width)
+            shift[idx[:-1].ravel()] = idx[1:].ravel()
+
+        per_k(r["dyn"], z, 3)
+        per_k(r["ub"], z, 3)
+        if self._accel is not None:
+            per_k(r["acc"], z, 3)
+        if self._nd:
+            for agent in range(self._nd // z):
+                per_k(r["slk"] + agent * z, z, 1)
+        if self._m:
+            for block in range(self.config.agents * self._m):
+                per_k(r["cbf"] + block * z, z, 1)
+        return shift
+
+    def reset(self) -> None:
+        """Forget the previous plan (the next cycle starts from rest, cold)."""
+        z = self.config.horizon
+        self._plan: Optional[NDArray[np.float64]] = None
+        self._plan_slack = np.zeros(max(self._nd, 0))
+        self._last_y: Optional[NDArray[np.float64]] = None
+        self._last_command = np.zeros(3)
+        self._zero_plan = np.zeros((z, 3))
+
+    @property
+    def last_command(self) -> NDArray[np.float64]:
+        """The command returned by the previous cycle (assumed applied); zeros after reset."""
+        return self._last_command.copy()
+
+    # ---------------------------------------------------------------- input checks
+    def _inputs(
+        self,
+        state: Any,
+        v_tgt: Any,
+        reference: Any,
+        obstacles: Any,
+        cane_angle: Any,
+        u_prev: Any,
+    ) -> Tuple[Any, ...]:
+        cfg = self.config
+        z = cfg.horizon
+        x0 = v.real_array(state, "state", shape=(3,), allow_nonfinite=False)
+        vt = v.real_array(v_tgt, "v_tgt", shape=(3,), allow_nonfinite=False)
+        padded = False
+        if reference is None:
+            if cfg.gn_on:
+                raise ValueError("reference is required when Q or Q_terminal is non-zero (GN on)")
+            ref = np.zeros((z + 1, 3))
+        else:
+            ref = v.real_array(reference, "reference", shape=(None, 3), allow_nonfinite=False)
+            if ref.shape[0] == 0:
+                raise ValueError("reference must have at least one row")
+            if ref.shape[0] < z + 1:
+                ref = np.concatenate([ref, np.repeat(ref[-1:], z + 1 - ref.shape[0], axis=0)])
+                padded = True
+            ref = ref[: z + 1]
+        if obstacles is None:
+            obs = np.zeros((0, z + 1, 5))
+        else:
+            obs = v.real_array(obstacles, "obstacles", allow_nonfinite=False)
+            if obs.ndim == 2 and obs.shape[1] == 5:
+                obs = np.repeat(obs[:, None, :], z + 1, axis=1)
+            if obs.ndim != 3 or obs.shape[1:] != (z + 1, 5):
+                raise ValueError(
+                    f"obstacles must have shape (m, {z + 1}, 5) (or (m, 5) for static ones), "
+                    f"got {obs.shape}"
+                )
+            if np.any(obs[..., 2] <= 0) or np.any(obs[..., 3] <= 0):
+                raise ValueError("obstacles semi-axes a and b must be > 0")
+        phi = 0.0 if cane_angle is None else v.finite(cane_angle, "cane_angle")
+        if u_prev is None:
+            up = self._last_command.copy()
+        else:
+            up = v.real_array(u_prev, "u_prev", shape=(3,), allow_nonfinite=False)
+        up = np.clip(up, -cfg.input_bounds(), cfg.input_bounds())
+        return x0, vt, ref, padded, obs, phi, up
+
+    # ---------------------------------------------------------------- the cycle
+    def solve(
+        self,
+        state: Any,
+        v_tgt: Any,
+        reference: Any = None,
+        obstacles: Any = None,
+        cane_angle: Optional[float] = None,
+        u_prev: Any = None,
+    ) -> MPCSolution:
+        """Plan one cycle.
+
+        Parameters
+        ----------
+        state : (3,) robot pose `(x, y, theta)`.
+        v_tgt : (3,) force-compliance velocity `(vx, vy, wz)` (zeros when the user applies none).
+        reference : (n, 3) route reference `x^d_k` for k = 0..Z (row 0 is now); fewer than Z+1
+            rows hold the last one, more are ignored; None only when GN is off.
+        obstacles : (m, Z+1, 5) predicted ellipses `(cx, cy, a, b, theta)` for k = 0..Z, or (m, 5)
+            static ones; None or m = 0 for none.
+        cane_angle : measured cane joint angle phi (rad), held over the horizon; None = 0.
+        u_prev : (3,) the command applied last; None = the one this planner returned last.
+
+        Returns
+        -------
+        MPCSolution
+        """
+        t_start = time.perf_counter()
+        cfg = self.config
+        z = cfg.horizon
+        x0, vt, ref, padded, obs_all, phi, up = self._inputs(
+            state, v_tgt, reference, obstacles, cane_angle, u_prev
+        )
+
+        # nominal: shifted previous plan rolled out from the current state
+        if self._plan is None:
+            u_bar = np.zeros((z, 3))
+            d_bar = np.zeros(self._nd)
+        else:
+            u_bar = np.concatenate([self._plan[1:], self._plan[-1:]])
+            d_bar = self._shift_slack(self._plan_slack)
+        x_bar = rollout(x0, u_bar, cfg.dt)
+
+        # obstacle selection
+        kept, dropped = self._select(obs_all, x_bar, phi)
+        obs = obs_all[kept]
+
+        iterations = 0
+        solve_time = 0.0
+        passes = 0
+        result_u: Optional[NDArray[np.float64]] = None
+        result_d = d_bar
+        solver_status = ""
+        reason = ""
+        y_warm = self._last_y[self._row_shift] if self._last_y is not None else None
+        for _ in range(cfg.sqp_passes):
+            passes += 1
+            self._assemble(x0, x_bar, u_bar, vt, ref, obs, phi, up)
+            x_warm = np.concatenate([u_bar.ravel(), x_bar[1:].ravel(), d_bar])
+            if y_warm is not None:
+                self._solver.warm_start(x=x_warm, y=y_warm)
+            else:
+                self._solver.warm_start(x=x_warm)
+            res = self._solver.solve()
+            iterations += int(res.info.iter)
+            solve_time += float(res.info.solve_time)
+            solver_status = str(res.info.status)
+            ok = res.info.status_val in (
+                osqp.SolverStatus.OSQP_SOLVED,
+                osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
+            )
+            if ok and res.x is not None and np.all(np.isfinite(res.x)):
+                u_new = res.x[: 3 * z].reshape(z, 3)
+                step = float(np.max(np.abs(u_new - u_bar))) if z else 0.0
+                u_bar = self._limit(u_new, up)
+                x_bar = rollout(x0, u_bar, cfg.dt)
+                d_bar = np.maximum(res.x[6 * z :], 0.0)
+                y_warm = res.y.copy()
+                result_u, result_d = u_bar, d_bar
+                if step <= cfg.sqp_tol:
+                    break
+            else:
+                reason = "OSQP returned a non-finite solution" if ok else f"OSQP: {solver_status}"
+                if passes > 1 and result_u is not None:
+                    reason = ""  # keep the previous pass's accepted solution
+                break
+
+        if result_u is not None:
+            status = "solved" if "inaccurate" not in solver_status else "solved_inaccurate"
+            inputs = result_u
+            slack = result_d
+            self._last_y = y_warm
+            fallback = False
+        else:
+            inputs, status = self._fallback(x0, obs_all, phi, up)
+            slack = np.zeros(self._nd)
+            self._last_y = None
+            fallback = True
+
+        states = rollout(x0, inputs, cfg.dt)
+        self._plan = inputs.copy()
+        self._plan_slack = slack.copy()
+        self._last_command = inputs[0].copy()
+        h_r, _ = _robot_cbf(states[None], obs_all, cfg.d_safe_robot)
+        h_u, _ = _user_cbf(states[None], obs_all, cfg.d_safe_user, cfg.s, phi)
+        users = states[:, :2] - cfg.s * np.stack(
+            [np.cos(states[:, 2] + phi), np.sin(states[:, 2] + phi)], axis=1
+        )
+        slack_out = np.zeros((2, z))
+        if self._nd:
+            slack_out[: self._nd // z] = slack.reshape(-1, z)
+        cost = self.cost(states, inputs, slack_out, vt, ref, up)
+        return MPCSolution(
+            command=inputs[0].copy(),
+            inputs=inputs,
+            states=states,
+            user=users,
+            slack=slack_out,
+            h_robot=h_r.reshape(obs_all.shape[0], z + 1),
+            h_user=h_u.reshape(obs_all.shape[0], z + 1),
+            status=status,
+            solver_status=solver_status,
+            fallback=fallback,
+            fallback_reason=reason,
+            iterations=iterations,
+            sqp_passes=passes,
+            solve_time=solve_time,
+            cycle_time=time.perf_counter() - t_start,
+            kept_obstacles=kept,
+            dropped_obstacles=dropped,
+            reference_padded=padded,
+            cost=cost,
+        )
+
+    def cost(
+        self,
+        states: NDArray[np.float64],
+        inputs: NDArray[np.float64],
+        slack: NDArray[np.float64],
+        v_tgt: NDArray[np.float64],
+        reference: NDArray[np.float64],
+        u_prev: NDArray[np.float64],
+    ) -> float:
+        """The eq. 22 cost of a plan: states (Z+1, 3), inputs (Z, 3), slack (2, Z)."""
+        cfg = self.config
+        err = states[1:] - reference[1:]
+        err[:, 2] = _wrap(err[:, 2])
+        track = float(np.einsum("ki,kij,kj->", err, self._xw, err))
+        fc = inputs - self._mu_pow[:, None] * v_tgt[None, :]
+        du = np.diff(np.concatenate([u_prev[None], inputs]), axis=0)
+        total = track + float(np.einsum("ki,ij,kj->", fc, self._rm, fc))
+        total += float(np.einsum("ki,ij,kj->", du, self._sm, du))
+        if self.config.soft:
+            total += cfg.kappa_robot * float(slack[0] @ slack[0])
+            if cfg.agents == 2:
+                total += cfg.kappa_user * float(slack[1] @ slack[1])
+        return total
+
+    # ---------------------------------------------------------------- pieces
+    def _shift_slack(self, slack: NDArray[np.float64]) -> NDArray[np.float64]:
+        if not self._nd:
+            return slack
+        z = self.config.horizon
+        d = slack.reshape(-1, z)
+        return np.concatenate([d[:, 1:], d[:, -1:]], axis=1).ravel()
+
+    def _select(
+        self, obs: NDArray[np.float64], x_bar: NDArray[np.float64], phi: float
+    ) -> Tuple[NDArray[np.int64], int]:
+        """The (at most m_max) obstacles nearest to the robot or user along the nominal plan."""
+        count = obs.shape[0]
+        if self.config.agents == 0 or count == 0:
+            return np.zeros(0, dtype=np.int64), 0
+        if count <= self._m:
+            return np.arange(count), 0
+        cfg = self.config
+        h_r, _ = _robot_cbf(x_bar[None], obs, cfg.d_safe_robot)
+        closeness = h_r.min(axis=1)
+        if cfg.agents == 2:
+            h_u, _ = _user_cbf(x_bar[None], obs, cfg.d_safe_user, cfg.s, phi)
+            closeness = np.minimum(closeness, h_u.min(axis=1))
+        kept = np.sort(np.argpartition(closeness, self._m - 1)[: self._m]) if self._m else None
+        if kept is None:
+            return np.zeros(0, dtype=np.int64), count
+        return kept.astype(np.int64), count - self._m
+
+    def _limit(self, inputs: NDArray[np.float64], u_prev: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Clip to the input bounds and, sequentially, to the acceleration bounds (OSQP's
+        tolerance may leave them exceeded by ~eps)."""
+        bound = self.config.input_bounds()
+        out = np.clip(inputs, -bound, bound)
+        if self._accel is not None:
+            step = self._accel * self.config.dt
+            prev = u_prev
+            for k in range(out.shape[0]):
+                out[k] = np.clip(out[k], prev - step, prev + step)
+                prev = out[k]
+        return out
+
+    def _assemble(
+        self,
+        x0: NDArray[np.float64],
+        x_bar: NDArray[np.float64],
+        u_bar: NDArray[np.float64],
+        vt: NDArray[np.float64],
+        ref: NDArray[np.float64],
+        obs: NDArray[np.float64],
+        phi: float,
+        up: NDArray[np.float64],
+    ) -> None:
+        cfg = self.config
+        z = cfg.horizon
+        dt = cfg.dt
+        vals = self._a_values
+        l, u, q = self._l, self._u, self._q
+        r = self._rows
+
+        # dynamics
+        th = x_bar[:z, 2]
+        c = np.cos(th)
+        s = np.sin(th)
+        ux, uy = u_bar[:, 0], u_bar[:, 1]
+        a02 = dt * (-s * ux - c * uy)
+        a12 = dt * (c * ux - s * uy)
+        bvals = np.stack([-dt * c, dt * s, -dt * s, -dt * c, np.full(z, -dt)], axis=1)
+        vals[self._s_b] = bvals
+        if z > 1:
+            vals[self._s_xth] = -np.stack([a02[1:], a12[1:]], axis=1)
+        rhs = np.empty((z, 3))
+        rhs[0] = x0
+        rhs[1:, 0] = -a02[1:] * th[1:]
+        rhs[1:, 1] = -a12[1:] * th[1:]
+        rhs[1:, 2] = 0.0
+        l[r["dyn"] : r["dyn"] + 3 * z] = rhs.ravel()
+        u[r["dyn"] : r["dyn"] + 3 * z] = rhs.ravel()
+
+        # acceleration: first row is relative to the applied command
+        if self._accel is not None:
+            step = self._accel * dt
+            l[r["acc"] : r["acc"] + 3] = up - step
+            u[r["acc"] : r["acc"] + 3] = up + step
+
+        # CBF rows
+        m_act = obs.shape[0]
+        if self._m:
+            beta1 = 1.0 - cfg.beta
+            base = r["cbf"]
+            xs = x_bar[None, :, :]  # (1, z+1, 3)
+            for agent, slots in enumerate(self._cbf_slots):
+                if agent == 0:
+                    h, g = _robot_cbf(xs, obs, cfg.d_safe_robot)
+                    g = g[..., :2]
+                    xb = x_bar[:, :2]
+                else:
+                    h, g = _user_cbf(xs, obs, cfg.d_safe_user, cfg.s, phi)
+                    xb = x_bar
+                rows0 = base + agent * self._m * z
+                lo = np.full((self._m, z), -_INF)
+                if m_act:
+                    gx = np.einsum("mkc,kc->mk", g, xb)  # G_k . x_bar_k
+                    nxt = np.zeros((self._m, z, g.shape[-1]))
+                    nxt[:m_act] = g[:, 1:]
+                    vals[slots["next"]] = nxt
+                    prv = np.zeros((self._m, z - 1, g.shape[-1]))
+                    prv[:m_act] = -beta1 * g[:, 1:z]
+                    vals[slots["prev"]] = prv
+                    bound = -h[:, 1:] + gx[:, 1:]
+                    bound[:, 0] += beta1 * h[:, 0]
+                    bound[:, 1:] += beta1 * (h[:, 1:z] - gx[:, 1:z])
+                    lo[:m_act] = bound
+                l[rows0 : rows0 + self._m * z] = lo.ravel()
+
+        # linear cost
+        qu = -2.0 * (self._mu_pow[:, None] * vt[None, :]) @ self._rm
+        qu[0] -= 2.0 * self._sm @ up
+        xd = ref[1:].copy()
+        xd[:, 2] = x_bar[1:, 2] + _wrap(xd[:, 2] - x_bar[1:, 2])
+        qx = -2.0 * np.einsum("kij,kj->ki", self._xw, xd)
+        q[: 3 * z] = qu.ravel()
+        q[3 * z : 6 * z] = qx.ravel()
+
+        self._solver.update(q=q, l=l, u=u, Ax=vals[self._a_order])
+
+    def _fallback(
+        self,
+        x0: NDArray[np.float64],
+        obs: NDArray[np.float64],
+        phi: float,
+        up: NDArray[np.float64],
+    ) -> Tuple[NDArray[np.float64], str]:
+        cfg = self.config
+        z = cfg.horizon
+        decel = self._accel if self._accel is not None else np.asarray(cfg.stop_accel)
+        decel = np.where(np.isfinite(decel), decel, np.asarray(cfg.stop_accel))
+        if self._plan is not None:
+            tail = self._plan[-1]
+            tail = np.sign(tail) * np.maximum(np.abs(tail) - decel * cfg.dt, 0.0)
+            shifted = self._limit(np.concatenate([self._plan[1:], tail[None]]), up)
+            if self._plan_valid(x0, shifted, obs, phi):
+                return shifted, "fallback_shifted"
+        stop = np.empty((z, 3))
+        prev = np.clip(up, -cfg.input_bounds(), cfg.input_bounds())
+        for k in range(z):
+            prev = np.sign(prev) * np.maximum(np.abs(prev) - decel * cfg.dt, 0.0)
+            stop[k] = prev
+        return stop, "fallback_stop"
+
+    def _plan_valid(
+        self,
+        x0: NDArray[np.float64],
+        inputs: NDArray[np.float64],
+        obs: NDArray[np.float64],
+        phi: float,
+    ) -> bool:
+        """A shifted plan is kept if no active barrier along it drops below min(0, its value now)."""
+        cfg = self.config
+        if cfg.agents == 0 or obs.shape[0] == 0:
+            return True
+        states = rollout(x0, inputs, cfg.dt)[None]
+        checks = [_robot_cbf(states, obs, cfg.d_safe_robot)[0]]
+        if cfg.agents == 2:
+            checks.append(_user_cbf(states, obs, cfg.d_safe_user, cfg.s, phi)[0])
+        for h in checks:
+            floor = np.minimum(h[:, :1], 0.0) - 1e-9
+            if np.any(h[:, 1:] < floor):
+                return False
+        return True
