@@ -60,6 +60,11 @@ def _point_cbf(
     radial = (1.0 - inv_g) / rn
     gx = radial * rx + k * (c * mx - s * my)
     gy = radial * ry + k * (s * mx + c * my)
+    if np.any(at_centre):
+        # the limits along the major axis, free of the cancellation in the general formula
+        h = np.where(at_centre, -a - d_safe, h)
+        gx = np.where(at_centre, c, gx)
+        gy = np.where(at_centre, s, gy)
     return h, gx, gy
 
 

@@ -604,7 +604,7 @@ class FCMPC:
                 self._solver.warm_start(x=x_warm, y=y_warm)
             else:
                 self._solver.warm_start(x=x_warm)
-            res = self._solver.solve()
+            res = self._solver.solve(raise_error=False)
             iterations += int(res.info.iter)
             solve_time += float(res.info.solve_time)
             solver_status = str(res.info.status)

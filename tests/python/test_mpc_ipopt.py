@@ -1,0 +1,121 @@
+"""The SQP on OSQP, converged, against IPOPT on the exact nonlinear program (CasADi).
+
+The reference NLP (hexguide/bench/_mpc_nlp.py) has the exact kinematics of eq. 12 as equality
+constraints and the exact barrier expressions of eqs. 19-20; it shares no code with the QP."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hexguide.cbf import cbf_robot, cbf_user
+from hexguide.mpc import FCMPC, MPCConfig, rollout
+
+pytest.importorskip("casadi")
+from hexguide.bench._mpc_nlp import IpoptMPC  # noqa: E402
+
+Z = 10
+M = 3
+INSTANCES_PER_VARIANT = 20  # x 4 variants = 80 instances, every one with obstacles
+
+
+def _config(cbf: str, constraint: str) -> MPCConfig:
+    return MPCConfig(
+        horizon=Z,
+        m_max=M,
+        cbf=cbf,
+        cbf_constraint=constraint,
+        a_max=1.5,
+        alpha_max=3.0,
+        kappa_robot=1e2,
+        kappa_user=1e3,
+        sqp_passes=200,
+        sqp_tol=1e-6,
+        osqp_eps_abs=1e-9,
+        osqp_eps_rel=1e-9,
+        osqp_max_iter=50000,
+        osqp_time_limit=0.0,
+        osqp_polish=True,
+    )
+
+
+def _instance(rng: np.random.Generator, soft: bool):
+    """Robot pushed forward along a route with obstacles close enough to bind the barriers."""
+    theta = rng.uniform(-0.4, 0.4)
+    x0 = np.array([0.0, 0.0, theta])
+    heading = np.array([np.cos(theta), np.sin(theta)])
+    normal = np.array([-heading[1], heading[0]])
+    v_tgt = np.array([rng.uniform(0.3, 0.6), rng.uniform(-0.15, 0.15), rng.uniform(-0.3, 0.3)])
+    u_prev = v_tgt * rng.uniform(0.3, 1.0)
+    reference = np.zeros((Z + 1, 3))
+    reference[:, :2] = np.arange(Z + 1)[:, None] * 0.05 * heading + rng.uniform(-0.2, 0.2) * normal
+    reference[:, 2] = theta
+    t = np.arange(Z + 1) * 0.1
+    obstacles = np.zeros((M, Z + 1, 5))
+    for j in range(M):
+        a = rng.uniform(0.2, 0.5)
+        b = a * rng.uniform(0.5, 1.0)
+        ahead = j != 2  # the third one comes at the user from behind
+        gap = rng.uniform(-0.15 if soft else 0.05, 0.5)
+        along = (a + 0.35 + gap + 0.3) if ahead else -(0.9 + a + 0.3 + gap + 0.3)
+        centre = along * heading + rng.uniform(-0.4, 0.4) * normal
+        vel = rng.uniform(-0.3, 0.3, 2) - (0.2 * heading if ahead else -0.2 * heading)
+        obstacles[j, :, 0] = centre[0] + vel[0] * t
+        obstacles[j, :, 1] = centre[1] + vel[1] * t
+        obstacles[j, :, 2] = a
+        obstacles[j, :, 3] = b
+        obstacles[j, :, 4] = rng.uniform(-1.5, 1.5)
+    return x0, v_tgt, u_prev, reference, obstacles
+
+
+def _violation(cfg: MPCConfig, x0, inputs, slack, obstacles, u_prev) -> float:
+    """Largest violation of the exact constraints by a plan (inputs, slack (2, Z))."""
+    states = rollout(x0, inputs, cfg.dt)
+    worst = float(np.max(np.abs(inputs) - cfg.input_bounds()))
+    du = np.diff(np.concatenate([u_prev[None], inputs]), axis=0)
+    worst = max(worst, float(np.max(np.abs(du) - cfg.accel_bounds() * cfg.dt)))
+    hs = [cbf_robot(states[None], obstacles, cfg.d_safe_robot)[0]]
+    if cfg.agents == 2:
+        hs.append(cbf_user(states[None], obstacles, cfg.d_safe_user, cfg.s)[0])
+    for i, h in enumerate(hs):
+        rows = h[:, 1:] - (1 - cfg.beta) * h[:, :-1] + slack[i][None, :]
+        worst = max(worst, float(np.max(-rows)))
+    worst = max(worst, float(np.max(-slack)))
+    return worst
+
+
+@pytest.mark.parametrize(
+    "cbf,constraint",
+    [("robot", "hard"), ("robot", "soft"), ("robot_user", "hard"), ("robot_user", "soft")],
+)
+def test_sqp_matches_ipopt(cbf: str, constraint: str) -> None:
+    cfg = _config(cbf, constraint)
+    reference_solver = IpoptMPC(cfg, M)
+    rng = np.random.default_rng({"robot": 11, "robot_user": 23}[cbf] + len(constraint))
+    soft = constraint == "soft"
+    compared = 0
+    active = 0
+    attempts = 0
+    while compared < INSTANCES_PER_VARIANT:
+        attempts += 1
+        assert attempts < 3 * INSTANCES_PER_VARIANT, "too many instances IPOPT could not solve"
+        x0, v_tgt, u_prev, reference, obstacles = _instance(rng, soft)
+        u_ip, _, d_ip, cost_ip, ok = reference_solver.solve(x0, v_tgt, reference, obstacles, u_prev)
+        if not ok:
+            continue  # hard instances can be infeasible for the exact NLP too
+        mpc = FCMPC(cfg)
+        sol = mpc.solve(x0, v_tgt, reference, obstacles, u_prev=u_prev)
+        assert sol.status == "solved", sol.fallback_reason
+        assert sol.sqp_passes < cfg.sqp_passes, "SQP did not converge"
+        slack_ip = np.zeros((2, Z))
+        slack_ip[: cfg.agents if soft else 0] = d_ip.reshape(-1, Z) if soft else 0.0
+        assert _violation(cfg, x0, u_ip, slack_ip, obstacles, u_prev) < 1e-6
+        assert _violation(cfg, x0, sol.inputs, sol.slack, obstacles, u_prev) < 1e-3
+        assert abs(sol.cost - cost_ip) <= 0.01 * cost_ip, (sol.cost, cost_ip)
+        states = rollout(x0, sol.inputs, cfg.dt)
+        h = cbf_robot(states[None], obstacles, cfg.d_safe_robot)[0]
+        rows = h[:, 1:] - (1 - cfg.beta) * h[:, :-1] + sol.slack[0][None, :]
+        active += int(np.min(rows) < 1e-4)
+        compared += 1
+    # the instances must exercise the barriers, not just the tracking costs
+    assert active >= INSTANCES_PER_VARIANT // 3
