@@ -1,0 +1,249 @@
+"""FCMPC as a QP: an independent least-squares reference, the fixed pattern, obstacle selection,
+fallbacks, limits and bad input."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hexguide.cbf import cbf_robot
+from hexguide.mpc import FCMPC, MPCConfig, rollout
+
+Z = 10
+
+
+def _fc_least_squares(cfg: MPCConfig, v_tgt, u_prev):
+    """min sum ||u_k - mu^k v||_R^2 + ||u_k - u_{k-1}||_S^2 as a stacked least-squares problem."""
+    z = cfg.horizon
+    r_half = np.linalg.cholesky(np.asarray(cfg.R) + 1e-300 * np.eye(3)).T
+    s_half = np.linalg.cholesky(np.asarray(cfg.S)).T
+    rows, rhs = [], []
+    for k in range(z):
+        block = np.zeros((3, 3 * z))
+        block[:, 3 * k : 3 * k + 3] = r_half
+        rows.append(block)
+        rhs.append(r_half @ (cfg.mu**k * v_tgt))
+        block = np.zeros((3, 3 * z))
+        block[:, 3 * k : 3 * k + 3] = s_half
+        if k:
+            block[:, 3 * k - 3 : 3 * k] = -s_half
+            rhs.append(np.zeros(3))
+        else:
+            rhs.append(s_half @ u_prev)
+        rows.append(block)
+    sol, *_ = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)
+    return sol.reshape(z, 3)
+
+
+def test_force_compliance_only_equals_least_squares():
+    cfg = MPCConfig.for_functions(
+        fc=True, gn=False, oa=False, horizon=Z, R=[2.0, 1.0, 0.5], S=[0.3, 0.2, 0.1],
+        v_max=5.0, w_max=5.0, osqp_eps_abs=1e-9, osqp_eps_rel=1e-9, osqp_max_iter=20000,
+        osqp_time_limit=0.0,
+    )
+    mpc = FCMPC(cfg)
+    v_tgt = np.array([0.4, -0.2, 0.3])
+    u_prev = np.array([0.1, 0.05, -0.2])
+    sol = mpc.solve([1.0, -2.0, 0.7], v_tgt, None, None, u_prev=u_prev)
+    assert sol.status == "solved"
+    np.testing.assert_allclose(sol.inputs, _fc_least_squares(cfg, v_tgt, u_prev), atol=1e-6)
+    np.testing.assert_allclose(sol.states, rollout(np.array([1.0, -2.0, 0.7]), sol.inputs, cfg.dt))
+
+
+def test_table_two_switches():
+    fc = MPCConfig.for_functions(fc=True, gn=False, oa=False)
+    assert not np.any(np.asarray(fc.Q)) and not np.any(np.asarray(fc.Q_terminal))
+    assert fc.cbf == "none" and np.any(np.asarray(fc.R))
+    gn = MPCConfig.for_functions(fc=False, gn=True, oa=True)
+    assert not np.any(np.asarray(gn.R)) and gn.cbf == "robot_user"
+    with pytest.raises(ValueError, match="reference"):
+        FCMPC(gn).solve([0, 0, 0], [0, 0, 0], None)
+
+
+def test_sparsity_pattern_is_set_up_once():
+    cfg = MPCConfig(horizon=Z, m_max=4, a_max=1.0, alpha_max=2.0)
+    mpc = FCMPC(cfg)
+    solver = mpc._solver
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("OSQP set up again")
+
+    solver.setup = forbidden
+    rng = np.random.default_rng(0)
+    ref = np.zeros((Z + 1, 3))
+    ref[:, 0] = 0.04 * np.arange(Z + 1)
+    for m in (0, 2, 4, 7, 1, 0):
+        obs = np.concatenate(
+            [rng.uniform(1.0, 3.0, (m, 2)), np.full((m, 2), 0.3), np.zeros((m, 1))], axis=1
+        )
+        sol = mpc.solve([0, 0, 0], [0.3, 0, 0], ref, obs)
+        assert sol.status == "solved"
+        assert sol.dropped_obstacles == max(0, m - 4)
+        assert mpc._solver is solver
+
+
+def test_more_obstacles_than_m_max_keeps_the_nearest():
+    cfg = MPCConfig(horizon=Z, m_max=3, cbf="robot")
+    mpc = FCMPC(cfg)
+    distances = np.array([5.0, 1.2, 3.0, 0.9, 4.0, 2.0])
+    obs = np.stack(
+        [distances, np.zeros(6), np.full(6, 0.3), np.full(6, 0.3), np.zeros(6)], axis=1
+    )
+    sol = mpc.solve([0, 0, 0], [0, 0, 0], None if not cfg.gn_on else np.zeros((Z + 1, 3)), obs)
+    assert sol.dropped_obstacles == 3
+    assert sorted(sol.kept_obstacles.tolist()) == [1, 3, 5]
+    assert sol.h_robot.shape == (6, Z + 1)  # h is reported for every obstacle given
+
+
+def test_short_reference_holds_its_last_row():
+    cfg = MPCConfig(horizon=Z, cbf="none")
+    short = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.1, 0.02, 0.1]])
+    a = FCMPC(cfg).solve([0, 0, 0], [0.2, 0, 0], short)
+    full = np.concatenate([short, np.repeat(short[-1:], Z + 1 - 3, axis=0)])
+    b = FCMPC(cfg).solve([0, 0, 0], [0.2, 0, 0], full)
+    assert a.reference_padded and not b.reference_padded
+    np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-9)
+
+
+def test_hard_infeasible_falls_back_to_a_smooth_stop():
+    cfg = MPCConfig(horizon=Z, cbf="robot_user", cbf_constraint="hard", a_max=1.0, alpha_max=2.0)
+    mpc = FCMPC(cfg)
+    t = np.arange(Z + 1) * cfg.dt
+    obs = np.zeros((4, Z + 1, 5))
+    for j, ang in enumerate(np.arange(4) * math.pi / 2):
+        # four obstacles closing in on the robot at 3 m/s from every side
+        dist = np.maximum(1.2 - 3.0 * t, 0.0)
+        obs[j, :, 0] = dist * math.cos(ang)
+        obs[j, :, 1] = dist * math.sin(ang)
+        obs[j, :, 2:4] = 0.3
+    u_prev = np.array([0.5, 0.0, 0.0])
+    sol = mpc.solve([0, 0, 0], [0.5, 0, 0], np.zeros((Z + 1, 3)), obs, u_prev=u_prev)
+    assert sol.fallback and sol.status == "fallback_stop"
+    assert "infeasible" in sol.fallback_reason
+    assert np.all(np.isfinite(sol.inputs))
+    # decelerates at a_max from u_prev, never beyond the limits
+    np.testing.assert_allclose(
+        sol.inputs[:, 0], np.maximum(0.5 - 0.1 * np.arange(1, Z + 1), 0), atol=1e-12
+    )
+    du = np.diff(np.concatenate([u_prev[None], sol.inputs]), axis=0)
+    assert np.all(np.abs(du[:, :2]) <= 0.1 + 1e-12)
+
+
+def test_solver_failure_keeps_the_shifted_plan_when_it_is_still_valid():
+    cfg = MPCConfig(horizon=Z, cbf="robot", m_max=2)
+    mpc = FCMPC(cfg)
+    ref = np.zeros((Z + 1, 3))
+    ref[:, 0] = 0.03 * np.arange(Z + 1)
+    obs = np.array([[3.0, 2.0, 0.3, 0.2, 0.0]])
+    first = mpc.solve([0, 0, 0], [0.3, 0, 0], ref, obs)
+    assert first.status == "solved"
+    # an iteration cap of 1 makes OSQP stop unsolved: the shifted plan is returned instead
+    starved = FCMPC(replace(cfg, osqp_max_iter=1))
+    starved._plan = first.inputs.copy()
+    starved._last_command = first.command.copy()
+    state = first.states[1]
+    sol = starved.solve(state, [0.3, 0, 0], ref, obs)
+    assert sol.status == "fallback_shifted" and sol.fallback
+    np.testing.assert_allclose(sol.inputs[:-1], first.inputs[1:])
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.integers(0, 10_000),
+    st.sampled_from(["robot", "robot_user"]),
+    st.sampled_from(["soft", "hard"]),
+)
+def test_commands_are_finite_and_within_limits(seed, cbf, constraint):
+    rng = np.random.default_rng(seed)
+    cfg = MPCConfig(
+        horizon=Z, cbf=cbf, cbf_constraint=constraint, m_max=5, a_max=0.8, alpha_max=1.5,
+        v_max=0.5, w_max=0.8,
+    )
+    mpc = FCMPC(cfg)
+    x = np.array([0.0, 0.0, rng.uniform(-3, 3)])
+    m = int(rng.integers(0, 8))
+    obs = np.concatenate(
+        [rng.uniform(-2, 2, (m, 2)), rng.uniform(0.1, 0.8, (m, 2)), rng.uniform(-1.5, 1.5, (m, 1))],
+        axis=1,
+    )
+    obs[:, 2:4] = np.sort(obs[:, 2:4], axis=1)[:, ::-1]
+    ref = rng.uniform(-1, 1, (Z + 1, 3))
+    prev = np.zeros(3)
+    for _ in range(4):
+        v_tgt = rng.uniform(-2, 2, 3)  # beyond the bounds on purpose
+        sol = mpc.solve(x, v_tgt, ref, obs)
+        u = sol.command
+        assert np.all(np.isfinite(sol.inputs)) and np.all(np.isfinite(sol.states))
+        assert np.all(np.abs(sol.inputs) <= cfg.input_bounds() + 1e-12)
+        assert np.all(np.abs(u - prev) <= cfg.accel_bounds() * cfg.dt + 1e-9)
+        prev = u
+        x = sol.states[1]
+
+
+def test_bad_input_is_rejected_with_the_argument_named():
+    cfg = MPCConfig(horizon=Z)
+    mpc = FCMPC(cfg)
+    ref = np.zeros((Z + 1, 3))
+    obs = np.zeros((1, Z + 1, 5)) + [2.0, 0.0, 0.3, 0.2, 0.0]
+    with pytest.raises(ValueError, match="state"):
+        mpc.solve([0, np.nan, 0], [0, 0, 0], ref, obs)
+    with pytest.raises(ValueError, match="v_tgt"):
+        mpc.solve([0, 0, 0], [np.inf, 0, 0], ref, obs)
+    with pytest.raises(ValueError, match="reference"):
+        mpc.solve([0, 0, 0], [0, 0, 0], np.full((Z + 1, 3), np.nan), obs)
+    with pytest.raises(ValueError, match="reference"):
+        mpc.solve([0, 0, 0], [0, 0, 0], np.zeros((Z + 1, 2)), obs)
+    bad = obs.copy()
+    bad[0, 3, 1] = np.nan
+    with pytest.raises(ValueError, match="obstacles"):
+        mpc.solve([0, 0, 0], [0, 0, 0], ref, bad)
+    with pytest.raises(ValueError, match="obstacles"):
+        mpc.solve([0, 0, 0], [0, 0, 0], ref, np.zeros((1, Z, 5)))
+    with pytest.raises(ValueError, match="obstacles"):
+        mpc.solve([0, 0, 0], [0, 0, 0], ref, obs * [1, 1, 0, 1, 1])
+    with pytest.raises(ValueError, match="state"):
+        mpc.solve([0, 0], [0, 0, 0], ref, obs)
+    with pytest.raises(ValueError, match="cane_angle"):
+        mpc.solve([0, 0, 0], [0, 0, 0], ref, obs, cane_angle=float("nan"))
+    # the planner still works after rejected calls
+    assert mpc.solve([0, 0, 0], [0.2, 0, 0], ref, obs).status == "solved"
+
+
+def test_config_validation():
+    with pytest.raises(ValueError, match="mu"):
+        MPCConfig(mu=1.0)
+    with pytest.raises(ValueError, match="beta"):
+        MPCConfig(beta=0.0)
+    with pytest.raises(ValueError, match="cbf"):
+        MPCConfig(cbf="user")
+    with pytest.raises(ValueError, match="cbf_constraint"):
+        MPCConfig(cbf_constraint="medium")
+    with pytest.raises(ValueError, match="R"):
+        MPCConfig(R=[[1, 2, 0], [0, 1, 0], [0, 0, 1]])
+    with pytest.raises(ValueError, match="Q"):
+        MPCConfig(Q=-1.0)
+    with pytest.raises(TypeError, match="horizon"):
+        MPCConfig(horizon=2.5)
+    with pytest.raises(ValueError, match="a_max"):
+        MPCConfig(a_max=0.0)
+    with pytest.raises(TypeError, match="config"):
+        FCMPC({"horizon": 3})
+
+
+def test_cane_angle_moves_the_user_barrier():
+    cfg = MPCConfig(horizon=Z, cbf="robot_user")
+    obs = np.array([[-0.9, -0.9, 0.3, 0.3, 0.0]])  # where the user is when the cane points left
+    straight = FCMPC(cfg).solve([0, 0, 0], [0, 0, 0], np.zeros((Z + 1, 3)), obs)
+    angled = FCMPC(cfg).solve(
+        [0, 0, 0], [0, 0, 0], np.zeros((Z + 1, 3)), obs, cane_angle=math.pi / 4
+    )
+    user = np.array([-0.9 * math.cos(math.pi / 4), -0.9 * math.sin(math.pi / 4)])
+    np.testing.assert_allclose(angled.user[0], user)
+    assert angled.h_user[0, 0] < straight.h_user[0, 0]
+    h, _ = cbf_robot(np.array([*user, 0.0]), obs[0], cfg.d_safe_user)
+    assert angled.h_user[0, 0] == pytest.approx(float(h))
