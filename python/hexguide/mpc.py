@@ -28,6 +28,11 @@ __all__ = ["FCMPC", "MPCConfig", "MPCSolution", "rollout"]
 CBF_MODES = ("none", "robot", "robot_user")
 CBF_CONSTRAINTS = ("soft", "hard")
 _INF = np.inf
+_INEXACT = (
+    osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
+    osqp.SolverStatus.OSQP_MAX_ITER_REACHED,
+    osqp.SolverStatus.OSQP_TIME_LIMIT_REACHED,
+)
 
 
 def _weight(value: Any, name: str) -> Tuple[Tuple[float, ...], ...]:
@@ -73,11 +78,15 @@ class MPCConfig:
     cbf : "none" (OA off), "robot" or "robot_user".
     cbf_constraint : "soft" (slack) or "hard" (no slack).
     m_max : obstacles the QP has rows for; the nearest are kept when more are given.
+    cbf_margin : every linearised CBF row is tightened by this (m), a back-off that absorbs the
+        solver tolerance and the linearisation error of one step.
     sqp_passes : maximum linearise-and-solve passes per cycle (>= 1).
     sqp_tol : a pass that moves no input by more than this ends the cycle early.
     stop_accel : decelerations (vx, vy, wz) of the fallback stop when no acceleration bounds are
         set; otherwise the bounds are used.
     osqp_* : OSQP settings (see docs/mpc.md); time limit in seconds, 0 = none.
+    osqp_accept_residual : an iterate stopped by the iteration cap or the time limit is still
+        used (status "solved_inaccurate") when its primal residual is at most this; 0 = never.
     """
 
     horizon: int = 20
@@ -100,15 +109,18 @@ class MPCConfig:
     cbf: str = "robot_user"
     cbf_constraint: str = "soft"
     m_max: int = 10
+    cbf_margin: float = 2e-3
     sqp_passes: int = 1
     sqp_tol: float = 1e-4
-    stop_accel: Tuple[float, float, float] = (0.5, 0.5, 1.0)
+    stop_accel: Tuple[float, float, float] = (1.0, 1.0, 2.0)
     osqp_eps_abs: float = 1e-4
     osqp_eps_rel: float = 1e-4
-    osqp_max_iter: int = 400
-    osqp_time_limit: float = 0.02
+    osqp_max_iter: int = 2000
+    osqp_time_limit: float = 0.01
     osqp_polish: bool = False
     osqp_rho: float = 0.1
+    osqp_accept_residual: float = 1e-3
+    osqp_scaling: int = 0
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -136,6 +148,7 @@ class MPCConfig:
                 f"cbf_constraint must be one of {CBF_CONSTRAINTS}, got {self.cbf_constraint!r}"
             )
         put(self, "m_max", v.integer_at_least(self.m_max, "m_max", 0))
+        put(self, "cbf_margin", v.non_negative(self.cbf_margin, "cbf_margin"))
         put(self, "sqp_passes", v.integer_at_least(self.sqp_passes, "sqp_passes", 1))
         put(self, "sqp_tol", v.non_negative(self.sqp_tol, "sqp_tol"))
         stop = v.real_array(self.stop_accel, "stop_accel", shape=(3,), allow_nonfinite=False)
@@ -149,6 +162,12 @@ class MPCConfig:
         if not isinstance(self.osqp_polish, bool):
             raise TypeError("osqp_polish must be a bool")
         put(self, "osqp_rho", v.positive(self.osqp_rho, "osqp_rho"))
+        put(self, "osqp_scaling", v.integer_at_least(self.osqp_scaling, "osqp_scaling", 0))
+        put(
+            self,
+            "osqp_accept_residual",
+            v.non_negative(self.osqp_accept_residual, "osqp_accept_residual"),
+        )
 
     @classmethod
     def for_functions(cls, fc: bool, gn: bool, oa: bool, **overrides: Any) -> MPCConfig:
@@ -427,7 +446,6 @@ class FCMPC:
         tri[z - 1, z - 1] = 1.0  # u_{Z-1} appears in one difference only
         p_u = sp.kron(sp.eye(z), rm) + sp.kron(tri, sm)
         blocks = [p_u, p_x]
-        kappa = []
         if nd:
             kappa = [cfg.kappa_robot] * z + ([cfg.kappa_user] * z if n_agents == 2 else [])
             blocks.append(sp.diags(kappa))
@@ -449,9 +467,11 @@ class FCMPC:
             rho=cfg.osqp_rho,
             adaptive_rho=True,
             check_termination=5,
+            scaling=cfg.osqp_scaling,
             time_limit=cfg.osqp_time_limit if cfg.osqp_time_limit > 0 else 1e10,
         )
         self._settings = settings
+        self._a_pattern = a_pattern
         a_setup = a_pattern.copy()
         a_setup.data = self._a_values[self._a_order] + (self._a_values[self._a_order] == 0.0)
         self._solver.setup(self._p, self._q, a_setup, self._l, self._u, **settings)
@@ -574,6 +594,14 @@ class FCMPC:
         x0, vt, ref, padded, obs_all, phi, up = self._inputs(
             state, v_tgt, reference, obstacles, cane_angle, u_prev
         )
+        # plan in a frame centred on the robot: the problem is translation invariant, and OSQP's
+        # relative tolerances would otherwise loosen with the distance from the world origin
+        origin = x0[:2].copy()
+        x0 = np.array([0.0, 0.0, x0[2]])
+        ref = ref.copy()
+        ref[:, :2] -= origin
+        obs_all = obs_all.copy()
+        obs_all[..., :2] -= origin
 
         # nominal: shifted previous plan rolled out from the current state
         if self._plan is None:
@@ -608,10 +636,13 @@ class FCMPC:
             iterations += int(res.info.iter)
             solve_time += float(res.info.solve_time)
             solver_status = str(res.info.status)
-            ok = res.info.status_val in (
-                osqp.SolverStatus.OSQP_SOLVED,
-                osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
-            )
+            ok = res.info.status_val == osqp.SolverStatus.OSQP_SOLVED
+            if not ok and res.info.status_val in _INEXACT:
+                # an inexact or capped ADMM iterate is used only when it meets every row to
+                # within the residual (it is then clipped and rolled out exactly below)
+                ok = res.info.prim_res <= cfg.osqp_accept_residual
+                verdict = "accepted" if ok else "rejected"
+                solver_status = f"{solver_status} ({verdict}, residual {res.info.prim_res:.1e})"
             if ok and res.x is not None and np.all(np.isfinite(res.x)):
                 u_new = res.x[: 3 * z].reshape(z, 3)
                 step = float(np.max(np.abs(u_new - u_bar))) if z else 0.0
@@ -629,7 +660,7 @@ class FCMPC:
                 break
 
         if result_u is not None:
-            status = "solved" if "inaccurate" not in solver_status else "solved_inaccurate"
+            status = "solved" if solver_status == "solved" else "solved_inaccurate"
             inputs = result_u
             slack = result_d
             self._last_y = y_warm
@@ -653,6 +684,8 @@ class FCMPC:
         if self._nd:
             slack_out[: self._nd // z] = slack.reshape(-1, z)
         cost = self.cost(states, inputs, slack_out, vt, ref, up)
+        states[:, :2] += origin
+        users += origin
         return MPCSolution(
             command=inputs[0].copy(),
             inputs=inputs,
@@ -807,7 +840,7 @@ class FCMPC:
                     prv = np.zeros((self._m, z - 1, g.shape[-1]))
                     prv[:m_act] = -beta1 * g[:, 1:z]
                     vals[slots["prev"]] = prv
-                    bound = -h[:, 1:] + gx[:, 1:]
+                    bound = -h[:, 1:] + gx[:, 1:] + cfg.cbf_margin
                     bound[:, 0] += beta1 * h[:, 0]
                     bound[:, 1:] += beta1 * (h[:, 1:z] - gx[:, 1:z])
                     lo[:m_act] = bound

@@ -36,6 +36,7 @@ def _config(cbf: str, constraint: str) -> MPCConfig:
         osqp_max_iter=50000,
         osqp_time_limit=0.0,
         osqp_polish=True,
+        cbf_margin=0.0,  # the NLP has no back-off
     )
 
 
