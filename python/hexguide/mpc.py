@@ -23,6 +23,11 @@ from numpy.typing import NDArray
 from . import _validation as v
 from .cbf import _robot_cbf, _user_cbf
 
+try:  # the C++ kernel of the barrier evaluation; numpy gives the same numbers, slower
+    from ._core import mpc_cbf as _core_cbf
+except ImportError:  # pragma: no cover - only without the built extension
+    _core_cbf = None
+
 __all__ = ["FCMPC", "MPCConfig", "MPCSolution", "rollout"]
 
 CBF_MODES = ("none", "robot", "robot_user")
@@ -257,22 +262,43 @@ class MPCSolution:
 
 
 def rollout(state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-    """States x_0..x_Z of eq. 12 from `state` (3,) under `inputs` (Z, 3); shape (Z+1, 3)."""
+    """States x_0..x_Z of eq. 12 from `state` (3,) under `inputs` (Z, 3); shape (Z+1, 3).
+
+    The heading does not depend on the position, so the recursion unrolls into cumulative sums:
+    theta_k = theta_0 + dt sum(w), p_{k+1} = p_k + dt R(theta_k) (vx, vy)."""
     z = inputs.shape[0]
     out = np.empty((z + 1, 3))
     out[0] = state
-    x, y, th = (float(c) for c in state)
-    for k in range(z):
-        vx, vy, wz = inputs[k]
-        c = math.cos(th)
-        s = math.sin(th)
-        x += dt * (c * vx - s * vy)
-        y += dt * (s * vx + c * vy)
-        th += dt * wz
-        out[k + 1, 0] = x
-        out[k + 1, 1] = y
-        out[k + 1, 2] = th
+    theta = np.empty(z + 1)
+    theta[0] = state[2]
+    np.cumsum(inputs[:, 2] * dt, out=theta[1:])
+    theta[1:] += state[2]
+    c = np.cos(theta[:z])
+    s = np.sin(theta[:z])
+    vx = inputs[:, 0]
+    vy = inputs[:, 1]
+    np.cumsum(dt * (c * vx - s * vy), out=out[1:, 0])
+    np.cumsum(dt * (s * vx + c * vy), out=out[1:, 1])
+    out[1:, 0] += state[0]
+    out[1:, 1] += state[1]
+    out[:, 2] = theta
     return out
+
+
+def _barrier(
+    states: NDArray[np.float64],
+    obs: NDArray[np.float64],
+    d_safe: float,
+    user: bool,
+    s: float,
+    phi: float,
+) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """h (m, T) and its gradient (m, T, 3) for states (T, 3) against obstacles (m, T, 5)."""
+    if _core_cbf is not None:
+        return _core_cbf(states, obs, d_safe, user, s, phi)
+    if user:
+        return _user_cbf(states[None], obs, d_safe, s, phi)
+    return _robot_cbf(states[None], obs, d_safe)
 
 
 def _wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -340,6 +366,7 @@ class FCMPC:
         od = 6 * z
         accel = cfg.accel_bounds()
         self._accel = accel
+        self._ubound = cfg.input_bounds()
         ks = np.arange(z)
 
         # rows
@@ -671,12 +698,12 @@ class FCMPC:
             self._last_y = None
             fallback = True
 
-        states = rollout(x0, inputs, cfg.dt)
+        states = x_bar if (result_u is not None and inputs is u_bar) else rollout(x0, inputs, cfg.dt)
         self._plan = inputs.copy()
         self._plan_slack = slack.copy()
         self._last_command = inputs[0].copy()
-        h_r, _ = _robot_cbf(states[None], obs_all, cfg.d_safe_robot)
-        h_u, _ = _user_cbf(states[None], obs_all, cfg.d_safe_user, cfg.s, phi)
+        h_r, _ = _barrier(states, obs_all, cfg.d_safe_robot, False, cfg.s, phi)
+        h_u, _ = _barrier(states, obs_all, cfg.d_safe_user, True, cfg.s, phi)
         users = states[:, :2] - cfg.s * np.stack(
             [np.cos(states[:, 2] + phi), np.sin(states[:, 2] + phi)], axis=1
         )
@@ -750,10 +777,10 @@ class FCMPC:
         if count <= self._m:
             return np.arange(count), 0
         cfg = self.config
-        h_r, _ = _robot_cbf(x_bar[None], obs, cfg.d_safe_robot)
+        h_r, _ = _barrier(x_bar, obs, cfg.d_safe_robot, False, cfg.s, phi)
         closeness = h_r.min(axis=1)
         if cfg.agents == 2:
-            h_u, _ = _user_cbf(x_bar[None], obs, cfg.d_safe_user, cfg.s, phi)
+            h_u, _ = _barrier(x_bar, obs, cfg.d_safe_user, True, cfg.s, phi)
             closeness = np.minimum(closeness, h_u.min(axis=1))
         kept = np.sort(np.argpartition(closeness, self._m - 1)[: self._m]) if self._m else None
         if kept is None:
@@ -763,14 +790,15 @@ class FCMPC:
     def _limit(self, inputs: NDArray[np.float64], u_prev: NDArray[np.float64]) -> NDArray[np.float64]:
         """Clip to the input bounds and, sequentially, to the acceleration bounds (OSQP's
         tolerance may leave them exceeded by ~eps)."""
-        bound = self.config.input_bounds()
-        out = np.clip(inputs, -bound, bound)
+        out = np.clip(inputs, -self._ubound, self._ubound)
         if self._accel is not None:
             step = self._accel * self.config.dt
-            prev = u_prev
-            for k in range(out.shape[0]):
-                out[k] = np.clip(out[k], prev - step, prev + step)
-                prev = out[k]
+            du = np.diff(out, axis=0, prepend=u_prev[None])
+            if np.any(np.abs(du) > step):
+                prev = u_prev
+                for k in range(out.shape[0]):
+                    out[k] = np.clip(out[k], prev - step, prev + step)
+                    prev = out[k]
         return out
 
     def _assemble(
@@ -821,14 +849,13 @@ class FCMPC:
         if self._m:
             beta1 = 1.0 - cfg.beta
             base = r["cbf"]
-            xs = x_bar[None, :, :]  # (1, z+1, 3)
             for agent, slots in enumerate(self._cbf_slots):
                 if agent == 0:
-                    h, g = _robot_cbf(xs, obs, cfg.d_safe_robot)
+                    h, g = _barrier(x_bar, obs, cfg.d_safe_robot, False, cfg.s, phi)
                     g = g[..., :2]
                     xb = x_bar[:, :2]
                 else:
-                    h, g = _user_cbf(xs, obs, cfg.d_safe_user, cfg.s, phi)
+                    h, g = _barrier(x_bar, obs, cfg.d_safe_user, True, cfg.s, phi)
                     xb = x_bar
                 rows0 = base + agent * self._m * z
                 lo = np.full((self._m, z), -_INF)
@@ -892,10 +919,10 @@ class FCMPC:
         cfg = self.config
         if cfg.agents == 0 or obs.shape[0] == 0:
             return True
-        states = rollout(x0, inputs, cfg.dt)[None]
-        checks = [_robot_cbf(states, obs, cfg.d_safe_robot)[0]]
+        states = rollout(x0, inputs, cfg.dt)
+        checks = [_barrier(states, obs, cfg.d_safe_robot, False, cfg.s, phi)[0]]
         if cfg.agents == 2:
-            checks.append(_user_cbf(states, obs, cfg.d_safe_user, cfg.s, phi)[0])
+            checks.append(_barrier(states, obs, cfg.d_safe_user, True, cfg.s, phi)[0])
         for h in checks:
             floor = np.minimum(h[:, :1], 0.0) - 1e-9
             if np.any(h[:, 1:] < floor):

@@ -144,3 +144,24 @@ def test_bad_input_names_the_argument():
         cbf_robot(np.zeros((4, 3)), np.ones((3, 5)), 0.1)
     with pytest.raises(TypeError, match="states"):
         cbf_robot("abc", [0, 0, 1, 1, 0], 0.1)
+
+
+def test_cpp_kernel_matches_numpy():
+    core = pytest.importorskip("hexguide._core")
+    rng = np.random.default_rng(5)
+    states = rng.uniform(-3, 3, (9, 3))
+    ell = np.concatenate(
+        [rng.uniform(-3, 3, (7, 9, 2)), rng.uniform(0.2, 1.0, (7, 9, 2)), rng.uniform(-1.5, 1.5, (7, 9, 1))],
+        axis=-1,
+    )
+    ell[0, 0, :2] = states[0, :2]  # one point exactly at a centre
+    h, g = core.mpc_cbf(states, ell, 0.3, False, 0.9, 0.2)
+    h_ref, g_ref = cbf_robot(states, ell, 0.3)
+    np.testing.assert_allclose(h, h_ref, atol=1e-12)
+    np.testing.assert_allclose(g, g_ref, atol=1e-12)
+    h, g = core.mpc_cbf(states, ell, 0.25, True, 0.9, 0.2)
+    h_ref, g_ref = cbf_user(states, ell, 0.25, 0.9, 0.2)
+    np.testing.assert_allclose(h, h_ref, atol=1e-12)
+    np.testing.assert_allclose(g, g_ref, atol=1e-12)
+    with pytest.raises(ValueError, match="ellipses"):
+        core.mpc_cbf(states, ell[:, :5], 0.3, False, 0.9, 0.0)

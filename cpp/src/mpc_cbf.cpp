@@ -1,0 +1,64 @@
+#include "hexguide/mpc_cbf.hpp"
+
+#include <cmath>
+
+namespace hexguide {
+
+void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses, std::size_t count,
+                 double d_safe, const CbfPoint& point, double* h, double* grad) {
+  constexpr double kTiny = 1e-12;
+  for (std::size_t k = 0; k < steps; ++k) {
+    const double* st = states + 3 * k;
+    double px = st[0];
+    double py = st[1];
+    double ch = 0.0;
+    double sh = 0.0;
+    if (point.user) {
+      const double heading = st[2] + point.cane_angle;
+      ch = std::cos(heading);
+      sh = std::sin(heading);
+      px -= point.s * ch;
+      py -= point.s * sh;
+    }
+    for (std::size_t j = 0; j < count; ++j) {
+      const std::size_t idx = j * steps + k;
+      const double* e = ellipses + 5 * idx;
+      const double c = std::cos(e[4]);
+      const double s = std::sin(e[4]);
+      const double rx = px - e[0];
+      const double ry = py - e[1];
+      const double rn = std::hypot(rx, ry);
+      double value = 0.0;
+      double gx = 0.0;
+      double gy = 0.0;
+      if (rn < kTiny) {
+        value = -e[2] - d_safe;
+        gx = c;
+        gy = s;
+      } else {
+        const double xi = c * rx + s * ry;
+        const double eta = c * ry - s * rx;
+        const double ia2 = 1.0 / (e[2] * e[2]);
+        const double ib2 = 1.0 / (e[3] * e[3]);
+        const double g = std::sqrt(xi * xi * ia2 + eta * eta * ib2);
+        const double inv_g = 1.0 / g;
+        value = rn * (1.0 - inv_g) - d_safe;
+        const double mx = xi * ia2;
+        const double my = eta * ib2;
+        const double scale = rn * inv_g * inv_g * inv_g;
+        const double radial = (1.0 - inv_g) / rn;
+        gx = radial * rx + scale * (c * mx - s * my);
+        gy = radial * ry + scale * (s * mx + c * my);
+      }
+      h[idx] = value;
+      double* out = grad + 3 * idx;
+      out[0] = gx;
+      out[1] = gy;
+      // d p_user / d theta = s (sin, -cos) of heading + cane angle; the robot's centre does not
+      // move
+      out[2] = point.user ? point.s * (gx * sh - gy * ch) : 0.0;
+    }
+  }
+}
+
+}  // namespace hexguide

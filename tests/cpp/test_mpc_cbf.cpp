@@ -1,0 +1,61 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "hexguide/mpc_cbf.hpp"
+
+namespace hexguide {
+namespace {
+
+double eval(const std::vector<double>& state, const std::vector<double>& ellipse, double d_safe,
+            const CbfPoint& point, double* grad) {
+  double h = 0.0;
+  ellipse_cbf(state.data(), 1, ellipse.data(), 1, d_safe, point, &h, grad);
+  return h;
+}
+
+TEST(MpcCbf, CircleIsDistanceMinusRadius) {
+  double grad[3];
+  const double h = eval({3.0, 4.0, 0.2}, {0.0, 0.0, 1.5, 1.5, 0.3}, 0.5, CbfPoint{}, grad);
+  EXPECT_NEAR(h, 5.0 - 1.5 - 0.5, 1e-12);
+  EXPECT_NEAR(grad[0], 0.6, 1e-12);
+  EXPECT_NEAR(grad[1], 0.8, 1e-12);
+  EXPECT_EQ(grad[2], 0.0);
+}
+
+TEST(MpcCbf, EllipseAxesAndUserBehind) {
+  double grad[3];
+  EXPECT_NEAR(eval({5.0, 2.0, 0.0}, {1.0, 2.0, 2.0, 0.5, 0.0}, 0.0, CbfPoint{}, grad), 2.0, 1e-12);
+  EXPECT_NEAR(eval({1.0, -1.0, 0.0}, {1.0, 2.0, 2.0, 0.5, 0.0}, 0.0, CbfPoint{}, grad), 2.5, 1e-12);
+  CbfPoint user{true, 1.0, 0.0};
+  EXPECT_NEAR(eval({0.0, 0.0, 0.0}, {-3.0, 0.0, 1.0, 1.0, 0.0}, 0.2, user, grad), 0.8, 1e-12);
+}
+
+TEST(MpcCbf, GradientMatchesFiniteDifferences) {
+  const std::vector<double> ellipse{0.4, -0.3, 0.9, 0.35, 0.7};
+  const CbfPoint user{true, 0.8, 0.3};
+  const std::vector<double> state{1.7, 0.9, -0.6};
+  double grad[3];
+  double unused[3];
+  eval(state, ellipse, 0.2, user, grad);
+  for (int i = 0; i < 3; ++i) {
+    auto plus = state;
+    auto minus = state;
+    plus[i] += 1e-6;
+    minus[i] -= 1e-6;
+    const double fd =
+        (eval(plus, ellipse, 0.2, user, unused) - eval(minus, ellipse, 0.2, user, unused)) / 2e-6;
+    EXPECT_NEAR(grad[i], fd, 1e-6);
+  }
+}
+
+TEST(MpcCbf, CentreIsFinite) {
+  double grad[3];
+  const double h = eval({1.0, 1.0, 0.0}, {1.0, 1.0, 2.0, 1.0, 0.4}, 0.3, CbfPoint{}, grad);
+  EXPECT_NEAR(h, -2.3, 1e-12);
+  EXPECT_NEAR(std::hypot(grad[0], grad[1]), 1.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace hexguide
