@@ -96,7 +96,9 @@ def _user_cbf(
 def _check_ellipses(ellipses: Any, name: str) -> NDArray[np.float64]:
     array = real_array(ellipses, name, allow_nonfinite=False)
     if array.ndim < 1 or array.shape[-1] != 5:
-        raise ValueError(f"{name} must have shape (..., 5) = (cx, cy, a, b, theta), got {array.shape}")
+        raise ValueError(
+            f"{name} must have shape (..., 5) = (cx, cy, a, b, theta), got {array.shape}"
+        )
     if np.any(array[..., 2] <= 0.0) or np.any(array[..., 3] <= 0.0):
         raise ValueError(f"{name} semi-axes a and b must be > 0")
     return array

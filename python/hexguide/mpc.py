@@ -10,7 +10,6 @@ previous primal and dual solution. See docs/mpc.md for the formulation as implem
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Dict, List, Optional, Tuple
@@ -261,7 +260,9 @@ class MPCSolution:
     extra: Dict[str, Any] = field(default_factory=dict)
 
 
-def rollout(state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+def rollout(
+    state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float
+) -> NDArray[np.float64]:
     """States x_0..x_Z of eq. 12 from `state` (3,) under `inputs` (Z, 3); shape (Z+1, 3).
 
     The heading does not depend on the position, so the recursion unrolls into cumulative sums:
@@ -427,7 +428,9 @@ class FCMPC:
                 ),
             }
             if nd:
-                slots["slack"] = pat.add(rows, np.broadcast_to(od + agent * z + ks[None, :], (m, z)))
+                slots["slack"] = pat.add(
+                    rows, np.broadcast_to(od + agent * z + ks[None, :], (m, z))
+                )
             self._cbf_slots.append(slots)
 
         a_pattern, self._a_order = pat.finish()
@@ -505,7 +508,8 @@ class FCMPC:
         self._row_shift = self._dual_shift_map()
 
     def _dual_shift_map(self) -> NDArray[np.int64]:
-        """For each constraint row, the row of the same constraint one step later (itself at Z-1)."""
+        """For each constraint row, the row of the same constraint one step later (itself at
+        the last step)."""
         z = self.config.horizon
         r = self._rows
         shift = np.arange(r["n"])
@@ -698,7 +702,9 @@ class FCMPC:
             self._last_y = None
             fallback = True
 
-        states = x_bar if (result_u is not None and inputs is u_bar) else rollout(x0, inputs, cfg.dt)
+        states = (
+            x_bar if (result_u is not None and inputs is u_bar) else rollout(x0, inputs, cfg.dt)
+        )
         self._plan = inputs.copy()
         self._plan_slack = slack.copy()
         self._last_command = inputs[0].copy()
@@ -787,7 +793,9 @@ class FCMPC:
             return np.zeros(0, dtype=np.int64), count
         return kept.astype(np.int64), count - self._m
 
-    def _limit(self, inputs: NDArray[np.float64], u_prev: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _limit(
+        self, inputs: NDArray[np.float64], u_prev: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """Clip to the input bounds and, sequentially, to the acceleration bounds (OSQP's
         tolerance may leave them exceeded by ~eps)."""
         out = np.clip(inputs, -self._ubound, self._ubound)
@@ -816,7 +824,7 @@ class FCMPC:
         z = cfg.horizon
         dt = cfg.dt
         vals = self._a_values
-        l, u, q = self._l, self._u, self._q
+        lower, upper, q = self._l, self._u, self._q
         r = self._rows
 
         # dynamics
@@ -835,14 +843,14 @@ class FCMPC:
         rhs[1:, 0] = -a02[1:] * th[1:]
         rhs[1:, 1] = -a12[1:] * th[1:]
         rhs[1:, 2] = 0.0
-        l[r["dyn"] : r["dyn"] + 3 * z] = rhs.ravel()
-        u[r["dyn"] : r["dyn"] + 3 * z] = rhs.ravel()
+        lower[r["dyn"] : r["dyn"] + 3 * z] = rhs.ravel()
+        upper[r["dyn"] : r["dyn"] + 3 * z] = rhs.ravel()
 
         # acceleration: first row is relative to the applied command
         if self._accel is not None:
             step = self._accel * dt
-            l[r["acc"] : r["acc"] + 3] = up - step
-            u[r["acc"] : r["acc"] + 3] = up + step
+            lower[r["acc"] : r["acc"] + 3] = up - step
+            upper[r["acc"] : r["acc"] + 3] = up + step
 
         # CBF rows
         m_act = obs.shape[0]
@@ -871,7 +879,7 @@ class FCMPC:
                     bound[:, 0] += beta1 * h[:, 0]
                     bound[:, 1:] += beta1 * (h[:, 1:z] - gx[:, 1:z])
                     lo[:m_act] = bound
-                l[rows0 : rows0 + self._m * z] = lo.ravel()
+                lower[rows0 : rows0 + self._m * z] = lo.ravel()
 
         # linear cost
         qu = -2.0 * (self._mu_pow[:, None] * vt[None, :]) @ self._rm
@@ -882,7 +890,7 @@ class FCMPC:
         q[: 3 * z] = qu.ravel()
         q[3 * z : 6 * z] = qx.ravel()
 
-        self._solver.update(q=q, l=l, u=u, Ax=vals[self._a_order])
+        self._solver.update(q=q, l=lower, u=upper, Ax=vals[self._a_order])
 
     def _fallback(
         self,
@@ -915,7 +923,8 @@ class FCMPC:
         obs: NDArray[np.float64],
         phi: float,
     ) -> bool:
-        """A shifted plan is kept if no active barrier along it drops below min(0, its value now)."""
+        """A shifted plan is kept if no active barrier along it drops below min(0, its value
+        now)."""
         cfg = self.config
         if cfg.agents == 0 or obs.shape[0] == 0:
             return True

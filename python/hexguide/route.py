@@ -137,7 +137,7 @@ def line_of_sight(free: Any, a: Tuple[float, float], b: Tuple[float, float]) -> 
     grid = _grid(free, "free")
     a_arr = np.asarray(a, dtype=float)
     b_arr = np.asarray(b, dtype=float)
-    n = max(2, int(math.ceil(np.max(np.abs(b_arr - a_arr)) * 8.0)) + 1)
+    n = max(2, math.ceil(np.max(np.abs(b_arr - a_arr)) * 8.0) + 1)
     t = np.linspace(0.0, 1.0, n)[:, None]
     points = a_arr + t * (b_arr - a_arr)
     cells = np.floor(points + 0.5).astype(np.int64)
@@ -222,7 +222,7 @@ class Route:
         """Poses `(x, y, heading)` at arc lengths `s` (clamped to the route), shape (..., 3)."""
         s_arr = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
         if self._seg.shape[0] == 0:
-            out = np.zeros(s_arr.shape + (3,))
+            out = np.zeros((*s_arr.shape, 3))
             out[..., :2] = self.waypoints[0]
             return out
         i = np.clip(np.searchsorted(self._s, s_arr, side="right") - 1, 0, self._seg.shape[0] - 1)
@@ -299,8 +299,8 @@ def plan_route(
     free = ~blocked
 
     def cell(p: NDArray[np.float64], name: str) -> Tuple[int, int]:
-        ix = int(math.floor((p[0] - x0[0]) / res))
-        iy = int(math.floor((p[1] - x0[1]) / res))
+        ix = math.floor((p[0] - x0[0]) / res)
+        iy = math.floor((p[1] - x0[1]) / res)
         if not (0 <= iy < grid.shape[0] and 0 <= ix < grid.shape[1]):
             raise ValueError(f"{name} {tuple(p)} is outside the map")
         if not free[iy, ix]:
@@ -311,9 +311,7 @@ def plan_route(
     if cells is None:
         raise ValueError("no route between start and goal on the inflated map")
     kept = shortcut(cells, free)
-    world = np.stack(
-        [x0[0] + (kept[:, 1] + 0.5) * res, x0[1] + (kept[:, 0] + 0.5) * res], axis=1
-    )
+    world = np.stack([x0[0] + (kept[:, 1] + 0.5) * res, x0[1] + (kept[:, 0] + 0.5) * res], axis=1)
     world[0] = p0
     world[-1] = p1
     return Route(world)

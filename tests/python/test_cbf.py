@@ -110,7 +110,11 @@ def test_vectorised_over_obstacles_and_horizon():
     rng = np.random.default_rng(3)
     states = rng.uniform(-2, 2, (6, 3))
     ell = np.concatenate(
-        [rng.uniform(-2, 2, (4, 6, 2)), rng.uniform(0.3, 0.6, (4, 6, 2)), rng.uniform(-1, 1, (4, 6, 1))],
+        [
+            rng.uniform(-2, 2, (4, 6, 2)),
+            rng.uniform(0.3, 0.6, (4, 6, 2)),
+            rng.uniform(-1, 1, (4, 6, 1)),
+        ],
         axis=-1,
     )
     h, g = cbf_user(states, ell, 0.1, 0.9, 0.2)
@@ -151,7 +155,11 @@ def test_cpp_kernel_matches_numpy():
     rng = np.random.default_rng(5)
     states = rng.uniform(-3, 3, (9, 3))
     ell = np.concatenate(
-        [rng.uniform(-3, 3, (7, 9, 2)), rng.uniform(0.2, 1.0, (7, 9, 2)), rng.uniform(-1.5, 1.5, (7, 9, 1))],
+        [
+            rng.uniform(-3, 3, (7, 9, 2)),
+            rng.uniform(0.2, 1.0, (7, 9, 2)),
+            rng.uniform(-1.5, 1.5, (7, 9, 1)),
+        ],
         axis=-1,
     )
     ell[0, 0, :2] = states[0, :2]  # one point exactly at a centre

@@ -42,8 +42,17 @@ def _fc_least_squares(cfg: MPCConfig, v_tgt, u_prev):
 
 def test_force_compliance_only_equals_least_squares():
     cfg = MPCConfig.for_functions(
-        fc=True, gn=False, oa=False, horizon=Z, R=[2.0, 1.0, 0.5], S=[0.3, 0.2, 0.1],
-        v_max=5.0, w_max=5.0, osqp_eps_abs=1e-9, osqp_eps_rel=1e-9, osqp_max_iter=20000,
+        fc=True,
+        gn=False,
+        oa=False,
+        horizon=Z,
+        R=[2.0, 1.0, 0.5],
+        S=[0.3, 0.2, 0.1],
+        v_max=5.0,
+        w_max=5.0,
+        osqp_eps_abs=1e-9,
+        osqp_eps_rel=1e-9,
+        osqp_max_iter=20000,
         osqp_time_limit=0.0,
     )
     mpc = FCMPC(cfg)
@@ -91,9 +100,7 @@ def test_more_obstacles_than_m_max_keeps_the_nearest():
     cfg = MPCConfig(horizon=Z, m_max=3, cbf="robot")
     mpc = FCMPC(cfg)
     distances = np.array([5.0, 1.2, 3.0, 0.9, 4.0, 2.0])
-    obs = np.stack(
-        [distances, np.zeros(6), np.full(6, 0.3), np.full(6, 0.3), np.zeros(6)], axis=1
-    )
+    obs = np.stack([distances, np.zeros(6), np.full(6, 0.3), np.full(6, 0.3), np.zeros(6)], axis=1)
     sol = mpc.solve([0, 0, 0], [0, 0, 0], None if not cfg.gn_on else np.zeros((Z + 1, 3)), obs)
     assert sol.dropped_obstacles == 3
     assert sorted(sol.kept_obstacles.tolist()) == [1, 3, 5]
@@ -161,8 +168,14 @@ def test_solver_failure_keeps_the_shifted_plan_when_it_is_still_valid():
 def test_commands_are_finite_and_within_limits(seed, cbf, constraint):
     rng = np.random.default_rng(seed)
     cfg = MPCConfig(
-        horizon=Z, cbf=cbf, cbf_constraint=constraint, m_max=5, a_max=0.8, alpha_max=1.5,
-        v_max=0.5, w_max=0.8,
+        horizon=Z,
+        cbf=cbf,
+        cbf_constraint=constraint,
+        m_max=5,
+        a_max=0.8,
+        alpha_max=1.5,
+        v_max=0.5,
+        w_max=0.8,
     )
     mpc = FCMPC(cfg)
     x = np.array([0.0, 0.0, rng.uniform(-3, 3)])
@@ -189,7 +202,7 @@ def test_bad_input_is_rejected_with_the_argument_named():
     cfg = MPCConfig(horizon=Z)
     mpc = FCMPC(cfg)
     ref = np.zeros((Z + 1, 3))
-    obs = np.zeros((1, Z + 1, 5)) + [2.0, 0.0, 0.3, 0.2, 0.0]
+    obs = np.tile([2.0, 0.0, 0.3, 0.2, 0.0], (1, Z + 1, 1))
     with pytest.raises(ValueError, match="state"):
         mpc.solve([0, np.nan, 0], [0, 0, 0], ref, obs)
     with pytest.raises(ValueError, match="v_tgt"):

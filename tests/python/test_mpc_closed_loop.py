@@ -142,9 +142,22 @@ def _squeeze(kappa_robot: float, kappa_user: float):
     turning across the gap. QPs of such conflicts take OSQP thousands of iterations (docs/mpc.md),
     so the iteration cap is raised to 4000 here."""
     cfg = MPCConfig(
-        horizon=12, cbf="robot_user", cbf_constraint="soft", Q=0.0, Q_terminal=0.0,
-        R=0.05, S=0.05, kappa_robot=kappa_robot, kappa_user=kappa_user, w_max=0.05, m_max=6,
-        s=0.9, d_safe_robot=0.35, d_safe_user=0.3, osqp_max_iter=4000, osqp_time_limit=0.0,
+        horizon=12,
+        cbf="robot_user",
+        cbf_constraint="soft",
+        Q=0.0,
+        Q_terminal=0.0,
+        R=0.05,
+        S=0.05,
+        kappa_robot=kappa_robot,
+        kappa_user=kappa_user,
+        w_max=0.05,
+        m_max=6,
+        s=0.9,
+        d_safe_robot=0.35,
+        d_safe_user=0.3,
+        osqp_max_iter=4000,
+        osqp_time_limit=0.0,
     )
     mpc = FCMPC(cfg)
     z = cfg.horizon
@@ -184,8 +197,15 @@ def test_hard_barriers_keep_h_positive(seed, cbf):
     """delta = 0 (hard) and h > 0 at the start: h stays positive (eq. 23) in closed loop."""
     rng = np.random.default_rng(seed)
     cfg = MPCConfig.for_functions(
-        fc=True, gn=False, oa=True, horizon=15, cbf=cbf, cbf_constraint="hard", m_max=4,
-        a_max=1.0, alpha_max=2.0,
+        fc=True,
+        gn=False,
+        oa=True,
+        horizon=15,
+        cbf=cbf,
+        cbf_constraint="hard",
+        m_max=4,
+        a_max=1.0,
+        alpha_max=2.0,
     )
     mpc = FCMPC(cfg)
     m = 4

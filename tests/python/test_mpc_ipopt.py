@@ -12,7 +12,7 @@ from hexguide.cbf import cbf_robot, cbf_user
 from hexguide.mpc import FCMPC, MPCConfig, rollout
 
 pytest.importorskip("casadi")
-from hexguide.bench._mpc_nlp import IpoptMPC  # noqa: E402
+from hexguide.bench._mpc_nlp import IpoptMPC
 
 Z = 10
 M = 3

@@ -43,7 +43,9 @@ def test_astar_cost_equals_networkx(seed, density):
     cells = np.argwhere(free)
     if len(cells) < 2:
         return
-    start, goal = (tuple(int(c) for c in cells[i]) for i in rng.choice(len(cells), 2, replace=False))
+    start, goal = (
+        tuple(int(c) for c in cells[i]) for i in rng.choice(len(cells), 2, replace=False)
+    )
     path, cost = astar(free, start, goal)
     reference = _networkx_length(free, start, goal)
     if math.isinf(reference):

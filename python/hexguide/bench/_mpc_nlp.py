@@ -184,7 +184,9 @@ class IpoptMPC:
         if initial_inputs is None:
             initial_inputs = np.zeros((z, 3))
         xs = rollout(np.asarray(x0, float), initial_inputs, self.config.dt)[1:]
-        w0 = np.concatenate([initial_inputs.T.ravel(order="F"), xs.T.ravel(order="F"), np.zeros(self.nd)])
+        w0 = np.concatenate(
+            [initial_inputs.T.ravel(order="F"), xs.T.ravel(order="F"), np.zeros(self.nd)]
+        )
         args: Dict[str, Any] = dict(
             x0=w0, p=p, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg
         )

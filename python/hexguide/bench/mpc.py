@@ -1,6 +1,7 @@
 """`hexguide bench mpc`: time per control cycle of the FC-MPC against IPOPT on the same problems.
 
-Each case runs a seeded closed loop on the exact kinematics (eq. 12): the robot follows a straight
+Each case runs a seeded closed loop on the exact kinematics (eq. 12), its first cycles (a fresh
+planner's warm-up) untimed: the robot follows a straight
 route with a sideways push from the user while `m` pedestrians cross on constant-velocity
 predictions. Ours is timed around `FCMPC.solve()` (assembly, in-place OSQP update, solve and the
 exact rollout, from Python); the reference is CasADi/IPOPT on the exact NLP of the same cycle
@@ -24,11 +25,14 @@ NAME = "mpc"
 HELP = "FC-MPC cycle time (ours on OSQP vs CasADi/IPOPT), Z x m x CBF variant"
 
 VARIANTS = (("robot", "hard"), ("robot", "soft"), ("robot_user", "hard"), ("robot_user", "soft"))
+WARMUP = 3  # first cycles of a fresh planner (first factorisation, caches) are not timed
 TARGET = {"horizon": 20, "m": 10, "variant": "robot_user/soft"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--quick", action="store_true", help="Z in {10, 20}, m in {0, 10}, short runs")
+    parser.add_argument(
+        "--quick", action="store_true", help="Z in {10, 20}, m in {0, 10}, short runs"
+    )
     parser.add_argument("--cycles", type=int, default=None, help="closed-loop cycles per case")
     parser.add_argument("--ipopt-cycles", type=int, default=None, help="IPOPT solves per case")
     parser.add_argument("--no-ipopt", action="store_true", help="time ours only")
@@ -37,12 +41,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _scenario(rng: np.random.Generator, m: int, z: int, dt: float):
-    starts = np.stack([rng.uniform(1.5, 9.0, m), rng.choice([-1.0, 1.0], m) * rng.uniform(1.0, 3.5, m)], 1)
+    starts = np.stack(
+        [rng.uniform(1.5, 9.0, m), rng.choice([-1.0, 1.0], m) * rng.uniform(1.0, 3.5, m)], 1
+    )
     speeds = rng.uniform(0.3, 0.9, m)
     heading = np.arctan2(-np.sign(starts[:, 1]), rng.uniform(-0.6, 0.6, m))
     velocity = np.stack([speeds * np.sin(heading) * 0.3, speeds * np.cos(heading)], 1)
     velocity[:, 1] = -np.sign(starts[:, 1]) * speeds
-    axes = np.stack([rng.uniform(0.3, 0.5, m), rng.uniform(0.2, 0.3, m), rng.uniform(-1.5, 1.5, m)], 1)
+    axes = np.stack(
+        [rng.uniform(0.3, 0.5, m), rng.uniform(0.2, 0.3, m), rng.uniform(-1.5, 1.5, m)], 1
+    )
     axes[:, 1] = np.minimum(axes[:, 0], axes[:, 1])
 
     def obstacles(i: int) -> np.ndarray:
@@ -62,8 +70,9 @@ def _reference(x: np.ndarray, z: int, dt: float, speed: float = 0.4) -> np.ndarr
 
 
 def _case(z: int, m: int, cbf: str, constraint: str, args: argparse.Namespace) -> Dict[str, Any]:
-    cfg = MPCConfig(horizon=z, m_max=max(m, 1), cbf=cbf, cbf_constraint=constraint, a_max=1.0,
-                    alpha_max=2.0)
+    cfg = MPCConfig(
+        horizon=z, m_max=max(m, 1), cbf=cbf, cbf_constraint=constraint, a_max=1.0, alpha_max=2.0
+    )
     mpc = FCMPC(cfg)
     rng = np.random.default_rng(args.seed + 1000 * z + m)
     obstacles = _scenario(rng, m, z, cfg.dt)
@@ -82,8 +91,10 @@ def _case(z: int, m: int, cbf: str, constraint: str, args: argparse.Namespace) -
             u_prev = mpc.last_command
             t0 = time.perf_counter()
             sol = mpc.solve(x, v_tgt, ref, obs)
-            times.append(time.perf_counter() - t0)
-            osqp_times.append(sol.solve_time)
+            elapsed = time.perf_counter() - t0
+            if i >= WARMUP:
+                times.append(elapsed)
+                osqp_times.append(sol.solve_time)
             fallbacks += int(sol.fallback)
             if len(problems) < args.ipopt_cycles:
                 problems.append((x.copy(), v_tgt, ref, obs, u_prev))
@@ -98,7 +109,7 @@ def _case(z: int, m: int, cbf: str, constraint: str, args: argparse.Namespace) -
         "variant": f"{cbf}/{constraint}",
         "ours": ours.to_dict(),
         "osqp_median": float(np.median(osqp_times)),
-        "fallback_rate": fallbacks / len(times),
+        "fallback_rate": fallbacks / args.cycles,
     }
     if not args.no_ipopt:
         row["ipopt"] = _ipopt(cfg, m, problems)
@@ -146,14 +157,19 @@ def run(args: argparse.Namespace) -> int:
         headers += ["IPOPT median ms", "IPOPT p99 ms", "speed-up"]
     table_rows = []
     for r in rows:
-        line = [r["horizon"], r["m"], r["variant"], r["ours"]["median"] * 1e3, r["ours"]["p99"] * 1e3,
-                r["osqp_median"] * 1e3, 100.0 * r["fallback_rate"]]
+        line = [
+            r["horizon"],
+            r["m"],
+            r["variant"],
+            r["ours"]["median"] * 1e3,
+            r["ours"]["p99"] * 1e3,
+            r["osqp_median"] * 1e3,
+            100.0 * r["fallback_rate"],
+        ]
         if not args.no_ipopt:
             line += [r["ipopt"]["median"] * 1e3, r["ipopt"]["p99"] * 1e3, r["speedup"]]
         table_rows.append(line)
-    target = next(
-        (r for r in rows if all(r[k] == v for k, v in TARGET.items())), None
-    )
+    target = next((r for r in rows if all(r[k] == v for k, v in TARGET.items())), None)
     summary = ""
     if target is not None:
         checks = [
@@ -163,5 +179,7 @@ def run(args: argparse.Namespace) -> int:
         if "speedup" in target:
             checks.append(f"{target['speedup']:.1f}x faster than IPOPT (target >= 20)")
         summary = "\nZ=20, m=10, robot-user soft, 1 SQP pass: " + "; ".join(checks)
-    emit({"cases": rows, "target": target}, markdown_table(headers, table_rows) + summary, args.json)
+    emit(
+        {"cases": rows, "target": target}, markdown_table(headers, table_rows) + summary, args.json
+    )
     return 0
