@@ -11,7 +11,7 @@ previous primal and dual solution. See docs/mpc.md for the formulation as implem
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
@@ -257,7 +257,6 @@ class MPCSolution:
     dropped_obstacles: int
     reference_padded: bool
     cost: float
-    extra: Dict[str, Any] = field(default_factory=dict)
 
 
 def rollout(
@@ -537,7 +536,6 @@ class FCMPC:
         self._plan_slack = np.zeros(max(self._nd, 0))
         self._last_y: Optional[NDArray[np.float64]] = None
         self._last_command = np.zeros(3)
-        self._zero_plan = np.zeros((z, 3))
 
     @property
     def last_command(self) -> NDArray[np.float64]:

@@ -6,7 +6,8 @@ route with a sideways push from the user while `m` pedestrians cross on constant
 predictions. Ours is timed around `FCMPC.solve()` (assembly, in-place OSQP update, solve and the
 exact rollout, from Python); the reference is CasADi/IPOPT on the exact NLP of the same cycle
 (same state, previous command, reference and obstacles), warm-started from its own previous
-solution shifted by one step, timed around the solver call.
+solution shifted by one step, timed around the solver call. Ours is also timed in thread CPU
+time, which a shared machine's scheduler does not inflate.
 """
 
 from __future__ import annotations
@@ -79,6 +80,7 @@ def _case(z: int, m: int, cbf: str, constraint: str, args: argparse.Namespace) -
     x = np.zeros(3)
     times: List[float] = []
     osqp_times: List[float] = []
+    cpu_times: List[float] = []
     fallbacks = 0
     problems = []
     gc_was = gc.isenabled()
@@ -89,11 +91,14 @@ def _case(z: int, m: int, cbf: str, constraint: str, args: argparse.Namespace) -
             ref = _reference(x, z, cfg.dt)
             obs = obstacles(i)
             u_prev = mpc.last_command
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             sol = mpc.solve(x, v_tgt, ref, obs)
             elapsed = time.perf_counter() - t0
+            cpu = time.thread_time() - c0
             if i >= WARMUP:
                 times.append(elapsed)
+                cpu_times.append(cpu)
                 osqp_times.append(sol.solve_time)
             fallbacks += int(sol.fallback)
             if len(problems) < args.ipopt_cycles:
@@ -108,6 +113,7 @@ def _case(z: int, m: int, cbf: str, constraint: str, args: argparse.Namespace) -
         "m": m,
         "variant": f"{cbf}/{constraint}",
         "ours": ours.to_dict(),
+        "ours_cpu": summarize(cpu_times).to_dict(),
         "osqp_median": float(np.median(osqp_times)),
         "fallback_rate": fallbacks / args.cycles,
     }
@@ -145,14 +151,15 @@ def run(args: argparse.Namespace) -> int:
         args.ipopt_cycles = args.ipopt_cycles or 6
     else:
         horizons, ms = (10, 20, 30), (0, 5, 10, 20)
-        args.cycles = args.cycles or 200
-        args.ipopt_cycles = args.ipopt_cycles or 12
+        args.cycles = args.cycles or 400
+        args.ipopt_cycles = args.ipopt_cycles or 20
     rows = []
     for z in horizons:
         for m in ms:
             for cbf, constraint in VARIANTS:
                 rows.append(_case(z, m, cbf, constraint, args))
-    headers = ["Z", "m", "CBF", "ours median ms", "ours p99 ms", "OSQP median ms", "fallback %"]
+    headers = ["Z", "m", "CBF", "ours median ms", "ours p99 ms", "ours CPU p99 ms"]
+    headers += ["OSQP median ms", "fallback %"]
     if not args.no_ipopt:
         headers += ["IPOPT median ms", "IPOPT p99 ms", "speed-up"]
     table_rows = []
@@ -163,6 +170,7 @@ def run(args: argparse.Namespace) -> int:
             r["variant"],
             r["ours"]["median"] * 1e3,
             r["ours"]["p99"] * 1e3,
+            r["ours_cpu"]["p99"] * 1e3,
             r["osqp_median"] * 1e3,
             100.0 * r["fallback_rate"],
         ]
@@ -175,6 +183,7 @@ def run(args: argparse.Namespace) -> int:
         checks = [
             f"median {target['ours']['median'] * 1e3:.3f} ms (target <= 1.5)",
             f"p99 {target['ours']['p99'] * 1e3:.3f} ms (target <= 4)",
+            f"CPU-time p99 {target['ours_cpu']['p99'] * 1e3:.3f} ms",
         ]
         if "speedup" in target:
             checks.append(f"{target['speedup']:.1f}x faster than IPOPT (target >= 20)")
