@@ -260,3 +260,42 @@ def test_cane_angle_moves_the_user_barrier():
     assert angled.h_user[0, 0] < straight.h_user[0, 0]
     h, _ = cbf_robot(np.array([*user, 0.0]), obs[0], cfg.d_safe_user)
     assert angled.h_user[0, 0] == pytest.approx(float(h))
+
+
+def test_in_place_updates_match_a_fresh_set_up():
+    """Cycling through different obstacle counts leaves stale values in unused rows and warm
+    starts from other problems; the optimum must still be the one a fresh solver finds."""
+    cfg = MPCConfig(
+        horizon=Z,
+        m_max=5,
+        cbf="robot_user",
+        a_max=1.0,
+        alpha_max=2.0,
+        osqp_eps_abs=1e-9,
+        osqp_eps_rel=1e-9,
+        osqp_max_iter=50000,
+        osqp_time_limit=0.0,
+    )
+    rng = np.random.default_rng(7)
+    ref = np.zeros((Z + 1, 3))
+    ref[:, 0] = 0.04 * np.arange(Z + 1)
+    used = FCMPC(cfg)
+    for m in (5, 3, 0, 4, 2):
+        obs = np.concatenate(
+            [
+                rng.uniform(0.8, 2.0, (m, 2)),
+                np.full((m, 1), 0.35),
+                np.full((m, 1), 0.25),
+                rng.uniform(-1, 1, (m, 1)),
+            ],
+            axis=1,
+        )
+        state = np.array([rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2)])
+        u_prev = rng.uniform(-0.3, 0.3, 3)
+        # same linearisation point as a fresh planner (rest), but the old duals as warm start
+        used._plan = None
+        used._plan_slack = np.zeros_like(used._plan_slack)
+        a = used.solve(state, [0.4, 0.1, 0.0], ref, obs, u_prev=u_prev)
+        b = FCMPC(cfg).solve(state, [0.4, 0.1, 0.0], ref, obs, u_prev=u_prev)
+        assert a.status == b.status == "solved"
+        np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-5)

@@ -191,7 +191,7 @@ def test_disjoint_safe_sets_put_the_user_first():
     assert _violation(h_r) < _violation(h_u)
 
 
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=16, deadline=None)
 @given(st.integers(0, 100_000), st.sampled_from(["robot", "robot_user"]))
 def test_hard_barriers_keep_h_positive(seed, cbf):
     """delta = 0 (hard) and h > 0 at the start: h stays positive (eq. 23) in closed loop."""

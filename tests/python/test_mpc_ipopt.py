@@ -19,10 +19,10 @@ M = 3
 INSTANCES_PER_VARIANT = 20  # x 4 variants = 80 instances, every one with obstacles
 
 
-def _config(cbf: str, constraint: str) -> MPCConfig:
+def _config(cbf: str, constraint: str, z: int = Z, m: int = M) -> MPCConfig:
     return MPCConfig(
-        horizon=Z,
-        m_max=M,
+        horizon=z,
+        m_max=m,
         cbf=cbf,
         cbf_constraint=constraint,
         a_max=1.5,
@@ -40,7 +40,7 @@ def _config(cbf: str, constraint: str) -> MPCConfig:
     )
 
 
-def _instance(rng: np.random.Generator, soft: bool):
+def _instance(rng: np.random.Generator, soft: bool, z: int = Z, m: int = M):
     """Robot pushed forward along a route with obstacles close enough to bind the barriers."""
     theta = rng.uniform(-0.4, 0.4)
     x0 = np.array([0.0, 0.0, theta])
@@ -48,15 +48,15 @@ def _instance(rng: np.random.Generator, soft: bool):
     normal = np.array([-heading[1], heading[0]])
     v_tgt = np.array([rng.uniform(0.3, 0.6), rng.uniform(-0.15, 0.15), rng.uniform(-0.3, 0.3)])
     u_prev = v_tgt * rng.uniform(0.3, 1.0)
-    reference = np.zeros((Z + 1, 3))
-    reference[:, :2] = np.arange(Z + 1)[:, None] * 0.05 * heading + rng.uniform(-0.2, 0.2) * normal
+    reference = np.zeros((z + 1, 3))
+    reference[:, :2] = np.arange(z + 1)[:, None] * 0.05 * heading + rng.uniform(-0.2, 0.2) * normal
     reference[:, 2] = theta
-    t = np.arange(Z + 1) * 0.1
-    obstacles = np.zeros((M, Z + 1, 5))
-    for j in range(M):
+    t = np.arange(z + 1) * 0.1
+    obstacles = np.zeros((m, z + 1, 5))
+    for j in range(m):
         a = rng.uniform(0.2, 0.5)
         b = a * rng.uniform(0.5, 1.0)
-        ahead = j != 2  # the third one comes at the user from behind
+        ahead = j % 3 != 2  # every third one comes at the user from behind
         gap = rng.uniform(-0.15 if soft else 0.05, 0.5)
         along = (a + 0.35 + gap + 0.3) if ahead else -(0.9 + a + 0.3 + gap + 0.3)
         centre = along * heading + rng.uniform(-0.4, 0.4) * normal
@@ -86,21 +86,27 @@ def _violation(cfg: MPCConfig, x0, inputs, slack, obstacles, u_prev) -> float:
 
 
 @pytest.mark.parametrize(
-    "cbf,constraint",
-    [("robot", "hard"), ("robot", "soft"), ("robot_user", "hard"), ("robot_user", "soft")],
+    "cbf,constraint,z,m,count",
+    [
+        ("robot", "hard", Z, M, INSTANCES_PER_VARIANT),
+        ("robot", "soft", Z, M, INSTANCES_PER_VARIANT),
+        ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT),
+        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT),
+        ("robot_user", "soft", 20, 6, 8),  # the real-time horizon, more obstacles
+    ],
 )
-def test_sqp_matches_ipopt(cbf: str, constraint: str) -> None:
-    cfg = _config(cbf, constraint)
-    reference_solver = IpoptMPC(cfg, M)
-    rng = np.random.default_rng({"robot": 11, "robot_user": 23}[cbf] + len(constraint))
+def test_sqp_matches_ipopt(cbf: str, constraint: str, z: int, m: int, count: int) -> None:
+    cfg = _config(cbf, constraint, z, m)
+    reference_solver = IpoptMPC(cfg, m)
+    rng = np.random.default_rng({"robot": 11, "robot_user": 23}[cbf] + len(constraint) + z)
     soft = constraint == "soft"
     compared = 0
     active = 0
     attempts = 0
-    while compared < INSTANCES_PER_VARIANT:
+    while compared < count:
         attempts += 1
-        assert attempts < 3 * INSTANCES_PER_VARIANT, "too many instances IPOPT could not solve"
-        x0, v_tgt, u_prev, reference, obstacles = _instance(rng, soft)
+        assert attempts < 3 * count, "too many instances IPOPT could not solve"
+        x0, v_tgt, u_prev, reference, obstacles = _instance(rng, soft, z, m)
         u_ip, _, d_ip, cost_ip, ok = reference_solver.solve(x0, v_tgt, reference, obstacles, u_prev)
         if not ok:
             continue  # hard instances can be infeasible for the exact NLP too
@@ -108,8 +114,8 @@ def test_sqp_matches_ipopt(cbf: str, constraint: str) -> None:
         sol = mpc.solve(x0, v_tgt, reference, obstacles, u_prev=u_prev)
         assert sol.status == "solved", sol.fallback_reason
         assert sol.sqp_passes < cfg.sqp_passes, "SQP did not converge"
-        slack_ip = np.zeros((2, Z))
-        slack_ip[: cfg.agents if soft else 0] = d_ip.reshape(-1, Z) if soft else 0.0
+        slack_ip = np.zeros((2, z))
+        slack_ip[: cfg.agents if soft else 0] = d_ip.reshape(-1, z) if soft else 0.0
         assert _violation(cfg, x0, u_ip, slack_ip, obstacles, u_prev) < 1e-6
         assert _violation(cfg, x0, sol.inputs, sol.slack, obstacles, u_prev) < 1e-3
         assert abs(sol.cost - cost_ip) <= 0.01 * cost_ip, (sol.cost, cost_ip)
@@ -119,4 +125,4 @@ def test_sqp_matches_ipopt(cbf: str, constraint: str) -> None:
         active += int(np.min(rows) < 1e-4)
         compared += 1
     # the instances must exercise the barriers, not just the tracking costs
-    assert active >= INSTANCES_PER_VARIANT // 3
+    assert active >= count // 3
