@@ -19,6 +19,12 @@ from hexguide.route import Route
 DT = 0.1
 
 
+def _deterministic(cfg: MPCConfig) -> MPCConfig:
+    """The configuration without OSQP's wall-clock time limit: on a loaded test machine a
+    preempted solve must not turn into a fallback and change the outcome."""
+    return replace(cfg, osqp_time_limit=0.0)
+
+
 def _step(x: np.ndarray, u: np.ndarray) -> np.ndarray:
     return rollout(x, u[None], DT)[1]
 
@@ -65,7 +71,7 @@ def _moving(centres: np.ndarray, velocities: np.ndarray, axes: np.ndarray, z: in
 
 def test_force_compliance_only_follows_v_tgt_and_decays_with_mu():
     cfg = MPCConfig.for_functions(fc=True, gn=False, oa=False, horizon=20, S=0.05, mu=0.85)
-    mpc = FCMPC(cfg)
+    mpc = FCMPC(_deterministic(cfg))
     push = np.array([0.4, -0.15, 0.3])
     log = _run(mpc, [0, 0, 0], 60, lambda i: push if i < 30 else np.zeros(3))
     u = log["u"]
@@ -94,7 +100,7 @@ def test_global_navigation_only_follows_a_curved_route_and_stops_at_its_end():
     points = np.concatenate([[[-1.0, -2.0]], points, [[2.0, 1.5]]])
     route = Route(points)
     cfg = MPCConfig.for_functions(fc=False, gn=True, oa=False, horizon=20, S=0.5)
-    mpc = FCMPC(cfg)
+    mpc = FCMPC(_deterministic(cfg))
     progress = {"s": 0.0}
 
     def reference(x):
@@ -118,7 +124,7 @@ def _crossing(cbf: str):
     cfg = MPCConfig.for_functions(
         fc=True, gn=False, oa=True, horizon=20, cbf=cbf, cbf_constraint="soft", m_max=2, s=0.9
     )
-    mpc = FCMPC(cfg)
+    mpc = FCMPC(_deterministic(cfg))
     obstacles = _moving(
         np.array([[3.0, -7.8 + 0.0]]), np.array([[0.0, 1.0]]), np.array([[0.3, 0.25, 0.0]]), 20
     )
@@ -159,7 +165,7 @@ def _squeeze(kappa_robot: float, kappa_user: float):
         osqp_max_iter=4000,
         osqp_time_limit=0.0,
     )
-    mpc = FCMPC(cfg)
+    mpc = FCMPC(_deterministic(cfg))
     z = cfg.horizon
     ys = np.arange(-2.0, 2.0001, 0.1)
     n = len(ys)
@@ -207,7 +213,7 @@ def test_hard_barriers_keep_h_positive(seed, cbf):
         a_max=1.0,
         alpha_max=2.0,
     )
-    mpc = FCMPC(cfg)
+    mpc = FCMPC(_deterministic(cfg))
     m = 4
     centres = np.zeros((m, 2))
     for j in range(m):
