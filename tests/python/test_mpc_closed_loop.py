@@ -91,14 +91,10 @@ def test_force_compliance_only_follows_v_tgt_and_decays_with_mu():
 
 
 def test_global_navigation_only_follows_a_curved_route_and_stops_at_its_end():
+    # a straight metre, a quarter circle of radius 2 m turning left, a straight 1.5 m
     arc = np.linspace(-math.pi / 2, 0.0, 25)
-    points = np.concatenate(
-        [[[-1.0, -2.0]], np.stack([2.0 * np.cos(arc), 2.0 * np.sin(arc)], axis=1)[:, ::1]]
-    )
-    points[1:, 0] += 0.0
-    points[1:] = np.stack([2.0 * np.cos(arc), 2.0 * np.sin(arc) + 0.0], axis=1)
-    points = np.concatenate([[[-1.0, -2.0]], points, [[2.0, 1.5]]])
-    route = Route(points)
+    quarter = np.stack([2.0 * np.cos(arc), 2.0 * np.sin(arc)], axis=1)
+    route = Route(np.concatenate([[[-1.0, -2.0]], quarter, [[2.0, 1.5]]]))
     cfg = MPCConfig.for_functions(fc=False, gn=True, oa=False, horizon=20, S=0.5)
     mpc = FCMPC(_deterministic(cfg))
     progress = {"s": 0.0}
