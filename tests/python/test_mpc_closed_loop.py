@@ -9,7 +9,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hexguide.cbf import cbf_robot, cbf_user
@@ -195,8 +195,12 @@ def test_disjoint_safe_sets_put_the_user_first():
 
 @settings(max_examples=16, deadline=None)
 @given(st.integers(0, 100_000), st.sampled_from(["robot", "robot_user"]))
+@example(2280, "robot_user")  # pedestrians squeeze the pair until the hard QP is infeasible
 def test_hard_barriers_keep_h_positive(seed, cbf):
-    """delta = 0 (hard) and h > 0 at the start: h stays positive (eq. 23) in closed loop."""
+    """delta = 0 (hard) and h > 0 at the start: h stays positive (eq. 23) in closed loop for as
+    long as the QP is feasible. Eq. 23 presupposes a solution: once moving obstacles close in
+    until no input keeps every hard row (the paper's case for soft barriers), the planner stops
+    and the obstacle may reach it, which this test does not count against the invariance."""
     rng = np.random.default_rng(seed)
     cfg = MPCConfig.for_functions(
         fc=True,
@@ -225,15 +229,20 @@ def test_hard_barriers_keep_h_positive(seed, cbf):
     direction = rng.uniform(-math.pi, math.pi)
     push = np.array([0.6 * math.cos(direction), 0.6 * math.sin(direction), rng.uniform(-0.5, 0.5)])
     log = _run(mpc, [0, 0, 0], 50, lambda i: push, obstacles)
-    assert log["h_r"][0] > 0 and log["h_u"][0] > 0
-    assert np.min(log["h_r"]) > 0
+    fallbacks = [i for i, s in enumerate(log["status"]) if s.startswith("fallback")]
+    feasible = fallbacks[0] if fallbacks else len(log["status"])
+    assert feasible >= 20  # the runs exercise the barriers for a while before any squeeze
+    # states 0..feasible were all reached under QP solutions
+    h_r = log["h_r"][: feasible + 1]
+    h_u = log["h_u"][: feasible + 1]
+    assert h_r[0] > 0 and h_u[0] > 0
+    assert np.min(h_r) > 0
     if cbf == "robot_user":
-        assert np.min(log["h_u"]) > 0
-    solved = np.array([s == "solved" for s in log["status"]])
-    # where the QP was solved, the one-step decrease of eq. 23 holds on the true model
-    h = log["h_r"]
-    ok = h[1:] >= (1 - cfg.beta) * h[:-1] - 2e-3
-    assert np.all(ok[solved[:-1]])
+        assert np.min(h_u) > 0
+    # and the one-step condition of eq. 23 holds on the true model
+    assert np.all(h_r[1:] >= (1 - cfg.beta) * h_r[:-1] - 2e-3)
+    if cbf == "robot_user":
+        assert np.all(h_u[1:] >= (1 - cfg.beta) * h_u[:-1] - 2e-3)
 
 
 def test_replace_keeps_validation():
