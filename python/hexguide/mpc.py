@@ -531,7 +531,6 @@ class FCMPC:
 
     def reset(self) -> None:
         """Forget the previous plan (the next cycle starts from rest, cold)."""
-        z = self.config.horizon
         self._plan: Optional[NDArray[np.float64]] = None
         self._plan_slack = np.zeros(max(self._nd, 0))
         self._last_y: Optional[NDArray[np.float64]] = None
