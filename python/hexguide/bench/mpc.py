@@ -144,6 +144,36 @@ def _ipopt(cfg: MPCConfig, m: int, problems) -> Dict[str, Any]:
     return result
 
 
+def _control(samples: int) -> Dict[str, Any]:
+    """A fixed numpy workload of about the same length as a cycle, timed the same way: its p99
+    shows how much of a p99 the machine's scheduler adds on its own."""
+    a = np.random.default_rng(0).random((60, 60))
+
+    def work() -> float:
+        total = 0.0
+        for _ in range(25):
+            total += float((a @ a).sum())
+        return total
+
+    for _ in range(WARMUP):
+        work()
+    wall: List[float] = []
+    cpu: List[float] = []
+    gc_was = gc.isenabled()
+    gc.disable()
+    try:
+        for _ in range(samples):
+            c0 = time.thread_time()
+            t0 = time.perf_counter()
+            work()
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.thread_time() - c0)
+    finally:
+        if gc_was:
+            gc.enable()
+    return {"wall": summarize(wall).to_dict(), "cpu": summarize(cpu).to_dict()}
+
+
 def run(args: argparse.Namespace) -> int:
     if args.quick:
         horizons, ms = (10, 20), (0, 10)
@@ -153,6 +183,7 @@ def run(args: argparse.Namespace) -> int:
         horizons, ms = (10, 20, 30), (0, 5, 10, 20)
         args.cycles = args.cycles or 400
         args.ipopt_cycles = args.ipopt_cycles or 20
+    control = _control(args.cycles)
     rows = []
     for z in horizons:
         for m in ms:
@@ -188,7 +219,14 @@ def run(args: argparse.Namespace) -> int:
         if "speedup" in target:
             checks.append(f"{target['speedup']:.1f}x faster than IPOPT (target >= 20)")
         summary = "\nZ=20, m=10, robot-user soft, 1 SQP pass: " + "; ".join(checks)
+    wall, cpu = control["wall"], control["cpu"]
+    summary += (
+        f"\ncontrol (fixed numpy work, timed the same way): median {wall['median'] * 1e3:.3f} ms,"
+        f" p99 {wall['p99'] * 1e3:.3f} ms wall, {cpu['p99'] * 1e3:.3f} ms CPU"
+    )
     emit(
-        {"cases": rows, "target": target}, markdown_table(headers, table_rows) + summary, args.json
+        {"cases": rows, "target": target, "control": control},
+        markdown_table(headers, table_rows) + summary,
+        args.json,
     )
     return 0
