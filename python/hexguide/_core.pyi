@@ -35,6 +35,7 @@ class RlsEstimator:
     def rejected_numerical(self) -> int: ...
     @property
     def covariance_repairs(self) -> int: ...
+
 # --- tracking (bindings/tracking.cpp) -------------------------------------------------------
 class MotionModel:
     STATIC: MotionModel
@@ -139,3 +140,12 @@ class ObstacleTrackSet:
     def predict(
         self, steps: int, dt: float, inflate_sigmas: float = 0.0, include_tentative: bool = False
     ) -> Tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int8]]: ...
+
+def mpc_cbf(
+    states: NDArray[np.float64],
+    ellipses: NDArray[np.float64],
+    d_safe: float,
+    user: bool,
+    s: float,
+    cane_angle: float,
+) -> Tuple[NDArray[np.float64], NDArray[np.float64]]: ...
