@@ -1,0 +1,245 @@
+"""Worlds of static shapes and moving pedestrians, in the world frame (SI, z up, ground z = 0).
+
+Two primitives only, so that ray casting by the LiDAR simulator stays simple: an upright box
+(walls, cardboard boxes, tables, clutter) and an upright cylinder (pedestrians, poles, bins).
+A pedestrian is a cylinder moving at constant velocity.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Union
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validation import finite, integer_at_least, non_negative, positive
+
+
+def _pair(value: object, name: str) -> tuple[float, float]:
+    try:
+        items = tuple(value)  # type: ignore[call-overload]
+    except TypeError:
+        raise TypeError(f"{name} must be a pair of real numbers") from None
+    if len(items) != 2:
+        raise ValueError(f"{name} must have 2 entries, got {len(items)}")
+    return (finite(items[0], f"{name}[0]"), finite(items[1], f"{name}[1]"))
+
+
+@dataclass(frozen=True)
+class Box:
+    """An upright box: footprint centre (x, y), size (length along yaw, width), top at height."""
+
+    center: tuple[float, float]
+    size: tuple[float, float]
+    yaw: float = 0.0
+    height: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _pair(self.center, "center"))
+        size = _pair(self.size, "size")
+        positive(size[0], "size[0]")
+        positive(size[1], "size[1]")
+        object.__setattr__(self, "size", size)
+        object.__setattr__(self, "yaw", finite(self.yaw, "yaw"))
+        object.__setattr__(self, "height", positive(self.height, "height"))
+
+    def contains(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Whether the points (x, y) (broadcast together) lie in the footprint, edges included."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        dx = np.asarray(x, dtype=np.float64) - self.center[0]
+        dy = np.asarray(y, dtype=np.float64) - self.center[1]
+        u = c * dx + s * dy
+        v = c * dy - s * dx
+        return (np.abs(u) <= 0.5 * self.size[0]) & (np.abs(v) <= 0.5 * self.size[1])
+
+    def footprint_bounds(self) -> tuple[float, float, float, float]:
+        """Axis-aligned bounds (xmin, ymin, xmax, ymax) of the footprint."""
+        c, s = abs(math.cos(self.yaw)), abs(math.sin(self.yaw))
+        hx = 0.5 * (self.size[0] * c + self.size[1] * s)
+        hy = 0.5 * (self.size[0] * s + self.size[1] * c)
+        return (self.center[0] - hx, self.center[1] - hy, self.center[0] + hx, self.center[1] + hy)
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """An upright cylinder: footprint centre (x, y), radius, top at z = height."""
+
+    center: tuple[float, float]
+    radius: float
+    height: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _pair(self.center, "center"))
+        object.__setattr__(self, "radius", positive(self.radius, "radius"))
+        object.__setattr__(self, "height", positive(self.height, "height"))
+
+    def contains(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Whether the points (x, y) (broadcast together) lie in the footprint, edge included."""
+        dx = np.asarray(x, dtype=np.float64) - self.center[0]
+        dy = np.asarray(y, dtype=np.float64) - self.center[1]
+        return dx * dx + dy * dy <= self.radius * self.radius
+
+    def footprint_bounds(self) -> tuple[float, float, float, float]:
+        """Axis-aligned bounds (xmin, ymin, xmax, ymax) of the footprint."""
+        r = self.radius
+        return (self.center[0] - r, self.center[1] - r, self.center[0] + r, self.center[1] + r)
+
+
+Shape = Union[Box, Cylinder]
+
+
+@dataclass(frozen=True)
+class Pedestrian:
+    """A walking person, modelled as a cylinder at `start + velocity * t`."""
+
+    start: tuple[float, float]
+    velocity: tuple[float, float]
+    radius: float = 0.25
+    height: float = 1.7
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _pair(self.start, "start"))
+        object.__setattr__(self, "velocity", _pair(self.velocity, "velocity"))
+        object.__setattr__(self, "radius", positive(self.radius, "radius"))
+        object.__setattr__(self, "height", positive(self.height, "height"))
+
+    def at(self, t: float) -> Cylinder:
+        """The pedestrian's cylinder at time `t` (seconds)."""
+        t = finite(t, "t")
+        return Cylinder(
+            center=(self.start[0] + self.velocity[0] * t, self.start[1] + self.velocity[1] * t),
+            radius=self.radius,
+            height=self.height,
+        )
+
+
+@dataclass(frozen=True)
+class World:
+    """Static shapes plus moving pedestrians."""
+
+    statics: tuple[Shape, ...] = ()
+    pedestrians: tuple[Pedestrian, ...] = ()
+
+    def __post_init__(self) -> None:
+        statics = tuple(self.statics)
+        for i, shape in enumerate(statics):
+            if not isinstance(shape, (Box, Cylinder)):
+                raise TypeError(
+                    f"statics[{i}] must be a Box or Cylinder, got {type(shape).__name__}"
+                )
+        pedestrians = tuple(self.pedestrians)
+        for i, person in enumerate(pedestrians):
+            if not isinstance(person, Pedestrian):
+                raise TypeError(
+                    f"pedestrians[{i}] must be a Pedestrian, got {type(person).__name__}"
+                )
+        object.__setattr__(self, "statics", statics)
+        object.__setattr__(self, "pedestrians", pedestrians)
+
+    def shapes_at(self, t: float) -> list[Shape]:
+        """The static shapes followed by the pedestrians' cylinders at time `t`."""
+        t = finite(t, "t")
+        return list(self.statics) + [p.at(t) for p in self.pedestrians]
+
+    def occupancy(
+        self,
+        origin: tuple[float, float],
+        resolution: float,
+        shape: tuple[int, int],
+        t: float = 0.0,
+        min_height: float = 0.0,
+    ) -> NDArray[np.bool_]:
+        """Rasterise the footprints of the shapes taller than `min_height` at time `t`.
+
+        Returns a bool grid of `shape` = (ny, nx), indexed [iy, ix], True where the cell centre
+        (x0 + (ix + 0.5) * res, y0 + (iy + 0.5) * res) lies inside a footprint.
+        """
+        x0, y0 = _pair(origin, "origin")
+        res = positive(resolution, "resolution")
+        dims = tuple(shape) if not isinstance(shape, (str, bytes, int)) else ()
+        if len(dims) != 2:
+            raise ValueError(f"shape must be (ny, nx), got {shape!r}")
+        ny = integer_at_least(dims[0], "shape[0]", 1)
+        nx = integer_at_least(dims[1], "shape[1]", 1)
+        min_height = non_negative(min_height, "min_height")
+        grid = np.zeros((ny, nx), dtype=bool)
+        for item in self.shapes_at(t):
+            if item.height <= min_height:
+                continue
+            xmin, ymin, xmax, ymax = item.footprint_bounds()
+            # Only the window of cells whose centres can fall inside the footprint is tested.
+            ix0 = max(0, math.floor((xmin - x0) / res - 0.5))
+            ix1 = min(nx, math.ceil((xmax - x0) / res - 0.5) + 1)
+            iy0 = max(0, math.floor((ymin - y0) / res - 0.5))
+            iy1 = min(ny, math.ceil((ymax - y0) / res - 0.5) + 1)
+            if ix0 >= ix1 or iy0 >= iy1:
+                continue
+            xs = x0 + (np.arange(ix0, ix1) + 0.5) * res
+            ys = y0 + (np.arange(iy0, iy1) + 0.5) * res
+            grid[iy0:iy1, ix0:ix1] |= item.contains(xs[None, :], ys[:, None])
+        return grid
+
+
+def clustering_scene(seed: int = 0) -> World:
+    """A 15 m x 15 m scene centred on the origin, after the paper's Fig. 7.
+
+    Walls (a corridor side, an L-shaped corner, a short partition), piles of cardboard boxes
+    (touching and rotated, so a pile is one obstacle), pedestrians (a pair walking side by side
+    and single walkers), poles, bins and small clutter. The layout is fixed; `seed` jitters it
+    and places the clutter, deterministically. A disc of 1 m around the origin (the robot) is
+    kept clear.
+    """
+    seed = integer_at_least(seed, "seed", 0)
+    rng = np.random.default_rng(seed)
+
+    def jitter(scale: float = 0.15) -> float:
+        return float(rng.uniform(-scale, scale))
+
+    statics: list[Shape] = []
+    # Walls: a long corridor side, an L-shaped corner and a short partition.
+    statics.append(Box((0.0 + jitter(), 6.6 + jitter(0.05)), (13.0, 0.2), 0.0, 2.5))
+    statics.append(Box((-6.4 + jitter(0.05), -3.0 + jitter()), (0.2, 7.0), 0.0, 2.5))
+    statics.append(Box((-4.5 + jitter(), -6.4 + jitter(0.05)), (4.0, 0.2), 0.0, 2.5))
+    statics.append(Box((4.8 + jitter(), -1.5 + jitter()), (3.0, 0.15), 0.6 + jitter(0.1), 1.2))
+    # Piles of cardboard boxes: several boxes touching each other form one obstacle.
+    for cx, cy in ((2.5, 3.5), (-3.0, 2.5), (3.5, -4.5)):
+        cx, cy = cx + jitter(0.3), cy + jitter(0.3)
+        base_yaw = float(rng.uniform(-0.6, 0.6))
+        for k in range(int(rng.integers(3, 6))):
+            size = (float(rng.uniform(0.4, 0.7)), float(rng.uniform(0.3, 0.6)))
+            offset = (0.45 * (k % 3) + jitter(0.05), 0.4 * (k // 3) + jitter(0.05))
+            c, s = math.cos(base_yaw), math.sin(base_yaw)
+            center = (cx + c * offset[0] - s * offset[1], cy + s * offset[0] + c * offset[1])
+            statics.append(Box(center, size, base_yaw + jitter(0.2), float(rng.uniform(0.3, 0.9))))
+    # A table and poles and bins.
+    statics.append(Box((-1.5 + jitter(), -4.0 + jitter()), (1.2, 0.7), 0.3 + jitter(0.2), 0.75))
+    for cx, cy in ((1.5, -2.5), (5.5, 2.0), (-5.0, 4.5), (6.0, -6.0)):
+        statics.append(Cylinder((cx + jitter(), cy + jitter()), 0.06 + jitter(0.02), 2.0))
+    for cx, cy in ((-2.0, 5.2), (5.8, 5.5)):
+        statics.append(Cylinder((cx + jitter(), cy + jitter()), 0.3 + jitter(0.05), 0.9))
+    # Small clutter: low boxes and stones scattered over the floor, away from the robot.
+    placed = 0
+    while placed < 14:
+        x, y = rng.uniform(-7.0, 7.0, size=2)
+        if math.hypot(x, y) < 1.5:
+            continue
+        placed += 1
+        if rng.random() < 0.6:
+            size = (float(rng.uniform(0.08, 0.3)), float(rng.uniform(0.08, 0.3)))
+            yaw = float(rng.uniform(-math.pi / 2, math.pi / 2))
+            statics.append(Box((float(x), float(y)), size, yaw, float(rng.uniform(0.1, 0.4))))
+        else:
+            radius = float(rng.uniform(0.05, 0.15))
+            statics.append(Cylinder((float(x), float(y)), radius, float(rng.uniform(0.1, 0.4))))
+
+    pedestrians = (
+        # Two people walking side by side, 0.6 m apart: close, but two obstacles.
+        Pedestrian((-4.0 + jitter(), -1.0 + jitter()), (1.2, 0.1), 0.25, 1.75),
+        Pedestrian((-4.0 + jitter(0.05), -1.6 + jitter(0.05)), (1.2, 0.1), 0.25, 1.65),
+        # A fast walker crossing ahead of the robot, and a slow one the other way.
+        Pedestrian((2.0 + jitter(), 1.8 + jitter()), (0.0, -1.5), 0.25, 1.8),
+        Pedestrian((5.0 + jitter(), 4.0 + jitter()), (-0.6, 0.0), 0.22, 1.6),
+    )
+    return World(statics=tuple(statics), pedestrians=pedestrians)
