@@ -1,0 +1,153 @@
+// Grid DBSCAN: occupancy grid (bool/uint8, 2-D) -> int32 cluster labels.
+#include "hexguide/grid_dbscan.hpp"
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <cstdint>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+
+#include "arrays.hpp"
+#include "registry.hpp"
+
+namespace hexguide::bindings {
+namespace {
+
+// A 2-D byte grid whose rows are contiguous; views with unit column stride (e.g. crops) are used
+// in place, anything else is copied once.
+py::array occupancy_grid(const py::handle& obj) {
+  if (!py::isinstance<py::array>(obj)) {
+    throw py::type_error("occupancy must be a numpy array of bool or uint8");
+  }
+  auto arr = py::reinterpret_borrow<py::array>(obj);
+  const auto dtype = arr.dtype();
+  const bool is_bool = dtype.kind() == 'b';
+  const bool is_uint8 = dtype.kind() == 'u' && dtype.itemsize() == 1;
+  if (!is_bool && !is_uint8) {
+    throw py::type_error("occupancy must have dtype bool or uint8, got " +
+                         std::string(py::str(dtype)));
+  }
+  if (arr.ndim() != 2) {
+    throw py::value_error("occupancy must be a 2-D grid (rows, cols), got " +
+                          std::to_string(arr.ndim()) + " dimensions");
+  }
+  if (arr.shape(1) > 1 && arr.strides(1) != 1) {
+    return py::array::ensure(arr, py::array::c_style);
+  }
+  if (arr.shape(0) > 1 && arr.strides(0) < arr.shape(1)) {
+    return py::array::ensure(arr, py::array::c_style);
+  }
+  return arr;
+}
+
+py::array_t<std::int32_t> labels_for(const py::array& grid, const py::object& out) {
+  if (out.is_none()) {
+    return py::array_t<std::int32_t>({grid.shape(0), grid.shape(1)});
+  }
+  if (!py::isinstance<py::array>(out)) {
+    throw py::type_error("out must be a numpy int32 array");
+  }
+  auto arr = py::reinterpret_borrow<py::array>(out);
+  if (!arr.dtype().is(py::dtype::of<std::int32_t>())) {
+    throw py::type_error("out must have dtype int32, got " + std::string(py::str(arr.dtype())));
+  }
+  if (arr.ndim() != 2 || arr.shape(0) != grid.shape(0) || arr.shape(1) != grid.shape(1)) {
+    throw py::value_error("out must have the shape of occupancy");
+  }
+  if (!(arr.flags() & py::array::c_style) || !arr.writeable()) {
+    throw py::value_error("out must be C-contiguous and writeable");
+  }
+  return py::reinterpret_borrow<py::array_t<std::int32_t>>(arr);
+}
+
+py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle& occupancy,
+                                        const py::object& out, std::mutex* lock) {
+  const py::array grid = occupancy_grid(occupancy);
+  py::array_t<std::int32_t> labels = labels_for(grid, out);
+  const auto* cells = static_cast<const std::uint8_t*>(grid.data());
+  std::int32_t* label_data = labels.mutable_data();
+  const py::ssize_t rows = grid.shape(0);
+  const py::ssize_t cols = grid.shape(1);
+  const py::ssize_t stride = rows > 1 ? grid.strides(0) : cols;
+  {
+    py::gil_scoped_release release;
+    std::unique_lock<std::mutex> guard;
+    if (lock != nullptr) {
+      guard = std::unique_lock<std::mutex>(*lock);
+    }
+    clusterer.run(cells, rows, cols, label_data, stride);
+  }
+  return labels;
+}
+
+void check_parameters(int k, int min_pts) {
+  if (k < 1) {
+    throw py::value_error("k must be >= 1, got " + std::to_string(k));
+  }
+  if (min_pts < 1) {
+    throw py::value_error("min_pts must be >= 1, got " + std::to_string(min_pts));
+  }
+}
+
+// A clusterer with its own lock, so sharing one between Python threads is safe.
+struct SharedGridDbscan {
+  GridDbscan clusterer;
+  std::mutex lock;
+  SharedGridDbscan(int k, int min_pts) : clusterer(k, min_pts) {}
+};
+
+void bind_grid_dbscan(py::module_& m) {
+  m.def(
+      "grid_dbscan",
+      [](const py::handle& occupancy, int k, int min_pts, const py::object& out) {
+        check_parameters(k, min_pts);
+        // One workspace per thread keeps repeated calls free of grid-sized allocations.
+        thread_local GridDbscan clusterer;
+        clusterer.set_parameters(k, min_pts);
+        return run_clusterer(clusterer, occupancy, out, nullptr);
+      },
+      py::arg("occupancy"), py::arg("k") = 1, py::arg("min_pts") = 3, py::arg("out") = py::none(),
+      R"doc(Grid DBSCAN of an occupancy grid.
+
+Parameters
+----------
+occupancy : ndarray, shape (rows, cols), bool or uint8
+    Non-zero cells are occupied.
+k : int >= 1
+    Neighbourhood reach in cells: the (2k+1) x (2k+1) block around a cell.
+min_pts : int >= 1
+    A cell is core when its block holds at least min_pts occupied cells (itself included).
+out : ndarray, shape (rows, cols), int32, optional
+    Written in place and returned.
+
+Returns
+-------
+ndarray, shape (rows, cols), int32
+    -1 for free and noise cells, 0..n-1 for clusters in raster order of their first core cell.
+)doc");
+
+  py::class_<SharedGridDbscan>(m, "GridDbscan", "Grid DBSCAN with a workspace kept across calls.")
+      .def(py::init([](int k, int min_pts) {
+             check_parameters(k, min_pts);
+             return new SharedGridDbscan(k, min_pts);
+           }),
+           py::arg("k") = 1, py::arg("min_pts") = 3)
+      .def_property_readonly("k", [](const SharedGridDbscan& self) { return self.clusterer.k(); })
+      .def_property_readonly("min_pts",
+                             [](const SharedGridDbscan& self) { return self.clusterer.min_pts(); })
+      .def(
+          "__call__",
+          [](SharedGridDbscan& self, const py::handle& occupancy, const py::object& out) {
+            return run_clusterer(self.clusterer, occupancy, out, &self.lock);
+          },
+          py::arg("occupancy"), py::arg("out") = py::none(),
+          "Labels (rows, cols) int32 of an occupancy grid (rows, cols) bool/uint8; see "
+          "grid_dbscan.");
+}
+
+}  // namespace
+}  // namespace hexguide::bindings
+
+HEXGUIDE_REGISTER_BINDINGS(grid_dbscan, hexguide::bindings::bind_grid_dbscan);

@@ -1,0 +1,336 @@
+#include "hexguide/grid_dbscan.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+
+namespace hexguide {
+namespace {
+
+// Up to this reach the window sum is a few vectorisable passes over the row; beyond it a running
+// sum is cheaper.
+constexpr std::int32_t kMaxTapReach = 8;
+
+template <typename Count>
+void add_row(const std::uint8_t* occupied, std::int32_t cols, Count* column_sums,
+             std::int32_t* occupied_count) {
+  std::int32_t total = 0;
+  for (std::int32_t x = 0; x < cols; ++x) {
+    const Count bit = occupied[x] != 0 ? 1 : 0;
+    column_sums[x] = static_cast<Count>(column_sums[x] + bit);
+    total += bit;
+  }
+  *occupied_count = total;
+}
+
+template <typename Count>
+void remove_row(const std::uint8_t* occupied, std::int32_t cols, Count* column_sums) {
+  for (std::int32_t x = 0; x < cols; ++x) {
+    const Count bit = occupied[x] != 0 ? 1 : 0;
+    column_sums[x] = static_cast<Count>(column_sums[x] - bit);
+  }
+}
+
+// counts[x] = sum of column_sums[x .. x + 2 * reach]; column_sums is padded by `reach` zeros on
+// both sides, so the window never needs a bounds check.
+template <typename Count>
+void window_counts(const Count* column_sums, std::int32_t cols, std::int32_t reach, Count* counts) {
+  const std::int32_t width = 2 * reach + 1;
+  if (reach <= kMaxTapReach) {
+    std::copy(column_sums, column_sums + cols, counts);
+    for (std::int32_t d = 1; d < width; ++d) {
+      const Count* shifted = column_sums + d;
+      for (std::int32_t x = 0; x < cols; ++x) {
+        counts[x] = static_cast<Count>(counts[x] + shifted[x]);
+      }
+    }
+    return;
+  }
+  std::uint64_t sum = 0;
+  for (std::int32_t d = 0; d < width; ++d) {
+    sum += column_sums[d];
+  }
+  for (std::int32_t x = 0; x < cols; ++x) {
+    counts[x] = static_cast<Count>(sum);
+    sum += column_sums[x + width];
+    sum -= column_sums[x];
+  }
+}
+
+template <typename Count>
+void classify(const std::uint8_t* occupied, const Count* counts, std::int32_t cols, Count min_pts,
+              std::uint8_t* state) {
+  for (std::int32_t x = 0; x < cols; ++x) {
+    const std::uint8_t core = counts[x] >= min_pts ? 2 : 1;
+    state[x] = occupied[x] != 0 ? core : 0;
+  }
+}
+
+}  // namespace
+
+GridDbscan::GridDbscan(int k, int min_pts) : k_(1), min_pts_(1) { set_parameters(k, min_pts); }
+
+void GridDbscan::set_parameters(int k, int min_pts) {
+  if (k < 1) {
+    throw std::invalid_argument("k must be >= 1, got " + std::to_string(k));
+  }
+  if (min_pts < 1) {
+    throw std::invalid_argument("min_pts must be >= 1, got " + std::to_string(min_pts));
+  }
+  k_ = k;
+  min_pts_ = min_pts;
+}
+
+GridDbscanStats GridDbscan::run(const std::uint8_t* occupancy, std::ptrdiff_t rows,
+                                std::ptrdiff_t cols, std::int32_t* labels,
+                                std::ptrdiff_t row_stride) {
+  if (rows < 0 || cols < 0) {
+    throw std::invalid_argument("grid sizes must be non-negative");
+  }
+  constexpr std::ptrdiff_t kMaxSide = std::numeric_limits<std::int32_t>::max() / 4;
+  if (rows > kMaxSide || cols > kMaxSide) {
+    throw std::invalid_argument("grid side too large");
+  }
+  if (row_stride < 0) {
+    row_stride = cols;
+  }
+  if (row_stride < cols) {
+    throw std::invalid_argument("row_stride must be >= cols");
+  }
+  if (rows == 0 || cols == 0) {
+    return {};
+  }
+  if (occupancy == nullptr || labels == nullptr) {
+    throw std::invalid_argument("occupancy and labels must not be null");
+  }
+  // A reach beyond the grid's side changes nothing: every pair of cells is already within it.
+  const auto reach = static_cast<std::int32_t>(std::min<std::ptrdiff_t>(k_, std::max(rows, cols)));
+  const std::int64_t window = static_cast<std::int64_t>(2 * reach + 1) * (2 * reach + 1);
+  if (window <= std::numeric_limits<std::uint16_t>::max()) {
+    return run_impl<std::uint16_t>(occupancy, rows, cols, row_stride, reach, labels);
+  }
+  return run_impl<std::uint32_t>(occupancy, rows, cols, row_stride, reach, labels);
+}
+
+template <typename Count>
+GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff_t rows,
+                                     std::ptrdiff_t cols_wide, std::ptrdiff_t row_stride,
+                                     std::int32_t reach, std::int32_t* labels) {
+  const auto cols = static_cast<std::int32_t>(cols_wide);
+  std::vector<Count>* column_sums_ptr;
+  std::vector<Count>* counts_ptr;
+  if constexpr (std::is_same_v<Count, std::uint16_t>) {
+    column_sums_ptr = &column_sums16_;
+    counts_ptr = &counts16_;
+  } else {
+    column_sums_ptr = &column_sums32_;
+    counts_ptr = &counts32_;
+  }
+  std::vector<Count>& column_sums = *column_sums_ptr;
+  std::vector<Count>& counts = *counts_ptr;
+  column_sums.assign(static_cast<std::size_t>(cols) + 2 * static_cast<std::size_t>(reach), 0);
+  counts.resize(static_cast<std::size_t>(cols));
+  // Eight bytes of slack let the run scanner read whole words.
+  state_.assign(static_cast<std::size_t>(cols) + 8, 0);
+  row_occupied_.assign(static_cast<std::size_t>(rows), 0);
+  segments_.clear();
+  runs_.clear();
+  parent_.clear();
+  candidates_.clear();
+  row_first_segment_.resize(static_cast<std::size_t>(rows) + 1);
+  row_first_run_.resize(static_cast<std::size_t>(rows) + 1);
+
+  const std::int64_t window = static_cast<std::int64_t>(2 * reach + 1) * (2 * reach + 1);
+  // A threshold above the window size can never be met; clamping keeps it representable.
+  const auto min_pts = static_cast<Count>(std::min<std::int64_t>(min_pts_, window + 1));
+  Count* sums = column_sums.data() + reach;
+  auto occupied_row = [&](std::ptrdiff_t y) { return occupancy + y * row_stride; };
+
+  // Column sums over rows y-reach .. y+reach, slid down one row at a time.
+  for (std::ptrdiff_t y = 0; y < std::min<std::ptrdiff_t>(reach, rows); ++y) {
+    add_row(occupied_row(y), cols, sums, &row_occupied_[static_cast<std::size_t>(y)]);
+  }
+  for (std::ptrdiff_t y = 0; y < rows; ++y) {
+    if (y + reach < rows) {
+      add_row(occupied_row(y + reach), cols, sums,
+              &row_occupied_[static_cast<std::size_t>(y + reach)]);
+    }
+    const std::ptrdiff_t leaving = y - reach - 1;
+    if (leaving >= 0 && row_occupied_[static_cast<std::size_t>(leaving)] > 0) {
+      remove_row(occupied_row(leaving), cols, sums);
+    }
+    const auto row_segments = static_cast<std::int32_t>(segments_.size());
+    row_first_segment_[static_cast<std::size_t>(y)] = row_segments;
+    row_first_run_[static_cast<std::size_t>(y)] = static_cast<std::int32_t>(runs_.size());
+    if (row_occupied_[static_cast<std::size_t>(y)] == 0) {
+      continue;
+    }
+    window_counts(column_sums.data(), cols, reach, counts.data());
+    classify(occupied_row(y), counts.data(), cols, min_pts, state_.data());
+
+    const std::uint8_t* state = state_.data();
+    const std::int64_t row_base = static_cast<std::int64_t>(y) * cols;
+    std::int32_t x = 0;
+    while (x < cols) {
+      while (x + 8 <= cols) {
+        std::uint64_t word;
+        std::memcpy(&word, state + x, sizeof(word));
+        if (word != 0) {
+          break;
+        }
+        x += 8;
+      }
+      while (x < cols && state[x] == 0) {
+        ++x;
+      }
+      if (x >= cols) {
+        break;
+      }
+      if (state[x] == 1) {
+        candidates_.push_back(row_base + x);
+        ++x;
+        continue;
+      }
+      const std::int32_t begin = x;
+      while (x < cols && state[x] == 2) {
+        ++x;
+      }
+      const auto segment_count = static_cast<std::int32_t>(segments_.size());
+      if (segment_count > row_segments && begin - (segments_.back().end - 1) <= reach) {
+        segments_.back().end = x;
+      } else {
+        segments_.push_back({begin, x});
+        parent_.push_back(static_cast<std::int32_t>(segments_.size()) - 1);
+      }
+      runs_.push_back({begin, x, static_cast<std::int32_t>(segments_.size()) - 1});
+    }
+
+    // Join this row's segments with those of the rows above within reach. Segments of a row are
+    // disjoint even when widened by `reach` to the right, so one merge-like sweep per row pair
+    // finds every touching pair.
+    const auto row_end = static_cast<std::int32_t>(segments_.size());
+    if (row_end == row_segments) {
+      continue;
+    }
+    for (std::int32_t d = 1; d <= reach && d <= y; ++d) {
+      std::int32_t j = row_first_segment_[static_cast<std::size_t>(y - d)];
+      const std::int32_t j_end = row_first_segment_[static_cast<std::size_t>(y - d + 1)];
+      std::int32_t i = row_segments;
+      while (i < row_end && j < j_end) {
+        const Segment a = segments_[static_cast<std::size_t>(i)];
+        const Segment b = segments_[static_cast<std::size_t>(j)];
+        if (b.end - 1 + reach < a.begin) {
+          ++j;
+        } else if (a.end - 1 + reach < b.begin) {
+          ++i;
+        } else {
+          unite(i, j);
+          if (a.end < b.end) {
+            ++i;
+          } else {
+            ++j;
+          }
+        }
+      }
+    }
+  }
+  row_first_segment_[static_cast<std::size_t>(rows)] = static_cast<std::int32_t>(segments_.size());
+  row_first_run_[static_cast<std::size_t>(rows)] = static_cast<std::int32_t>(runs_.size());
+
+  // Roots are the lowest segment of their set, so numbering roots in order numbers clusters in
+  // raster order of their first core cell.
+  GridDbscanStats stats;
+  segment_label_.resize(segments_.size());
+  for (std::size_t s = 0; s < segments_.size(); ++s) {
+    const std::int32_t root = find(static_cast<std::int32_t>(s));
+    segment_label_[s] = root == static_cast<std::int32_t>(s)
+                            ? stats.num_clusters++
+                            : segment_label_[static_cast<std::size_t>(root)];
+  }
+
+  const std::size_t cells = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+  std::memset(labels, 0xFF, cells * sizeof(std::int32_t));  // all bytes 0xFF is -1
+  for (std::ptrdiff_t y = 0; y < rows; ++y) {
+    std::int32_t* row_labels = labels + y * cols;
+    for (std::int32_t r = row_first_run_[static_cast<std::size_t>(y)];
+         r < row_first_run_[static_cast<std::size_t>(y) + 1]; ++r) {
+      const Run& run = runs_[static_cast<std::size_t>(r)];
+      std::fill(row_labels + run.begin, row_labels + run.end,
+                segment_label_[static_cast<std::size_t>(run.segment)]);
+      stats.num_core += run.end - run.begin;
+    }
+  }
+
+  // Border cells join the lowest-numbered cluster within reach: scikit-learn expands clusters
+  // one after another in that order, so the first to reach a border cell is the lowest.
+  candidate_labels_.resize(candidates_.size());
+  for (std::size_t c = 0; c < candidates_.size(); ++c) {
+    const std::int64_t cell = candidates_[c];
+    candidate_labels_[c] =
+        lowest_label_within_reach(cell / cols, static_cast<std::int32_t>(cell % cols), rows, reach);
+  }
+  for (std::size_t c = 0; c < candidates_.size(); ++c) {
+    labels[candidates_[c]] = candidate_labels_[c];
+    if (candidate_labels_[c] >= 0) {
+      ++stats.num_border;
+    } else {
+      ++stats.num_noise;
+    }
+  }
+  return stats;
+}
+
+std::int32_t GridDbscan::lowest_label_within_reach(std::ptrdiff_t row, std::int32_t col,
+                                                   std::ptrdiff_t rows, std::int32_t reach) const {
+  std::int32_t best = -1;
+  const std::ptrdiff_t y0 = std::max<std::ptrdiff_t>(0, row - reach);
+  const std::ptrdiff_t y1 = std::min<std::ptrdiff_t>(rows - 1, row + reach);
+  for (std::ptrdiff_t y = y0; y <= y1; ++y) {
+    const Run* first = runs_.data() + row_first_run_[static_cast<std::size_t>(y)];
+    const Run* last = runs_.data() + row_first_run_[static_cast<std::size_t>(y) + 1];
+    // First run whose last cell is at or right of col - reach.
+    const Run* run =
+        std::partition_point(first, last, [&](const Run& r) { return r.end - 1 < col - reach; });
+    for (; run != last && run->begin <= col + reach; ++run) {
+      const std::int32_t label = segment_label_[static_cast<std::size_t>(run->segment)];
+      if (best < 0 || label < best) {
+        best = label;
+      }
+    }
+  }
+  return best;
+}
+
+std::int32_t GridDbscan::find(std::int32_t segment) {
+  while (parent_[static_cast<std::size_t>(segment)] != segment) {
+    auto& up = parent_[static_cast<std::size_t>(segment)];
+    up = parent_[static_cast<std::size_t>(up)];  // path halving
+    segment = up;
+  }
+  return segment;
+}
+
+void GridDbscan::unite(std::int32_t a, std::int32_t b) {
+  a = find(a);
+  b = find(b);
+  if (a == b) {
+    return;
+  }
+  // The lower index stays the root, which the cluster numbering relies on.
+  if (a < b) {
+    parent_[static_cast<std::size_t>(b)] = a;
+  } else {
+    parent_[static_cast<std::size_t>(a)] = b;
+  }
+}
+
+GridDbscanStats grid_dbscan(const std::uint8_t* occupancy, std::ptrdiff_t rows, std::ptrdiff_t cols,
+                            int k, int min_pts, std::int32_t* labels) {
+  GridDbscan clusterer(k, min_pts);
+  return clusterer.run(occupancy, rows, cols, labels);
+}
+
+}  // namespace hexguide
