@@ -1,0 +1,150 @@
+#include "hexguide/elevation_grid.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace hexguide {
+namespace {
+
+template <typename Scalar>
+std::size_t accumulate_impl(const Scalar* xyz, std::size_t n, std::size_t stride,
+                            const GridGeometry& geometry, ElevationRef grid, float z_accept) {
+  validate(geometry);
+  if (grid.rows() != geometry.ny || grid.cols() != geometry.nx) {
+    throw std::invalid_argument("grid must have shape (geometry.ny, geometry.nx)");
+  }
+  if (stride < 3) {
+    throw std::invalid_argument("stride must be >= 3");
+  }
+  if (n > 0 && xyz == nullptr) {
+    throw std::invalid_argument("xyz must not be null");
+  }
+  if (std::isnan(z_accept)) {
+    throw std::invalid_argument("z_accept must not be NaN");
+  }
+  const double x0 = geometry.origin_x;
+  const double y0 = geometry.origin_y;
+  const double res = geometry.resolution;
+  const auto nx = static_cast<double>(geometry.nx);
+  const auto ny = static_cast<double>(geometry.ny);
+  float* data = grid.data();
+  const Eigen::Index row_stride = grid.outerStride();
+  std::size_t binned = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Scalar* p = xyz + i * stride;
+    const auto z = static_cast<float>(p[2]);
+    if (!std::isfinite(z) || !(z <= z_accept)) {
+      continue;
+    }
+    // Division, not a multiplied reciprocal, so the cell is exactly floor((x - x0) / res).
+    const double fx = (static_cast<double>(p[0]) - x0) / res;
+    const double fy = (static_cast<double>(p[1]) - y0) / res;
+    // Written so that NaN and +-inf fail the test; truncation equals floor for fx >= 0.
+    if (!(fx >= 0.0 && fx < nx && fy >= 0.0 && fy < ny)) {
+      continue;
+    }
+    float& cell = data[static_cast<Eigen::Index>(fy) * row_stride + static_cast<Eigen::Index>(fx)];
+    if (!(cell >= z)) {  // also true for a NaN (empty) cell
+      cell = z;
+    }
+    ++binned;
+  }
+  return binned;
+}
+
+template <typename Scalar>
+std::size_t accumulate_ref(const ConstPointsRef<Scalar>& points, const GridGeometry& geometry,
+                           ElevationRef grid, float z_accept) {
+  const auto stride =
+      points.rows() > 1 ? static_cast<std::size_t>(points.outerStride()) : std::size_t{3};
+  return accumulate_impl(points.data(), static_cast<std::size_t>(points.rows()), stride, geometry,
+                         grid, z_accept);
+}
+
+}  // namespace
+
+void validate(const GridGeometry& geometry) {
+  if (!std::isfinite(geometry.origin_x) || !std::isfinite(geometry.origin_y)) {
+    throw std::invalid_argument("geometry origin must be finite");
+  }
+  if (!std::isfinite(geometry.resolution) || geometry.resolution <= 0.0) {
+    throw std::invalid_argument("resolution must be finite and > 0");
+  }
+  if (geometry.nx < 1 || geometry.ny < 1) {
+    throw std::invalid_argument("grid shape must be at least 1 x 1");
+  }
+}
+
+GridGeometry centered_grid(double center_x, double center_y, double size, double resolution) {
+  if (!std::isfinite(center_x) || !std::isfinite(center_y)) {
+    throw std::invalid_argument("grid center must be finite");
+  }
+  if (!std::isfinite(size) || size <= 0.0) {
+    throw std::invalid_argument("size must be finite and > 0");
+  }
+  if (!std::isfinite(resolution) || resolution <= 0.0) {
+    throw std::invalid_argument("resolution must be finite and > 0");
+  }
+  const double cells = std::round(size / resolution);
+  if (cells < 1.0 || cells > 1.0e5) {
+    throw std::invalid_argument("size / resolution must be between 1 and 1e5 cells");
+  }
+  GridGeometry geometry;
+  geometry.resolution = resolution;
+  geometry.nx = static_cast<Eigen::Index>(cells);
+  geometry.ny = geometry.nx;
+  const double half = 0.5 * cells * resolution;
+  geometry.origin_x = std::round((center_x - half) / resolution) * resolution;
+  geometry.origin_y = std::round((center_y - half) / resolution) * resolution;
+  return geometry;
+}
+
+CropBox crop_box_of(const GridGeometry& geometry, double z_min, double z_max) {
+  validate(geometry);
+  if (geometry.nx != geometry.ny) {
+    throw std::invalid_argument("crop_box_of needs a square grid");
+  }
+  CropBox box;
+  box.size = static_cast<double>(geometry.nx) * geometry.resolution;
+  box.center_x = geometry.origin_x + 0.5 * box.size;
+  box.center_y = geometry.origin_y + 0.5 * box.size;
+  box.z_min = z_min;
+  box.z_max = z_max;
+  validate(box);
+  return box;
+}
+
+std::size_t accumulate_max(const float* xyz, std::size_t n, std::size_t stride,
+                           const GridGeometry& geometry, ElevationRef grid, float z_accept) {
+  return accumulate_impl(xyz, n, stride, geometry, grid, z_accept);
+}
+
+std::size_t accumulate_max(const double* xyz, std::size_t n, std::size_t stride,
+                           const GridGeometry& geometry, ElevationRef grid, float z_accept) {
+  return accumulate_impl(xyz, n, stride, geometry, grid, z_accept);
+}
+
+std::size_t accumulate_max(const ConstPointsRef<float>& points, const GridGeometry& geometry,
+                           ElevationRef grid, float z_accept) {
+  return accumulate_ref(points, geometry, grid, z_accept);
+}
+
+std::size_t accumulate_max(const ConstPointsRef<double>& points, const GridGeometry& geometry,
+                           ElevationRef grid, float z_accept) {
+  return accumulate_ref(points, geometry, grid, z_accept);
+}
+
+void reset_elevation(ElevationRef grid) {
+  grid.setConstant(std::numeric_limits<float>::quiet_NaN());
+}
+
+ElevationMatrix elevation_grid(const ConstPointsRef<float>& points, const GridGeometry& geometry) {
+  validate(geometry);
+  ElevationMatrix grid(geometry.ny, geometry.nx);
+  reset_elevation(grid);
+  accumulate_max(points, geometry, grid);
+  return grid;
+}
+
+}  // namespace hexguide
