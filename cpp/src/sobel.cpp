@@ -38,31 +38,41 @@ inline float slope(float a0, float a1, float a2, float b0, float b1, float b2, f
   return std::sqrt(gx * gx + gy * gy) * scale + 0.0f * b1;
 }
 
-// One row: a, b, c are the rows above, at and below (repeated at the border). Writes the
-// gradient and, when `out` is non-null, the binary row; returns the obstacle count.
+// One row: a, b, c are the rows above, at and below (repeated at the border). The interior is
+// an Eigen array expression so that the square root is vectorised (a scalar std::sqrt loop is
+// not, because of errno); the binary row is a second, branch-free pass over the written slopes.
 template <bool kBinarize>
 std::size_t process_row(const float* a, const float* b, const float* c, Eigen::Index nx,
                         float scale, float q_th, float s_th, float* grad, std::uint8_t* out) {
-  std::size_t count = 0;
-  auto emit = [&](Eigen::Index j, float s) {
-    grad[j] = s;
-    if (kBinarize) {
-      const bool obstacle = known(b[j]) & ((b[j] > q_th) | (s > s_th));
-      out[j] = static_cast<std::uint8_t>(obstacle);
-      count += static_cast<std::size_t>(obstacle);
-    }
-  };
   if (nx == 1) {
-    emit(0, slope(a[0], a[0], a[0], b[0], b[0], b[0], c[0], c[0], c[0], scale));
-    return count;
+    grad[0] = slope(a[0], a[0], a[0], b[0], b[0], b[0], c[0], c[0], c[0], scale);
+  } else {
+    grad[0] = slope(a[0], a[0], a[1], b[0], b[0], b[1], c[0], c[0], c[1], scale);
+    const Eigen::Index l = nx - 1;
+    grad[l] = slope(a[l - 1], a[l], a[l], b[l - 1], b[l], b[l], c[l - 1], c[l], c[l], scale);
   }
-  emit(0, slope(a[0], a[0], a[1], b[0], b[0], b[1], c[0], c[0], c[1], scale));
-  for (Eigen::Index j = 1; j + 1 < nx; ++j) {
-    emit(j, slope(a[j - 1], a[j], a[j + 1], b[j - 1], b[j], b[j + 1], c[j - 1], c[j], c[j + 1],
-                  scale));
+  if (nx > 2) {
+    using Row = Eigen::Map<const Eigen::ArrayXf>;
+    const Eigen::Index m = nx - 2;
+    const Row a0(a, m), a1(a + 1, m), a2(a + 2, m);
+    const Row b0(b, m), b1(b + 1, m), b2(b + 2, m);
+    const Row c0(c, m), c1(c + 1, m), c2(c + 2, m);
+    Eigen::Map<Eigen::ArrayXf> s(grad + 1, m);
+    s = (((a2 + 2.0f * b2 + c2) - (a0 + 2.0f * b0 + c0)).square() +
+         ((c0 + 2.0f * c1 + c2) - (a0 + 2.0f * a1 + a2)).square())
+                .sqrt() *
+            scale +
+        0.0f * b1;
   }
-  const Eigen::Index l = nx - 1;
-  emit(l, slope(a[l - 1], a[l], a[l], b[l - 1], b[l], b[l], c[l - 1], c[l], c[l], scale));
+  if (!kBinarize) {
+    return 0;
+  }
+  std::size_t count = 0;
+  for (Eigen::Index j = 0; j < nx; ++j) {
+    const bool obstacle = known(b[j]) & ((b[j] > q_th) | (grad[j] > s_th));
+    out[j] = static_cast<std::uint8_t>(obstacle);
+    count += static_cast<std::size_t>(obstacle);
+  }
   return count;
 }
 
