@@ -9,4 +9,9 @@ from __future__ import annotations
 
 from ._version import __version__
 
+# Clustering and obstacle ellipses.
+from .clustering import GridDbscan, grid_dbscan
+from .ellipse import cluster_ellipses, min_bounding_ellipse
+
 __all__ = ["__version__"]
+__all__ += ["GridDbscan", "cluster_ellipses", "grid_dbscan", "min_bounding_ellipse"]
