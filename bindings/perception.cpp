@@ -241,6 +241,25 @@ std::size_t gradient_binary(const py::handle& elevation_obj, double resolution, 
   return gradient_and_binarize(qm, resolution, q_th, s_th, sm, gm);
 }
 
+py::array_t<float> below(const py::handle& points_obj, float z_max) {
+  const Points points = points_of(points_obj, "points");
+  if (!points.is_float) {
+    throw py::type_error("points must have dtype float32");
+  }
+  const auto* src = static_cast<const float*>(points.data);
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < points.n; ++i) {
+    count += src[3 * i + 2] <= z_max ? 1 : 0;
+  }
+  py::array_t<float, py::array::c_style> out({static_cast<py::ssize_t>(count), py::ssize_t{3}});
+  float* dst = out.mutable_data();
+  {
+    py::gil_scoped_release release;
+    select_below(src, points.n, z_max, dst);
+  }
+  return out;
+}
+
 #ifdef HEXGUIDE_WITH_PCL
 py::array_t<float> voxel(const py::handle& points_obj, float leaf_size) {
   const Points points = points_of(points_obj, "points");
@@ -327,6 +346,9 @@ NaN. Both inputs (ny, nx); returns a bool (ny, nx) array (`out` if given).)doc")
       R"doc(Geometry of the square local map around (center_x, center_y): returns
 (origin_x, origin_y, n) with n = round(size / resolution) cells a side and the origin snapped to a
 multiple of the resolution.)doc");
+
+  m.def("select_below", &below, py::arg("points"), py::arg("z_max"),
+        R"doc(The rows of an (n, 3) float32 array whose z <= z_max, as a new (m, 3) array.)doc");
 
 #ifdef HEXGUIDE_WITH_PCL
   m.def("voxel_downsample", &voxel, py::arg("points"), py::arg("leaf_size"),

@@ -40,7 +40,8 @@ GridGeometry centered_grid(double center_x, double center_y, double size, double
 CropBox crop_box_of(const GridGeometry& geometry, double z_min, double z_max);
 
 // Max-accumulates world-frame points into `grid` (ny x nx, NaN = empty so far): a point with
-// z <= z_accept at cell (iy, ix) = (floor((y - y0) / res), floor((x - x0) / res)) raises that
+// z <= z_accept at cell (iy, ix) = (floor((y - y0) * (1 / res)), floor((x - x0) * (1 / res)))
+// (in double precision) raises that
 // cell to max(cell, z). Points outside the grid, non-finite points and points above z_accept
 // are skipped. Returns how many points were binned. The raw form reads x, y, z at
 // xyz[i * stride + 0..2].
