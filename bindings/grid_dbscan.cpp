@@ -62,10 +62,33 @@ py::array_t<std::int32_t> labels_for(const py::array& grid, const py::object& ou
   return py::reinterpret_borrow<py::array_t<std::int32_t>>(arr);
 }
 
+// The optional core-cell mask output: bool, the grid's shape, C-contiguous and writeable.
+std::uint8_t* core_mask_for(const py::array& grid, const py::object& core) {
+  if (core.is_none()) {
+    return nullptr;
+  }
+  if (!py::isinstance<py::array>(core)) {
+    throw py::type_error("core must be a numpy bool array");
+  }
+  auto arr = py::reinterpret_borrow<py::array>(core);
+  if (arr.dtype().kind() != 'b') {
+    throw py::type_error("core must have dtype bool, got " + std::string(py::str(arr.dtype())));
+  }
+  if (arr.ndim() != 2 || arr.shape(0) != grid.shape(0) || arr.shape(1) != grid.shape(1)) {
+    throw py::value_error("core must have the shape of occupancy");
+  }
+  if (!(arr.flags() & py::array::c_style) || !arr.writeable()) {
+    throw py::value_error("core must be C-contiguous and writeable");
+  }
+  return static_cast<std::uint8_t*>(arr.mutable_data());
+}
+
 py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle& occupancy,
-                                        const py::object& out, std::mutex* lock) {
+                                        const py::object& out, std::mutex* lock,
+                                        const py::object& core) {
   const py::array grid = occupancy_grid(occupancy);
   py::array_t<std::int32_t> labels = labels_for(grid, out);
+  std::uint8_t* core_data = core_mask_for(grid, core);
   const auto* cells = static_cast<const std::uint8_t*>(grid.data());
   std::int32_t* label_data = labels.mutable_data();
   const py::ssize_t rows = grid.shape(0);
@@ -77,7 +100,7 @@ py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle&
     if (lock != nullptr) {
       guard = std::unique_lock<std::mutex>(*lock);
     }
-    clusterer.run(cells, rows, cols, label_data, stride);
+    clusterer.run(cells, rows, cols, label_data, stride, core_data);
   }
   return labels;
 }
@@ -101,14 +124,16 @@ struct SharedGridDbscan {
 void bind_grid_dbscan(py::module_& m) {
   m.def(
       "grid_dbscan",
-      [](const py::handle& occupancy, int k, int min_pts, const py::object& out) {
+      [](const py::handle& occupancy, int k, int min_pts, const py::object& out,
+         const py::object& core) {
         check_parameters(k, min_pts);
         // One workspace per thread keeps repeated calls free of grid-sized allocations.
         thread_local GridDbscan clusterer;
         clusterer.set_parameters(k, min_pts);
-        return run_clusterer(clusterer, occupancy, out, nullptr);
+        return run_clusterer(clusterer, occupancy, out, nullptr, core);
       },
       py::arg("occupancy"), py::arg("k") = 1, py::arg("min_pts") = 3, py::arg("out") = py::none(),
+      py::arg("core") = py::none(),
       R"doc(Grid DBSCAN of an occupancy grid.
 
 Parameters
@@ -121,6 +146,8 @@ min_pts : int >= 1
     A cell is core when its block holds at least min_pts occupied cells (itself included).
 out : ndarray, shape (rows, cols), int32, optional
     Written in place and returned.
+core : ndarray, shape (rows, cols), bool, optional
+    Receives the core-cell mask.
 
 Returns
 -------
@@ -139,10 +166,11 @@ ndarray, shape (rows, cols), int32
                              [](const SharedGridDbscan& self) { return self.clusterer.min_pts(); })
       .def(
           "__call__",
-          [](SharedGridDbscan& self, const py::handle& occupancy, const py::object& out) {
-            return run_clusterer(self.clusterer, occupancy, out, &self.lock);
+          [](SharedGridDbscan& self, const py::handle& occupancy, const py::object& out,
+             const py::object& core) {
+            return run_clusterer(self.clusterer, occupancy, out, &self.lock, core);
           },
-          py::arg("occupancy"), py::arg("out") = py::none(),
+          py::arg("occupancy"), py::arg("out") = py::none(), py::arg("core") = py::none(),
           "Labels (rows, cols) int32 of an occupancy grid (rows, cols) bool/uint8; see "
           "grid_dbscan.");
 }

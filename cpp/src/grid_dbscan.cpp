@@ -86,7 +86,7 @@ void GridDbscan::set_parameters(int k, int min_pts) {
 
 GridDbscanStats GridDbscan::run(const std::uint8_t* occupancy, std::ptrdiff_t rows,
                                 std::ptrdiff_t cols, std::int32_t* labels,
-                                std::ptrdiff_t row_stride) {
+                                std::ptrdiff_t row_stride, std::uint8_t* core) {
   if (rows < 0 || cols < 0) {
     throw std::invalid_argument("grid sizes must be non-negative");
   }
@@ -110,15 +110,15 @@ GridDbscanStats GridDbscan::run(const std::uint8_t* occupancy, std::ptrdiff_t ro
   const auto reach = static_cast<std::int32_t>(std::min<std::ptrdiff_t>(k_, std::max(rows, cols)));
   const std::int64_t window = static_cast<std::int64_t>(2 * reach + 1) * (2 * reach + 1);
   if (window <= std::numeric_limits<std::uint16_t>::max()) {
-    return run_impl<std::uint16_t>(occupancy, rows, cols, row_stride, reach, labels);
+    return run_impl<std::uint16_t>(occupancy, rows, cols, row_stride, reach, labels, core);
   }
-  return run_impl<std::uint32_t>(occupancy, rows, cols, row_stride, reach, labels);
+  return run_impl<std::uint32_t>(occupancy, rows, cols, row_stride, reach, labels, core);
 }
 
 template <typename Count>
 GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff_t rows,
                                      std::ptrdiff_t cols_wide, std::ptrdiff_t row_stride,
-                                     std::int32_t reach, std::int32_t* labels) {
+                                     std::int32_t reach, std::int32_t* labels, std::uint8_t* core) {
   const auto cols = static_cast<std::int32_t>(cols_wide);
   std::vector<Count>* column_sums_ptr;
   std::vector<Count>* counts_ptr;
@@ -253,6 +253,9 @@ GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff
 
   const std::size_t cells = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
   std::memset(labels, 0xFF, cells * sizeof(std::int32_t));  // all bytes 0xFF is -1
+  if (core != nullptr) {
+    std::memset(core, 0, cells);
+  }
   for (std::ptrdiff_t y = 0; y < rows; ++y) {
     std::int32_t* row_labels = labels + y * cols;
     for (std::int32_t r = row_first_run_[static_cast<std::size_t>(y)];
@@ -261,6 +264,9 @@ GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff
       std::fill(row_labels + run.begin, row_labels + run.end,
                 segment_label_[static_cast<std::size_t>(run.segment)]);
       stats.num_core += run.end - run.begin;
+      if (core != nullptr) {
+        std::memset(core + y * cols + run.begin, 1, static_cast<std::size_t>(run.end - run.begin));
+      }
     }
   }
 

@@ -10,6 +10,7 @@ def grid_dbscan(
     k: int = 1,
     min_pts: int = 3,
     out: NDArray[np.int32] | None = None,
+    core: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.int32]: ...
 
 class GridDbscan:
@@ -22,6 +23,7 @@ class GridDbscan:
         self,
         occupancy: NDArray[np.bool_] | NDArray[np.uint8],
         out: NDArray[np.int32] | None = None,
+        core: NDArray[np.bool_] | None = None,
     ) -> NDArray[np.int32]: ...
 
 # bounding_ellipse.cpp

@@ -52,7 +52,9 @@ def _out(out: Any, shape: tuple[int, ...]) -> NDArray[np.int32] | None:
     return out
 
 
-def grid_dbscan(occupancy: Any, k: int = 1, min_pts: int = 3) -> NDArray[np.int32]:
+def grid_dbscan(
+    occupancy: Any, k: int = 1, min_pts: int = 3, return_core: bool = False
+) -> NDArray[np.int32] | tuple[NDArray[np.int32], NDArray[np.bool_]]:
     """Cluster the occupied cells of a grid.
 
     Parameters
@@ -64,15 +66,22 @@ def grid_dbscan(occupancy: Any, k: int = 1, min_pts: int = 3) -> NDArray[np.int3
     min_pts : int >= 1
         Minimum number of occupied cells in a cell's (2k+1) x (2k+1) block (itself included)
         for it to be a core cell.
+    return_core : bool
+        Also return the core-cell mask.
 
     Returns
     -------
-    ndarray, shape (rows, cols), int32
+    labels : ndarray, shape (rows, cols), int32
         -1 for free and noise cells, 0..n-1 for the clusters.
+    core : ndarray, shape (rows, cols), bool
+        Only with `return_core`: True for core cells.
     """
     grid = _occupancy(occupancy)
     k, min_pts = _parameters(k, min_pts)
-    return _core.grid_dbscan(grid, k, min_pts)
+    if not return_core:
+        return _core.grid_dbscan(grid, k, min_pts)
+    core = np.empty(grid.shape, dtype=bool)
+    return _core.grid_dbscan(grid, k, min_pts, None, core), core
 
 
 class GridDbscan:
@@ -94,11 +103,17 @@ class GridDbscan:
     def min_pts(self) -> int:
         return int(self._impl.min_pts)
 
-    def __call__(self, occupancy: Any, out: NDArray[np.int32] | None = None) -> NDArray[np.int32]:
+    def __call__(
+        self,
+        occupancy: Any,
+        out: NDArray[np.int32] | None = None,
+        core: NDArray[np.bool_] | None = None,
+    ) -> NDArray[np.int32]:
         """Labels (rows, cols) int32 of `occupancy` (rows, cols) bool/uint8; written into `out`
-        (int32, same shape, C-contiguous) when given. See `grid_dbscan`."""
+        (int32, same shape, C-contiguous) when given, and the core-cell mask into `core` (bool,
+        same shape, C-contiguous) when given. See `grid_dbscan`."""
         grid = _occupancy(occupancy)
-        return self._impl(grid, _out(out, grid.shape))
+        return self._impl(grid, _out(out, grid.shape), core)
 
     def __repr__(self) -> str:
         return f"GridDbscan(k={self.k}, min_pts={self.min_pts})"

@@ -38,9 +38,11 @@ class GridDbscan {
   // `occupancy`: rows x cols bytes, row-major with `row_stride` bytes between rows (cols when
   // negative); any non-zero byte is an occupied cell. `labels`: rows x cols int32, contiguous
   // row-major, fully overwritten (-1 for free and noise cells). Throws std::invalid_argument for
-  // negative sizes, null pointers with a non-empty grid, or row_stride < cols.
+  // negative sizes, null pointers with a non-empty grid, or row_stride < cols. When `core` is
+  // not null it receives rows x cols bytes (contiguous): 1 for core cells, 0 elsewhere.
   GridDbscanStats run(const std::uint8_t* occupancy, std::ptrdiff_t rows, std::ptrdiff_t cols,
-                      std::int32_t* labels, std::ptrdiff_t row_stride = -1);
+                      std::int32_t* labels, std::ptrdiff_t row_stride = -1,
+                      std::uint8_t* core = nullptr);
 
  private:
   struct Segment {
@@ -57,7 +59,8 @@ class GridDbscan {
 
   template <typename Count>
   GridDbscanStats run_impl(const std::uint8_t* occupancy, std::ptrdiff_t rows, std::ptrdiff_t cols,
-                           std::ptrdiff_t row_stride, std::int32_t reach, std::int32_t* labels);
+                           std::ptrdiff_t row_stride, std::int32_t reach, std::int32_t* labels,
+                           std::uint8_t* core);
 
   std::int32_t find(std::int32_t segment);
   void unite(std::int32_t a, std::int32_t b);
