@@ -1,0 +1,282 @@
+"""Minimum bounding ellipses: containment, analytic cases, and minimality against an NLP solver."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.typing import NDArray
+from scipy.optimize import minimize
+from scipy.spatial import ConvexHull
+
+import hexguide
+
+CONTAIN = 1e-9  # relative slack allowed on (p - c)^T A (p - c) <= 1
+AREA = 1e-3  # minimum area to within 0.1 %
+
+
+def levels(ellipse, points: NDArray[np.float64]) -> NDArray[np.float64]:
+    cx, cy, a, b, theta = ellipse
+    c, s = math.cos(theta), math.sin(theta)
+    dx, dy = points[:, 0] - cx, points[:, 1] - cy
+    return ((c * dx + s * dy) / a) ** 2 + ((c * dy - s * dx) / b) ** 2
+
+
+def area(ellipse) -> float:
+    return math.pi * ellipse[2] * ellipse[3]
+
+
+def assert_valid(ellipse) -> None:
+    _, _, a, b, theta = ellipse
+    assert all(math.isfinite(v) for v in ellipse)
+    assert a >= b > 0
+    assert -math.pi / 2 < theta <= math.pi / 2
+
+
+def reference_area(points: NDArray[np.float64]) -> float:
+    """Minimum enclosing ellipse area by SLSQP on the convex form {x : |B x + d| <= 1}.
+
+    B symmetric positive definite; minimise -log det B. The solution is scaled to be exactly
+    feasible, so the returned area is an upper bound on the true minimum.
+    """
+    hull = points[ConvexHull(points).vertices]
+    centre = hull.mean(axis=0)
+    scale = np.abs(hull - centre).max()
+    q = (hull - centre) / scale
+    radius = 1.01 * np.linalg.norm(q, axis=1).max()
+
+    def unpack(z):
+        return np.array([[z[0], z[1]], [z[1], z[2]]]), z[3:]
+
+    def objective(z):
+        return -math.log(max(z[0] * z[2] - z[1] ** 2, 1e-300))
+
+    def constraints(z):
+        B, d = unpack(z)
+        r = q @ B + d
+        return 1.0 - np.sum(r * r, axis=1)
+
+    z0 = np.array([1.0 / radius, 0.0, 1.0 / radius, 0.0, 0.0])
+    result = minimize(
+        objective,
+        z0,
+        method="SLSQP",
+        constraints=[{"type": "ineq", "fun": constraints}],
+        options={"ftol": 1e-14, "maxiter": 1000},
+    )
+    B, d = unpack(result.x)
+    worst = math.sqrt(np.max(np.sum((q @ B + d) ** 2, axis=1)))
+    det = np.linalg.det(B / worst)
+    assert det > 0
+    return math.pi / det * scale * scale
+
+
+def cell_corners(cells: NDArray[np.int64], origin, res: float) -> NDArray[np.float64]:
+    iy, ix = cells[:, 0], cells[:, 1]
+    corners = [
+        np.c_[origin[0] + (ix + dx) * res, origin[1] + (iy + dy) * res]
+        for dx in (0, 1)
+        for dy in (0, 1)
+    ]
+    return np.concatenate(corners)
+
+
+# --- analytic cases ----------------------------------------------------------------------------
+
+
+def test_one_cell_is_the_circumscribed_circle():
+    labels = np.full((4, 5), -1, dtype=np.int32)
+    labels[2, 3] = 0
+    (e,) = hexguide.cluster_ellipses(labels, (1.0, -2.0), 0.1)
+    assert_valid(e)
+    np.testing.assert_allclose(e[:4], [1.35, -1.75, 0.1 / math.sqrt(2), 0.1 / math.sqrt(2)], 1e-9)
+
+
+@pytest.mark.parametrize("vertical", [False, True])
+@pytest.mark.parametrize("n", [2, 3, 17, 150])
+def test_straight_line_of_cells(n, vertical):
+    # The minimum ellipse of a w x h rectangle has semi-axes w / sqrt(2) and h / sqrt(2).
+    res = 0.05
+    labels = np.full((n + 2, n + 2), -1, dtype=np.int32)
+    if vertical:
+        labels[1 : n + 1, 2] = 0
+    else:
+        labels[2, 1 : n + 1] = 0
+    (e,) = hexguide.cluster_ellipses(labels, (0.0, 0.0), res)
+    assert_valid(e)
+    np.testing.assert_allclose([e[2], e[3]], [n * res / math.sqrt(2), res / math.sqrt(2)], 1e-8)
+    assert e[4] == pytest.approx(math.pi / 2 if vertical else 0.0, abs=1e-9)
+    centre = (2.5 * res, (1 + n / 2) * res) if vertical else ((1 + n / 2) * res, 2.5 * res)
+    np.testing.assert_allclose(e[:2], centre, atol=1e-12)
+
+
+def test_triangle_gives_steiner_circumellipse():
+    # The minimum ellipse of a triangle is its Steiner circumellipse, area 4 pi / (3 sqrt 3)
+    # times the triangle's, centred at the centroid.
+    tri = np.array([[0.0, 0.0], [3.0, 0.5], [1.0, 2.0]])
+    e = hexguide.min_bounding_ellipse(tri)
+    assert_valid(e)
+    (ux, uy), (vx, vy) = tri[1] - tri[0], tri[2] - tri[0]
+    tri_area = 0.5 * abs(ux * vy - uy * vx)
+    assert area(e) == pytest.approx(4 * math.pi / (3 * math.sqrt(3)) * tri_area, rel=1e-9)
+    np.testing.assert_allclose(e[:2], tri.mean(axis=0), atol=1e-9)
+    np.testing.assert_allclose(levels(e, tri), 1.0, atol=1e-9)
+
+
+def test_rotated_rectangle():
+    w, h, yaw = 3.0, 1.0, 0.6
+    c, s = math.cos(yaw), math.sin(yaw)
+    corners = np.array([[x, y] for x in (-w / 2, w / 2) for y in (-h / 2, h / 2)])
+    corners = corners @ np.array([[c, s], [-s, c]]) + [5.0, -1.0]
+    e = hexguide.min_bounding_ellipse(corners)
+    np.testing.assert_allclose(e, [5.0, -1.0, w / math.sqrt(2), h / math.sqrt(2), yaw], atol=1e-9)
+
+
+# --- containment and minimality ----------------------------------------------------------------
+
+
+@st.composite
+def clusters(draw):
+    """A random label grid with a few clusters (via grid DBSCAN of a random grid)."""
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    rows, cols = draw(st.integers(1, 30)), draw(st.integers(1, 30))
+    grid = rng.random((rows, cols)) < draw(st.floats(0.05, 0.9))
+    grid[rng.integers(rows), rng.integers(cols)] = True
+    k = draw(st.integers(1, 3))
+    return hexguide.grid_dbscan(grid, k=k, min_pts=1)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    labels=clusters(),
+    origin=st.tuples(st.floats(-50, 50), st.floats(-50, 50)),
+    res=st.floats(0.01, 0.5),
+)
+def test_cluster_ellipses_contain_every_corner_and_are_minimal(labels, origin, res):
+    ellipses = hexguide.cluster_ellipses(labels, origin, res)
+    n = int(labels.max()) + 1
+    assert ellipses.shape == (n, 5) and ellipses.dtype == np.float64
+    for j in range(n):
+        e = tuple(ellipses[j])
+        assert_valid(e)
+        corners = cell_corners(np.argwhere(labels == j), origin, res)
+        assert levels(e, corners).max() <= 1.0 + CONTAIN
+        # A minimum ellipse touches at least three of the points.
+        assert np.sum(levels(e, corners) >= 1.0 - 1e-6) >= 3
+        ref = reference_area(corners)
+        assert area(e) == pytest.approx(ref, rel=AREA)
+        assert area(e) <= ref * (1 + 1e-7)  # never worse than the solver's feasible optimum
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(3, 200),
+    aspect=st.floats(1.0, 50.0),
+    offset=st.floats(-1e3, 1e3),
+)
+def test_point_sets_are_contained_and_minimal(seed, n, aspect, offset):
+    rng = np.random.default_rng(seed)
+    points = rng.normal(size=(n, 2)) * [aspect, 1.0]
+    yaw = rng.uniform(-math.pi, math.pi)
+    c, s = math.cos(yaw), math.sin(yaw)
+    points = points @ np.array([[c, s], [-s, c]]) + offset
+    e = hexguide.min_bounding_ellipse(points)
+    assert_valid(e)
+    assert levels(e, points).max() <= 1.0 + CONTAIN
+    ref = reference_area(points)
+    assert area(e) == pytest.approx(ref, rel=AREA)
+    assert area(e) <= ref * (1 + 1e-7)
+
+
+def test_batch_equals_single_fits_and_permutation_invariance():
+    rng = np.random.default_rng(4)
+    labels = hexguide.grid_dbscan(rng.random((60, 60)) < 0.25, k=1, min_pts=2)
+    origin, res = (-3.0, 2.0), 0.1
+    batch = hexguide.cluster_ellipses(labels, origin, res)
+    for j in range(batch.shape[0]):
+        corners = cell_corners(np.argwhere(labels == j), origin, res)
+        single = hexguide.min_bounding_ellipse(rng.permutation(corners))
+        assert area(batch[j]) == pytest.approx(area(single), rel=1e-7)
+        np.testing.assert_allclose(batch[j, :2], single[:2], atol=1e-6 * res)
+
+
+def test_clustering_scene_ellipses():
+    from hexguide.sim import clustering_scene
+
+    n = 300
+    grid = clustering_scene(0).occupancy((-7.5, -7.5), 15 / n, (n, n))
+    labels = hexguide.grid_dbscan(grid, k=1, min_pts=3)
+    ellipses = hexguide.cluster_ellipses(labels, (-7.5, -7.5), 15 / n)
+    assert ellipses.shape[0] == labels.max() + 1 > 10
+    for j, e in enumerate(ellipses):
+        assert_valid(tuple(e))
+        corners = cell_corners(np.argwhere(labels == j), (-7.5, -7.5), 15 / n)
+        assert levels(e, corners).max() <= 1.0 + CONTAIN
+
+
+def test_labels_without_clusters_and_other_integer_dtypes():
+    assert hexguide.cluster_ellipses(np.full((3, 3), -1), (0, 0), 1.0).shape == (0, 5)
+    assert hexguide.cluster_ellipses(np.zeros((0, 4), dtype=np.int32), (0, 0), 1.0).shape == (0, 5)
+    labels = np.array([[0, 0, -1], [-1, 1, 1]], dtype=np.int8)
+    np.testing.assert_array_equal(
+        hexguide.cluster_ellipses(labels, (0, 0), 1.0),
+        hexguide.cluster_ellipses(labels.astype(np.int32), (0, 0), 1.0),
+    )
+    # Non-contiguous views are accepted.
+    wide = np.repeat(labels.astype(np.int32), 2, axis=1)
+    np.testing.assert_array_equal(
+        hexguide.cluster_ellipses(wide[:, ::2], (0, 0), 1.0),
+        hexguide.cluster_ellipses(labels.astype(np.int32), (0, 0), 1.0),
+    )
+
+
+# --- bad input ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("points", "error", "match"),
+    [
+        (np.zeros((0, 2)), ValueError, "points"),
+        (np.zeros((4, 3)), ValueError, "points must have shape"),
+        (np.zeros(6), ValueError, "points must have shape"),
+        ([[0.0, 0.0]], ValueError, "collinear"),
+        ([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [3.0, 3.0]], ValueError, "collinear"),
+        ([[1.0, 2.0]] * 5, ValueError, "collinear"),
+        ([[0.0, 0.0], [1.0, np.nan], [0.0, 1.0]], ValueError, "finite"),
+        ([[0.0, 0.0], [np.inf, 0.0], [0.0, 1.0]], ValueError, "finite"),
+        ("abc", TypeError, "points"),
+        (None, TypeError, "points"),
+        (np.array([["a", "b"]]), TypeError, "points"),
+    ],
+)
+def test_min_bounding_ellipse_bad_input(points, error, match):
+    with pytest.raises(error, match=match):
+        hexguide.min_bounding_ellipse(points)
+
+
+@pytest.mark.parametrize(
+    ("labels", "origin", "res", "error", "match"),
+    [
+        (np.zeros(5, dtype=np.int32), (0, 0), 1.0, ValueError, "labels.*2-D"),
+        (np.zeros((2, 2, 2), dtype=np.int32), (0, 0), 1.0, ValueError, "labels.*2-D"),
+        (np.zeros((3, 3)), (0, 0), 1.0, TypeError, "labels.*integer"),
+        (np.array([[0, 2]], dtype=np.int32), (0, 0), 1.0, ValueError, "labels skip cluster"),
+        (np.array([[0, -2]], dtype=np.int32), (0, 0), 1.0, ValueError, "labels"),
+        (np.array([[0, -2]], dtype=np.int64), (0, 0), 1.0, ValueError, "labels"),
+        (np.zeros((3, 3), dtype=np.int32), (0, 0), 0.0, ValueError, "resolution"),
+        (np.zeros((3, 3), dtype=np.int32), (0, 0), -1.0, ValueError, "resolution"),
+        (np.zeros((3, 3), dtype=np.int32), (0, 0), math.nan, ValueError, "resolution"),
+        (np.zeros((3, 3), dtype=np.int32), (0, math.inf), 1.0, ValueError, "origin"),
+        (np.zeros((3, 3), dtype=np.int32), (0,), 1.0, ValueError, "origin"),
+        (np.zeros((3, 3), dtype=np.int32), 5.0, 1.0, ValueError, "origin"),
+        ("labels", (0, 0), 1.0, TypeError, "labels"),
+    ],
+)
+def test_cluster_ellipses_bad_input(labels, origin, res, error, match):
+    with pytest.raises(error, match=match):
+        hexguide.cluster_ellipses(labels, origin, res)
