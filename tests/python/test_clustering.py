@@ -274,3 +274,28 @@ def test_huge_parameters_do_not_overflow():
     labels = hexguide.grid_dbscan(grid, k=10**12, min_pts=1)
     assert set(labels[grid].tolist()) == {0}
     assert np.all(hexguide.grid_dbscan(grid, k=1, min_pts=10**12)[grid] == -1)
+
+
+def test_bench_clustering_reports_every_method(capsys):
+    import json
+
+    from hexguide.bench.clustering import sensor_like_grid
+    from hexguide.cli import main
+
+    assert main(["bench", "clustering", "--sizes", "60", "--repeat", "3", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    (entry,) = report["grids"]
+    assert set(entry["methods"]) == {"sklearn", "dbscan", "hexguide", "ndimage"}
+    for method in entry["methods"].values():
+        assert method["timing"]["median"] > 0 and method["clusters"] > 0
+    assert set(entry["ratios"]) == {
+        "sklearn_over_hexguide",
+        "dbscan_over_hexguide",
+        "hexguide_over_ndimage",
+    }
+    # The benchmarked grid is what grid DBSCAN and sklearn's Chebyshev DBSCAN agree on.
+    grid, _, _ = sensor_like_grid(60, 0)
+    assert entry["occupied"] == int(grid.sum())
+    assert (
+        entry["methods"]["hexguide"]["clusters"] == int(sklearn_reference(grid, 1, 3)[0].max()) + 1
+    )
