@@ -1,8 +1,11 @@
 #include "hexguide/sobel.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace hexguide {
 namespace {
@@ -26,6 +29,8 @@ void check_thresholds(float q_th, float s_th) {
   }
 }
 
+constexpr Eigen::Index kBlock = 64;
+
 // An unknown cell is never an obstacle, whatever gradient a caller supplies for it.
 inline bool known(float q) { return q == q; }
 
@@ -36,6 +41,27 @@ inline float slope(float a0, float a1, float a2, float b0, float b1, float b2, f
   const float gx = (a2 + 2.0f * b2 + c2) - (a0 + 2.0f * b0 + c0);
   const float gy = (c0 + 2.0f * c1 + c2) - (a0 + 2.0f * a1 + a2);
   return std::sqrt(gx * gx + gy * gy) * scale + 0.0f * b1;
+}
+
+// The stencil over cells [0, m) of a row segment (a, b, c point at its first cell; cells -1
+// and m are read too). `Length` is Eigen::Index or a std::integral_constant.
+template <typename Length>
+void stencil_block(const float* a, const float* b, const float* c, Length m, float scale,
+                   float* grad) {
+  constexpr Eigen::Index kMax = kBlock + 2;
+  float v[kMax];
+  float d[kMax];
+  for (Eigen::Index k = 0; k < m + 2; ++k) {
+    v[k] = a[k - 1] + 2.0f * b[k - 1] + c[k - 1];
+    d[k] = c[k - 1] - a[k - 1];
+  }
+  for (Eigen::Index k = 0; k < m; ++k) {
+    const float gx = v[k + 2] - v[k];
+    const float gy = d[k] + 2.0f * d[k + 1] + d[k + 2];
+    grad[k] = gx * gx + gy * gy + 0.0f * b[k];
+  }
+  Eigen::Map<Eigen::ArrayXf> block(grad, static_cast<Eigen::Index>(m));
+  block = block.sqrt() * scale;
 }
 
 // One row: a, b, c are the rows above, at and below (repeated at the border). The interior is
@@ -51,27 +77,47 @@ std::size_t process_row(const float* a, const float* b, const float* c, Eigen::I
     const Eigen::Index l = nx - 1;
     grad[l] = slope(a[l - 1], a[l], a[l], b[l - 1], b[l], b[l], c[l - 1], c[l], c[l], scale);
   }
-  if (nx > 2) {
-    using Row = Eigen::Map<const Eigen::ArrayXf>;
-    const Eigen::Index m = nx - 2;
-    const Row a0(a, m), a1(a + 1, m), a2(a + 2, m);
-    const Row b0(b, m), b1(b + 1, m), b2(b + 2, m);
-    const Row c0(c, m), c1(c + 1, m), c2(c + 2, m);
-    Eigen::Map<Eigen::ArrayXf> s(grad + 1, m);
-    s = (((a2 + 2.0f * b2 + c2) - (a0 + 2.0f * b0 + c0)).square() +
-         ((c0 + 2.0f * c1 + c2) - (a0 + 2.0f * a1 + a2)).square())
-                .sqrt() *
-            scale +
-        0.0f * b1;
-  }
-  if (!kBinarize) {
-    return 0;
-  }
+  // The interior in blocks: a block whose centre cells are all unknown has no gradient, and
+  // most of a fine grid is unknown, so it is written as NaN without evaluating the stencil.
+  // Known blocks use the separable form of the kernels: column sums v = a + 2b + c and column
+  // differences d = c - a, then gx = v[j+1] - v[j-1] and gy = d[j-1] + 2d[j] + d[j+1]; the
+  // squared magnitude is a plain (auto-vectorised) loop and the square root an Eigen array
+  // operation, because a scalar std::sqrt loop is not vectorised (errno).
   std::size_t count = 0;
-  for (Eigen::Index j = 0; j < nx; ++j) {
-    const bool obstacle = known(b[j]) & ((b[j] > q_th) | (grad[j] > s_th));
-    out[j] = static_cast<std::uint8_t>(obstacle);
-    count += static_cast<std::size_t>(obstacle);
+  auto binarize_span = [&](Eigen::Index j0, Eigen::Index m) {
+    if (kBinarize) {
+      for (Eigen::Index j = j0; j < j0 + m; ++j) {
+        const bool obstacle = known(b[j]) & ((b[j] > q_th) | (grad[j] > s_th));
+        out[j] = static_cast<std::uint8_t>(obstacle);
+        count += static_cast<std::size_t>(obstacle);
+      }
+    }
+  };
+  for (Eigen::Index j0 = 1; j0 + 1 < nx; j0 += kBlock) {
+    const Eigen::Index m = std::min(kBlock, nx - 1 - j0);
+    int n_known = 0;
+    for (Eigen::Index k = 0; k < m; ++k) {
+      n_known += static_cast<int>(known(b[j0 + k]));
+    }
+    if (n_known == 0) {
+      std::fill(grad + j0, grad + j0 + m, std::numeric_limits<float>::quiet_NaN());
+      if (kBinarize) {
+        std::fill(out + j0, out + j0 + m, std::uint8_t{0});
+      }
+      continue;
+    }
+    // Full blocks with a compile-time length, so the loops need no remainder handling.
+    if (m == kBlock) {
+      stencil_block(a + j0, b + j0, c + j0, std::integral_constant<Eigen::Index, kBlock>(), scale,
+                    grad + j0);
+    } else {
+      stencil_block(a + j0, b + j0, c + j0, m, scale, grad + j0);
+    }
+    binarize_span(j0, m);
+  }
+  binarize_span(0, 1);
+  if (nx > 1) {
+    binarize_span(nx - 1, 1);
   }
   return count;
 }

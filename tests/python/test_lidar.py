@@ -15,8 +15,8 @@ EXACT = LidarConfig(range_noise=0.0)
 
 def beams_and_azimuths(lidar):
     cfg = lidar.config
-    el = np.tile(cfg.elevations(), cfg.n_azimuth)
-    az = np.repeat(cfg.azimuths(), cfg.n_beams)
+    el = np.repeat(cfg.elevations(), cfg.n_azimuth)
+    az = np.tile(cfg.azimuths(), cfg.n_beams)
     return el, az
 
 

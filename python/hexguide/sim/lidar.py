@@ -85,8 +85,9 @@ def _pose(pose: Pose | Sequence[float]) -> Pose:
 class Lidar:
     """A spinning multi-beam LiDAR; `scan(world, pose, t)` returns one sweep.
 
-    The ray order is azimuth-major: row `a * n_beams + b` is firing `a`, beam `b` (lowest beam
-    first), like an organised cloud of `n_azimuth` columns flattened column by column.
+    The ray order is ring-major, like an organised cloud of `n_beams` rows (rings, lowest
+    first) by `n_azimuth` columns: row `b * n_azimuth + a` is beam `b` at firing `a`.
+    Neighbouring rows are neighbouring points on the ground, which keeps binning cache-friendly.
     """
 
     def __init__(self, config: LidarConfig | None = None, seed: int = 0) -> None:
@@ -96,7 +97,7 @@ class Lidar:
         self._rng = np.random.default_rng(integer_at_least(seed, "seed", 0))
         elevation = self.config.elevations()
         azimuth = self.config.azimuths()
-        az, el = np.meshgrid(azimuth, elevation, indexing="ij")
+        el, az = np.meshgrid(elevation, azimuth, indexing="ij")
         self._azimuth = az.ravel()
         # Unit ray directions in the body frame, (n_rays, 3).
         self._directions = np.stack(
@@ -197,7 +198,7 @@ class Lidar:
         last = math.ceil((centre + half) / step)
         firings = np.arange(first, last + 1) % n_az
         n_beams = self.config.n_beams
-        return (firings[:, None] * n_beams + np.arange(n_beams)[None, :]).ravel()
+        return (np.arange(n_beams)[:, None] * n_az + firings[None, :]).ravel()
 
 
 def _box_hits(
