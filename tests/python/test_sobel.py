@@ -89,3 +89,26 @@ def test_sobel_and_binarize_reject_bad_input():
         hexguide.binarize(q, np.zeros((3, 4)), 0.1, 1.0)
     with pytest.raises(ValueError, match="q_th"):
         hexguide.binarize(q, q, np.nan, 1.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sobel_matches_scipy_on_wide_sparse_grids(seed):
+    # Wide rows exercise whole 64-cell blocks, skipped unknown blocks and partial last blocks;
+    # the known cells form rings like a LiDAR's ground returns.
+    rng = np.random.default_rng(seed)
+    ny, nx = 90, 333
+    iy, ix = np.mgrid[0:ny, 0:nx]
+    radius = np.hypot(iy - ny / 2, ix - nx / 3)
+    rings = (radius % 17) < rng.uniform(2, 6)
+    q = np.where(rings, rng.normal(0, 0.02, (ny, nx)), np.nan).astype(np.float32)
+    q[rng.random((ny, nx)) < 0.01] = 1.2
+    res = 15.0 / 900
+    s = hexguide.sobel_gradient(q, res)
+    touched = stencil_touches_nan(q)
+    assert (~touched).sum() > 1000 and touched.sum() > 1000
+    np.testing.assert_array_equal(np.isnan(s), touched)
+    expected = scipy_slope(np.where(np.isnan(q), 0, q), res)
+    np.testing.assert_allclose(s[~touched], expected[~touched], rtol=1e-5, atol=1e-5 / res)
+    g = hexguide.binarize(q, s, 0.15, 1.0)
+    with np.errstate(invalid="ignore"):
+        np.testing.assert_array_equal(g, ~np.isnan(q) & ((q > 0.15) | (s > 1.0)))
