@@ -33,3 +33,52 @@ def min_bounding_ellipse(
 def cluster_ellipses(
     labels: NDArray[np.int32], x0: float, y0: float, resolution: float
 ) -> NDArray[np.float64]: ...
+
+# perception.cpp
+def crop_to_world(
+    points: NDArray[np.float32] | NDArray[np.float64],
+    pose: tuple[float, float, float],
+    center: tuple[float, float],
+    size: float,
+    z_min: float,
+    z_max: float,
+    out: NDArray[np.float32] | None = None,
+) -> tuple[NDArray[np.float32], tuple[int, int, int, int]]: ...
+def accumulate_max(
+    points: NDArray[np.float32] | NDArray[np.float64],
+    origin: tuple[float, float],
+    resolution: float,
+    grid: NDArray[np.float32],
+    z_accept: float = ...,
+) -> int: ...
+def elevation_grid(
+    points: NDArray[np.float32] | NDArray[np.float64],
+    origin: tuple[float, float],
+    resolution: float,
+    shape: tuple[int, int],
+) -> NDArray[np.float32]: ...
+def sobel_gradient(
+    elevation: NDArray[np.float32], resolution: float, out: NDArray[np.float32] | None = None
+) -> NDArray[np.float32]: ...
+def binarize(
+    elevation: NDArray[np.float32],
+    gradient: NDArray[np.float32],
+    q_th: float,
+    s_th: float,
+    out: NDArray[np.bool_] | None = None,
+) -> NDArray[np.bool_]: ...
+def gradient_and_binarize(
+    elevation: NDArray[np.float32],
+    resolution: float,
+    q_th: float,
+    s_th: float,
+    gradient: NDArray[np.float32],
+    binary: NDArray[np.bool_],
+) -> int: ...
+def centered_grid(
+    center_x: float, center_y: float, size: float, resolution: float
+) -> tuple[float, float, int]: ...
+def select_below(points: NDArray[np.float32], z_max: float) -> NDArray[np.float32]: ...
+def voxel_downsample(
+    points: NDArray[np.float32] | NDArray[np.float64], leaf_size: float
+) -> NDArray[np.float32]: ...
