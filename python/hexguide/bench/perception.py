@@ -12,7 +12,9 @@ scipy.ndimage.label 8-connected) up to the labels; ellipses are hexguide's in bo
 from __future__ import annotations
 
 import argparse
+import gc
 import math
+import os
 import platform
 import statistics
 import time
@@ -24,7 +26,7 @@ from numpy.typing import NDArray
 from ..perception import STAGES, Perception, PerceptionConfig
 from ..sim.lidar import Lidar
 from ..sim.world import clustering_scene
-from ._timing import add_output_arguments, emit, markdown_table, measure
+from ._timing import add_output_arguments, emit, markdown_table, measure, summarize
 
 NAME = "perception"
 HELP = "whole perception front end (32-line cloud -> ellipses) per grid size"
@@ -42,6 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="grid cells a side over the 15 m window, comma separated",
     )
     parser.add_argument("--repeat", type=int, default=200, help="timed frames per size")
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds over the sizes")
     parser.add_argument("--peer-repeat", type=int, default=20, help="timed frames of the peer")
     parser.add_argument("--seed", type=int, default=0, help="scene seed")
     add_output_arguments(parser)
@@ -106,77 +109,104 @@ class _NumpyFrontEnd:
         return labels
 
 
-def _bench_size(n: int, frames: list[Any], repeat: int, peer_repeat: int) -> dict[str, Any]:
-    config = PerceptionConfig(resolution=15.0 / n)
-    perception = Perception(config)
-    for cloud, pose in frames:  # fill the sliding window and warm the caches
-        perception.process(cloud, pose)
-    stage_times: dict[str, list[float]] = {name: [] for name in STAGES}
-    counter = [0]
-    clusters: list[int] = []
+class _Size:
+    """One grid size: its perception stage in steady state and the samples taken so far."""
 
-    overheads: list[float] = []
+    def __init__(self, n: int, frames: list[Any]) -> None:
+        self.n = n
+        self.frames = frames
+        self.config = PerceptionConfig(resolution=15.0 / n)
+        self.perception = Perception(self.config)
+        for cloud, pose in frames:  # fill the sliding window and warm the caches
+            self.perception.process(cloud, pose)
+        self.counter = 0
+        self.totals: list[float] = []
+        self.rounds: list[list[float]] = []
+        self.stages: dict[str, list[float]] = {name: [] for name in STAGES}
+        self.overheads: list[float] = []
+        self.clusters: list[int] = []
 
-    def frame() -> None:
-        cloud, pose = frames[counter[0] % len(frames)]
-        counter[0] += 1
-        t0 = time.perf_counter()
-        result = perception.process(cloud, pose)
-        total = time.perf_counter() - t0
-        for name in STAGES:
-            stage_times[name].append(result.stage_seconds[name])
-        overheads.append(total - sum(result.stage_seconds.values()))
-        clusters.append(result.n_clusters)
+    def run_round(self, repeat: int) -> None:
+        gc_was_enabled = gc.isenabled()
+        gc.disable()
+        samples = []
+        try:
+            for _ in range(repeat):
+                cloud, pose = self.frames[self.counter % len(self.frames)]
+                self.counter += 1
+                t0 = time.perf_counter()
+                result = self.perception.process(cloud, pose)
+                total = time.perf_counter() - t0
+                samples.append(total)
+                for name in STAGES:
+                    self.stages[name].append(result.stage_seconds[name])
+                self.overheads.append(total - sum(result.stage_seconds.values()))
+                self.clusters.append(result.n_clusters)
+        finally:
+            if gc_was_enabled:
+                gc.enable()
+        self.totals += samples
+        self.rounds.append(samples)
 
-    timing = measure(frame, repeat=repeat, warmup=0)
-    stage_median = {name: statistics.median(v) for name, v in stage_times.items()}
-    stage_sum = sum(stage_median.values())
-    front_end = sum(stage_median[name] for name in STAGES if name != "ellipses")
+    def summary(self, peer_repeat: int) -> dict[str, Any]:
+        timing = summarize(self.totals)
+        stage_median = {name: statistics.median(v) for name, v in self.stages.items()}
+        stage_sum = sum(stage_median.values())
+        front_end = sum(stage_median[name] for name in STAGES if name != "ellipses")
+        peer = _NumpyFrontEnd(self.config)
+        for cloud, pose in self.frames[: self.config.n_scans]:
+            peer.process(cloud, pose)
+        peer_counter = [0]
 
-    peer = _NumpyFrontEnd(config)
-    for cloud, pose in frames[: config.n_scans]:
-        peer.process(cloud, pose)
-    peer_counter = [0]
+        def peer_frame() -> None:
+            cloud, pose = self.frames[peer_counter[0] % len(self.frames)]
+            peer_counter[0] += 1
+            peer.process(cloud, pose)
 
-    def peer_frame() -> None:
-        cloud, pose = frames[peer_counter[0] % len(frames)]
-        peer_counter[0] += 1
-        peer.process(cloud, pose)
-
-    peer_timing = measure(peer_frame, repeat=peer_repeat, warmup=1)
-    target = TARGETS.get(n)
-    return {
-        "cells": n,
-        "resolution": config.resolution,
-        "median": timing.median,
-        "std": timing.std,
-        "p99": timing.p99,
-        "samples": timing.samples,
-        "stages": stage_median,
-        "shares": {name: value / stage_sum for name, value in stage_median.items()},
-        "overhead": statistics.median(overheads),
-        "front_end_median": front_end,
-        "peer_front_end_median": peer_timing.median,
-        "speedup_vs_numpy": peer_timing.median / front_end,
-        "clusters_median": statistics.median(clusters),
-        "target": target,
-        "meets_target": None if target is None else timing.median <= target,
-    }
+        peer_timing = measure(peer_frame, repeat=peer_repeat, warmup=1)
+        target = TARGETS.get(self.n)
+        best_round = min(statistics.median(r) for r in self.rounds)
+        return {
+            "cells": self.n,
+            "resolution": self.config.resolution,
+            "median": timing.median,
+            "best_round_median": best_round,
+            "std": timing.std,
+            "p99": timing.p99,
+            "samples": timing.samples,
+            "stages": stage_median,
+            "shares": {name: value / stage_sum for name, value in stage_median.items()},
+            "overhead": statistics.median(self.overheads),
+            "front_end_median": front_end,
+            "peer_front_end_median": peer_timing.median,
+            "speedup_vs_numpy": peer_timing.median / front_end,
+            "clusters_median": statistics.median(self.clusters),
+            "target": target,
+            "meets_target": None if target is None else timing.median <= target,
+        }
 
 
 def run(args: argparse.Namespace) -> int:
     sizes = [int(s) for s in str(args.sizes).split(",") if s.strip()]
     if not sizes or min(sizes) < 3:
         raise ValueError(f"--sizes must be grid sizes >= 3, got {args.sizes!r}")
-    if args.repeat < 1 or args.peer_repeat < 1:
-        raise ValueError("--repeat and --peer-repeat must be >= 1")
+    if args.repeat < 1 or args.peer_repeat < 1 or args.rounds < 1:
+        raise ValueError("--repeat, --rounds and --peer-repeat must be >= 1")
     frames = _frames(int(args.seed))
     n_returns = statistics.median(int(np.isfinite(c).all(axis=1).sum()) for c, _ in frames)
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    # Sizes are sampled in interleaved rounds, so that load from other jobs on a shared
+    # machine falls on all of them alike.
+    benches = [_Size(n, frames) for n in sizes]
+    per_round = max(1, int(args.repeat) // int(args.rounds))
+    for _ in range(int(args.rounds)):
+        for bench in benches:
+            bench.run_round(per_round)
     rows = []
     results = []
-    for n in sizes:
-        r = _bench_size(n, frames, int(args.repeat), int(args.peer_repeat))
+    for bench in benches:
+        n = bench.n
+        r = bench.summary(int(args.peer_repeat))
         results.append(r)
         shares = " / ".join(f"{100 * r['shares'][name]:.0f}" for name in STAGES)
         verdict = "" if r["target"] is None else ("yes" if r["meets_target"] else "NO")
@@ -185,6 +215,7 @@ def run(args: argparse.Namespace) -> int:
                 f"{n}x{n}",
                 f"{r['resolution'] * 100:.2f} cm",
                 f"{r['median'] * 1e3:.2f}",
+                f"{r['best_round_median'] * 1e3:.2f}",
                 f"{r['std'] * 1e3:.2f}",
                 shares,
                 f"{r['overhead'] * 1e3:.2f}",
@@ -198,6 +229,7 @@ def run(args: argparse.Namespace) -> int:
         "grid",
         "cell",
         "median [ms]",
+        "best round [ms]",
         "std [ms]",
         "share % (" + " / ".join(STAGES) + ")",
         "outside stages [ms]",
@@ -206,15 +238,18 @@ def run(args: argparse.Namespace) -> int:
         "ours vs numpy (to labels)",
         "target",
     ]
+    load = os.getloadavg()
     table = (
         f"{len(frames[0][0])} rays per scan, median {n_returns:.0f} returns; "
-        f"{started}; {platform.processor() or platform.machine()}, one thread\n\n"
+        f"{started}; {platform.processor() or platform.machine()}, one thread; "
+        f"load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} (1/5/15 min) at the end\n\n"
         + markdown_table(headers, rows)
     )
     document = {
         "rays": len(frames[0][0]),
         "returns_median": n_returns,
         "date": started,
+        "load_average": load,
         "config": {
             k: v for k, v in PerceptionConfig().__dict__.items() if k not in ("resolution",)
         },
