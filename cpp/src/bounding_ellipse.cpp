@@ -147,8 +147,15 @@ void solve_mvee(const std::vector<Eigen::Vector2d>& points, const EllipseOptions
     if (settled && !violated) {
       break;
     }
+    // Polish the support with Newton while its own error dominates; once the support is
+    // nearly optimal for itself, a violated point matters more and Khachiyan brings it in.
+    // (Near the optimum, Newton's gain is below the rounding of log det, so polishing a settled
+    // support against a far violator only stalls.)
+    const double violation = highest / kLifted - 1.0;
+    const bool polish = !settled && !(violated && spread <= 0.01 * kLifted * violation) &&
+                        static_cast<Eigen::Index>(support.size()) < kMaxNewton;
     bool newton_taken = false;
-    if (!settled && static_cast<Eigen::Index>(support.size()) < kMaxNewton) {
+    if (polish) {
       const auto n = static_cast<Eigen::Index>(support.size());
       Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxNewton> zs(3, n);
       SmallVector rhs = SmallVector::Zero(n + 1);
@@ -157,14 +164,32 @@ void solve_mvee(const std::vector<Eigen::Vector2d>& points, const EllipseOptions
         rhs[s] = level[support[static_cast<std::size_t>(s)]];
       }
       const SmallMatrix cross = zs.transpose() * inverse * zs;
-      SmallMatrix kkt = SmallMatrix::Zero(n + 1, n + 1);
-      kkt.topLeftCorner(n, n) = cross.cwiseProduct(cross);
-      kkt.col(n).head(n).setOnes();
-      kkt.row(n).head(n).setOnes();
-      // Minimum-norm solution: with more than five support points (cocircular corners) the
-      // Hessian is singular along directions in which the objective is flat.
-      const SmallVector direction =
-          Eigen::CompleteOrthogonalDecomposition<SmallMatrix>(kkt).solve(rhs);
+      const SmallMatrix hessian = cross.cwiseProduct(cross);  // minus the objective's Hessian
+      SmallVector direction;
+      // Newton step on the simplex: hessian * d + nu * 1 = gradient, sum(d) = 0, solved through
+      // the Schur complement. The Hessian is positive definite while the support has at most
+      // six affinely generic points; otherwise (cocircular corners) it is singular along
+      // directions in which the objective is flat, and the minimum-norm solution of the whole
+      // system is taken instead.
+      const Eigen::LDLT<SmallMatrix> ldlt(hessian);
+      bool solved = false;
+      if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.rcond() > 1e-12) {
+        const SmallVector gradient = rhs.head(n);
+        const SmallVector along = ldlt.solve(gradient);
+        const SmallVector ones = ldlt.solve(SmallVector::Ones(n));
+        const double weight = ones.sum();
+        if (weight > 0.0) {
+          direction = along - (along.sum() / weight) * ones;
+          solved = direction.allFinite();
+        }
+      }
+      if (!solved) {
+        SmallMatrix kkt = SmallMatrix::Zero(n + 1, n + 1);
+        kkt.topLeftCorner(n, n) = hessian;
+        kkt.col(n).head(n).setOnes();
+        kkt.row(n).head(n).setOnes();
+        direction = Eigen::CompleteOrthogonalDecomposition<SmallMatrix>(kkt).solve(rhs).head(n);
+      }
       double step = 1.0;
       Eigen::Index blocking = -1;
       for (Eigen::Index s = 0; s < n; ++s) {
@@ -175,7 +200,7 @@ void solve_mvee(const std::vector<Eigen::Vector2d>& points, const EllipseOptions
         }
       }
       const double current = std::log(moment.determinant());
-      for (int halving = 0; halving < 40 && !newton_taken; ++halving) {
+      for (int halving = 0; halving < 20 && !newton_taken; ++halving) {
         trial = u;
         for (Eigen::Index s = 0; s < n; ++s) {
           trial[support[static_cast<std::size_t>(s)]] += step * direction[s];
@@ -186,7 +211,9 @@ void solve_mvee(const std::vector<Eigen::Vector2d>& points, const EllipseOptions
         trial = trial.cwiseMax(0.0);
         trial /= trial.sum();
         const double det = lifted_moment(z, trial).determinant();
-        if (det > 0.0 && std::log(det) >= current - 1e-14) {
+        // Gains near the optimum are below log det's rounding: accept a step that does not lose
+        // more than that.
+        if (det > 0.0 && std::log(det) >= current - 1e-13) {
           newton_taken = true;
         } else {
           step *= 0.5;
@@ -198,13 +225,25 @@ void solve_mvee(const std::vector<Eigen::Vector2d>& points, const EllipseOptions
       }
     }
     if (!newton_taken) {
-      if (!violated) {
-        break;
+      if (violated) {
+        // Khachiyan's step towards the most violated point, with its exact line search.
+        const double step = (highest - kLifted) / (kLifted * (highest - 1.0));
+        u *= 1.0 - step;
+        u[worst] += step;
+      } else {
+        // Todd and Yildirim's away step: shift weight off the support point of lowest level.
+        Eigen::Index low = support.front();
+        for (const Eigen::Index i : support) {
+          if (level[i] < level[low]) {
+            low = i;
+          }
+        }
+        const double ul = u[low];
+        const double step =
+            std::max((level[low] - kLifted) / (kLifted * (level[low] - 1.0)), -ul / (1.0 - ul));
+        u *= 1.0 - step;
+        u[low] = std::max(0.0, u[low] + step);
       }
-      // Khachiyan's step towards the most violated point, with its exact line search.
-      const double step = (highest - kLifted) / (kLifted * (highest - 1.0));
-      u *= 1.0 - step;
-      u[worst] += step;
     }
   }
 
