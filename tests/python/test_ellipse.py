@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 from scipy.optimize import minimize
@@ -179,6 +179,7 @@ def test_cluster_ellipses_contain_every_corner_and_are_minimal(labels, origin, r
     aspect=st.floats(1.0, 50.0),
     offset=st.floats(-1e3, 1e3),
 )
+@example(seed=2215, n=80, aspect=31.0, offset=1.0)  # once stalled polishing a settled support
 def test_point_sets_are_contained_and_minimal(seed, n, aspect, offset):
     rng = np.random.default_rng(seed)
     points = rng.normal(size=(n, 2)) * [aspect, 1.0]
