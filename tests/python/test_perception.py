@@ -64,6 +64,18 @@ def test_grids_are_consistent_with_the_kernels(scene_result):
     assert result.n_points == cloud.shape[0]
 
 
+def test_float64_and_strided_clouds_give_the_same_frame():
+    lidar = Lidar(seed=5)
+    cloud = lidar.scan(SCENE, (0.0, 0.0, 0.3))
+    results = []
+    for variant in (cloud, cloud.astype(np.float64), np.hstack([cloud, cloud])[:, :3]):
+        perception = Perception(PerceptionConfig(n_scans=1))
+        results.append(perception.process(variant, (0.0, 0.0, 0.3)).copy())
+    for other in results[1:]:
+        np.testing.assert_array_equal(other.elevation, results[0].elevation)
+        np.testing.assert_array_equal(other.ellipses, results[0].ellipses)
+
+
 def test_every_clustered_cell_is_inside_its_ellipse(scene_result):
     result, _, _, _ = scene_result
     x0, y0 = result.origin

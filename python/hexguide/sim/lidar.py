@@ -269,7 +269,7 @@ def _cylinder_hits(
     if h > cylinder.height:
         with np.errstate(divide="ignore", invalid="ignore"):
             t_top = (cylinder.height - h) / dz
-        px, py = ox + t_top * dx, oy + t_top * dy
-        top = (dz < 0.0) & (px * px + py * py <= r2)
+            px, py = ox + t_top * dx, oy + t_top * dy
+            top = (dz < 0.0) & (px * px + py * py <= r2)
         result = np.where(top & (t_top < result), t_top, result)
     return result
