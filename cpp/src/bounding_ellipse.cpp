@@ -418,6 +418,7 @@ std::vector<Ellipse> cluster_ellipses(const std::int32_t* labels, std::ptrdiff_t
     std::int32_t first = 0;
     std::int32_t last = 0;
   };
+  const auto cells = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
   std::vector<RowExtent> current;
   std::vector<std::vector<Point<std::int32_t>>> corners;
   auto flush = [&](std::size_t cluster) {
@@ -457,6 +458,12 @@ std::vector<Ellipse> cluster_ellipses(const std::int32_t* labels, std::ptrdiff_t
         continue;
       }
       const auto cluster = static_cast<std::size_t>(label);
+      // Clusters 0..n-1 all have cells, so n cannot exceed the cell count; checking here also
+      // keeps a stray huge label from sizing the per-cluster buffers.
+      if (cluster >= cells) {
+        throw std::invalid_argument("labels skip cluster numbers: label " + std::to_string(label) +
+                                    " in a grid of " + std::to_string(cells) + " cells");
+      }
       if (cluster >= current.size()) {
         current.resize(cluster + 1);
         corners.resize(cluster + 1);

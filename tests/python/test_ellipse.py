@@ -267,6 +267,7 @@ def test_min_bounding_ellipse_bad_input(points, error, match):
         (np.zeros((2, 2, 2), dtype=np.int32), (0, 0), 1.0, ValueError, "labels.*2-D"),
         (np.zeros((3, 3)), (0, 0), 1.0, TypeError, "labels.*integer"),
         (np.array([[0, 2]], dtype=np.int32), (0, 0), 1.0, ValueError, "labels skip cluster"),
+        (np.array([[2**31 - 1]], dtype=np.int32), (0, 0), 1.0, ValueError, "labels skip cluster"),
         (np.array([[0, -2]], dtype=np.int32), (0, 0), 1.0, ValueError, "labels"),
         (np.array([[0, -2]], dtype=np.int64), (0, 0), 1.0, ValueError, "labels"),
         (np.zeros((3, 3), dtype=np.int32), (0, 0), 0.0, ValueError, "resolution"),
