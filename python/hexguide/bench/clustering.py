@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 from typing import Any, Callable
 
 import numpy as np
@@ -118,10 +119,18 @@ def _cpu() -> str:
 def run(args: argparse.Namespace) -> int:
     # One worker for the dbscan package's scheduler; it reads this when first imported.
     os.environ["PARLAY_NUM_THREADS"] = "1"
-    import dbscan
+    try:
+        import dbscan
+        from sklearn.cluster import DBSCAN
+        from threadpoolctl import threadpool_limits
+    except ImportError as missing:
+        print(
+            f"hexguide: error: bench clustering needs the test extras ({missing.name} is "
+            "missing): pip install 'hexguide[test]'",
+            file=sys.stderr,
+        )
+        return 2
     from scipy import ndimage
-    from sklearn.cluster import DBSCAN
-    from threadpoolctl import threadpool_limits
 
     from ..clustering import GridDbscan
 
