@@ -241,22 +241,23 @@ std::size_t gradient_binary(const py::handle& elevation_obj, double resolution, 
   return gradient_and_binarize(qm, resolution, q_th, s_th, sm, gm);
 }
 
-py::array_t<float> below(const py::handle& points_obj, float z_max) {
+py::array_t<float> ground(const py::handle& points_obj, const Pair& origin, double resolution,
+                          const std::tuple<py::ssize_t, py::ssize_t>& shape, float z_max) {
   const Points points = points_of(points_obj, "points");
   if (!points.is_float) {
     throw py::type_error("points must have dtype float32");
   }
-  const auto* src = static_cast<const float*>(points.data);
+  const GridGeometry geometry =
+      geometry_of(origin, resolution, std::get<0>(shape), std::get<1>(shape));
+  PointMatrixF records(static_cast<Eigen::Index>(points.n), 3);
   std::size_t count = 0;
-  for (std::size_t i = 0; i < points.n; ++i) {
-    count += src[3 * i + 2] <= z_max ? 1 : 0;
-  }
-  py::array_t<float, py::array::c_style> out({static_cast<py::ssize_t>(count), py::ssize_t{3}});
-  float* dst = out.mutable_data();
   {
     py::gil_scoped_release release;
-    select_below(src, points.n, z_max, dst);
+    count = compact_ground(static_cast<const float*>(points.data), points.n, geometry, z_max,
+                           records.data());
   }
+  py::array_t<float, py::array::c_style> out({static_cast<py::ssize_t>(count), py::ssize_t{3}});
+  std::copy(records.data(), records.data() + 3 * count, out.mutable_data());
   return out;
 }
 
@@ -347,8 +348,12 @@ NaN. Both inputs (ny, nx); returns a bool (ny, nx) array (`out` if given).)doc")
 (origin_x, origin_y, n) with n = round(size / resolution) cells a side and the origin snapped to a
 multiple of the resolution.)doc");
 
-  m.def("select_below", &below, py::arg("points"), py::arg("z_max"),
-        R"doc(The rows of an (n, 3) float32 array whose z <= z_max, as a new (m, 3) array.)doc");
+  m.def("compact_ground", &ground, py::arg("points"), py::arg("origin"), py::arg("resolution"),
+        py::arg("shape"), py::arg("z_max"),
+        R"doc(The sliding window's record of a scan: of the world-frame (n, 3) float32 points with
+z <= z_max inside the (ny, nx) = shape grid, each run of consecutive points in one cell becomes
+one row (cell centre x, y, highest z). Binning the rows gives the same per-cell maxima as binning
+the points. Returns an (m, 3) float32 array.)doc");
 
 #ifdef HEXGUIDE_WITH_PCL
   m.def("voxel_downsample", &voxel, py::arg("points"), py::arg("leaf_size"),

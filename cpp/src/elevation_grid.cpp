@@ -135,6 +135,52 @@ std::size_t accumulate_max(const ConstPointsRef<double>& points, const GridGeome
   return accumulate_ref(points, geometry, grid, z_accept);
 }
 
+std::size_t compact_ground(const float* xyz, std::size_t n, const GridGeometry& geometry,
+                           float z_max, float* out) {
+  validate(geometry);
+  if (n > 0 && (xyz == nullptr || out == nullptr)) {
+    throw std::invalid_argument("xyz and out must not be null");
+  }
+  if (std::isnan(z_max)) {
+    throw std::invalid_argument("z_max must not be NaN");
+  }
+  const double x0 = geometry.origin_x;
+  const double y0 = geometry.origin_y;
+  const double res = geometry.resolution;
+  const double inv_res = 1.0 / res;
+  const auto nx = static_cast<double>(geometry.nx);
+  const auto ny = static_cast<double>(geometry.ny);
+  std::size_t count = 0;
+  Eigen::Index last = -1;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = xyz + 3 * i;
+    const float z = p[2];
+    if (!std::isfinite(z) || !(z <= z_max)) {
+      continue;
+    }
+    const double fx = (static_cast<double>(p[0]) - x0) * inv_res;
+    const double fy = (static_cast<double>(p[1]) - y0) * inv_res;
+    if (!(fx >= 0.0 && fx < nx && fy >= 0.0 && fy < ny)) {
+      continue;
+    }
+    const auto ix = static_cast<Eigen::Index>(fx);
+    const auto iy = static_cast<Eigen::Index>(fy);
+    const Eigen::Index cell = iy * geometry.nx + ix;
+    if (cell == last) {
+      float& top = out[3 * (count - 1) + 2];
+      top = top > z ? top : z;
+      continue;
+    }
+    float* q = out + 3 * count;
+    q[0] = static_cast<float>(x0 + (static_cast<double>(ix) + 0.5) * res);
+    q[1] = static_cast<float>(y0 + (static_cast<double>(iy) + 0.5) * res);
+    q[2] = z;
+    ++count;
+    last = cell;
+  }
+  return count;
+}
+
 void reset_elevation(ElevationRef grid) {
   grid.setConstant(std::numeric_limits<float>::quiet_NaN());
 }

@@ -127,24 +127,6 @@ CropStats crop_to_world(const ConstPointsRef<double>& points, const Pose2D& pose
   return crop_ref(points, pose, box, out);
 }
 
-std::size_t select_below(const float* xyz, std::size_t n, float z_max, float* out) {
-  if (n > 0 && (xyz == nullptr || out == nullptr)) {
-    throw std::invalid_argument("xyz and out must not be null");
-  }
-  std::size_t kept = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const float* p = xyz + 3 * i;
-    if (p[2] <= z_max) {
-      float* q = out + 3 * kept;
-      q[0] = p[0];
-      q[1] = p[1];
-      q[2] = p[2];
-      ++kept;
-    }
-  }
-  return kept;
-}
-
 PointMatrixF crop_to_world(const ConstPointsRef<float>& points, const Pose2D& pose,
                            const CropBox& box, CropStats* stats) {
   PointMatrixF out(points.rows(), 3);

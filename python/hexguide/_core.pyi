@@ -78,7 +78,13 @@ def gradient_and_binarize(
 def centered_grid(
     center_x: float, center_y: float, size: float, resolution: float
 ) -> tuple[float, float, int]: ...
-def select_below(points: NDArray[np.float32], z_max: float) -> NDArray[np.float32]: ...
+def compact_ground(
+    points: NDArray[np.float32],
+    origin: tuple[float, float],
+    resolution: float,
+    shape: tuple[int, int],
+    z_max: float,
+) -> NDArray[np.float32]: ...
 def voxel_downsample(
     points: NDArray[np.float32] | NDArray[np.float64], leaf_size: float
 ) -> NDArray[np.float32]: ...

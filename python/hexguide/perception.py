@@ -212,9 +212,11 @@ class Perception:
                 ground, (ox, oy), res, elevation, cfg.history_max_height
             )
         if cfg.n_scans > 1 and kept.shape[0] > 0:
-            # The newest scan's ground, already in the world frame (C++: numpy's
-            # mask-and-gather took longer than binning the points).
-            self._history.append(_core.select_below(kept, cfg.history_max_height))
+            # The newest scan's ground, already in the world frame, one record per run of
+            # points in a cell (the same maxima from far fewer points on coarse grids).
+            self._history.append(
+                _core.compact_ground(kept, (ox, oy), res, (n, n), cfg.history_max_height)
+            )
         t2 = clock()
 
         _core.gradient_and_binarize(

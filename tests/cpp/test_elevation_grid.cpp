@@ -4,6 +4,7 @@
 #include <limits>
 #include <random>
 #include <stdexcept>
+#include <vector>
 
 #include "hexguide/elevation_grid.hpp"
 #include "hexguide/sobel.hpp"
@@ -110,6 +111,44 @@ TEST(ElevationGrid, RejectsBadGeometryAndShape) {
   ElevationMatrix wrong(3, 4);
   EXPECT_THROW(hexguide::accumulate_max(points, geometry(0, 0, 0.1, 3, 3), wrong),
                std::invalid_argument);
+}
+
+TEST(ElevationGrid, CompactGroundKeepsEveryCellMaximum) {
+  // Ground returns along rings, in ring order, as a spinning LiDAR gives them.
+  std::mt19937 rng(3);
+  std::normal_distribution<float> noise(0.0f, 0.01f);
+  std::vector<float> xyz;
+  for (int ring = 0; ring < 8; ++ring) {
+    const double radius = 1.7 + 0.6 * ring;
+    for (int a = 0; a < 1800; ++a) {
+      // Measured ranges are never exact: a point exactly on a cell edge could fall on either
+      // side under a different origin's rounding.
+      const double angle = (a + 0.37) * 2.0 * M_PI / 1800.0 + 0.01 * noise(rng);
+      xyz.push_back(static_cast<float>(radius * std::cos(angle)));
+      xyz.push_back(static_cast<float>(radius * std::sin(angle)));
+      xyz.push_back(a % 97 == 0 ? 0.5f : noise(rng));  // a few obstacle returns too
+    }
+  }
+  const std::size_t n = xyz.size() / 3;
+  for (const double res : {0.1, 0.05, 15.0 / 900.0}) {
+    const GridGeometry g = hexguide::centered_grid(0.2, -0.1, 15.0, res);
+    std::vector<float> records(xyz.size());
+    const std::size_t m = hexguide::compact_ground(xyz.data(), n, g, 0.05f, records.data());
+    EXPECT_LT(m, n);
+    // Binned into the next frame's grid (moved by whole cells), records and points agree.
+    GridGeometry next = g;
+    next.origin_x += 7 * res;
+    next.origin_y -= 3 * res;
+    ElevationMatrix from_points(next.ny, next.nx), from_records(next.ny, next.nx);
+    hexguide::reset_elevation(from_points);
+    hexguide::reset_elevation(from_records);
+    hexguide::accumulate_max(xyz.data(), n, 3, next, from_points, 0.05f);
+    hexguide::accumulate_max(records.data(), m, 3, next, from_records);
+    for (Eigen::Index i = 0; i < from_points.size(); ++i) {
+      ASSERT_TRUE(same_or_both_nan(from_points.data()[i], from_records.data()[i]))
+          << "res " << res << " cell " << i;
+    }
+  }
 }
 
 // z = a x + b y sampled at cell centres.

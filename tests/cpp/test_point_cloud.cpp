@@ -244,16 +244,3 @@ TEST(PclAdapter, VoxelDownsampleRejectsBadLeaf) {
 #endif  // HEXGUIDE_WITH_PCL
 
 }  // namespace
-
-namespace {
-
-TEST(SelectBelow, KeepsLowPointsInOrder) {
-  const float xyz[] = {0.f, 0.f, 0.01f, 1.f, 1.f, 0.5f, 2.f, 2.f, 0.05f, 3.f, 3.f, NAN};
-  float out[12] = {};
-  ASSERT_EQ(hexguide::select_below(xyz, 4, 0.05f, out), 2u);
-  EXPECT_EQ(out[0], 0.f);
-  EXPECT_EQ(out[3], 2.f);
-  EXPECT_EQ(out[5], 0.05f);
-}
-
-}  // namespace

@@ -58,6 +58,17 @@ std::size_t accumulate_max(const ConstPointsRef<double>& points, const GridGeome
                            ElevationRef grid,
                            float z_accept = std::numeric_limits<float>::infinity());
 
+// The sliding window's memory of one scan: its world-frame points with z <= z_max that land in
+// `geometry`, where each run of consecutive points in one cell becomes a single record at the
+// cell centre carrying the run's highest z. Binning the records into any grid on the same
+// lattice (origins a multiple of the resolution apart, as centered_grid makes them) gives every
+// cell the maximum that binning the points would (but for points within rounding error of a
+// cell edge, which may land on either side), from far fewer points when cells are coarse:
+// a ring of returns walks through each cell in turn. Writes packed triples to `out` (room for n
+// points); returns the number of records.
+std::size_t compact_ground(const float* xyz, std::size_t n, const GridGeometry& geometry,
+                           float z_max, float* out);
+
 // Sets every cell to NaN (unknown).
 void reset_elevation(ElevationRef grid);
 

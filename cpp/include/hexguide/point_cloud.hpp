@@ -65,9 +65,4 @@ CropStats crop_to_world(const ConstPointsRef<double>& points, const Pose2D& pose
 PointMatrixF crop_to_world(const ConstPointsRef<float>& points, const Pose2D& pose,
                            const CropBox& box, CropStats* stats = nullptr);
 
-// Copies the packed float triples of `xyz` (n points) whose z <= z_max to `out` (room for
-// every selected point), in order; returns how many. The sliding window keeps a scan's ground this
-// way.
-std::size_t select_below(const float* xyz, std::size_t n, float z_max, float* out);
-
 }  // namespace hexguide
