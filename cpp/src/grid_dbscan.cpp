@@ -13,6 +13,9 @@ namespace {
 // Up to this reach the window sum is a few vectorisable passes over the row; beyond it a running
 // sum is cheaper.
 constexpr std::int32_t kMaxTapReach = 8;
+// Up to this reach a border cell reads its whole window of labels; beyond it binary searches
+// over the core runs of the window's rows are cheaper.
+constexpr std::int32_t kMaxWindowReadReach = 3;
 
 template <typename Count>
 void add_row(const std::uint8_t* occupied, std::int32_t cols, Count* column_sums,
@@ -66,6 +69,28 @@ void classify(const std::uint8_t* occupied, const Count* counts, std::int32_t co
   for (std::int32_t x = 0; x < cols; ++x) {
     const std::uint8_t core = counts[x] >= min_pts ? 2 : 1;
     state[x] = occupied[x] != 0 ? core : 0;
+  }
+}
+
+// Union-find over segments with path halving. Local functions rather than members so they
+// inline into the row loop (a member of a shared object is called through the PLT).
+inline std::int32_t find_root(std::vector<std::int32_t>& parent, std::int32_t segment) {
+  while (parent[static_cast<std::size_t>(segment)] != segment) {
+    auto& up = parent[static_cast<std::size_t>(segment)];
+    up = parent[static_cast<std::size_t>(up)];
+    segment = up;
+  }
+  return segment;
+}
+
+inline void unite(std::vector<std::int32_t>& parent, std::int32_t a, std::int32_t b) {
+  a = find_root(parent, a);
+  b = find_root(parent, b);
+  // The lower index stays the root, which the cluster numbering relies on.
+  if (a < b) {
+    parent[static_cast<std::size_t>(b)] = a;
+  } else if (b < a) {
+    parent[static_cast<std::size_t>(a)] = b;
   }
 }
 
@@ -227,7 +252,7 @@ GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff
         } else if (a.end - 1 + reach < b.begin) {
           ++i;
         } else {
-          unite(i, j);
+          unite(parent_, i, j);
           if (a.end < b.end) {
             ++i;
           } else {
@@ -245,7 +270,7 @@ GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff
   GridDbscanStats stats;
   segment_label_.resize(segments_.size());
   for (std::size_t s = 0; s < segments_.size(); ++s) {
-    const std::int32_t root = find(static_cast<std::int32_t>(s));
+    const std::int32_t root = find_root(parent_, static_cast<std::int32_t>(s));
     segment_label_[s] = root == static_cast<std::int32_t>(s)
                             ? stats.num_clusters++
                             : segment_label_[static_cast<std::size_t>(root)];
@@ -272,11 +297,32 @@ GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff
 
   // Border cells join the lowest-numbered cluster within reach: scikit-learn expands clusters
   // one after another in that order, so the first to reach a border cell is the lowest.
+  // Until they are written, only core cells carry labels, so for a small reach the window of the
+  // label grid itself is read: as unsigned, -1 is the largest value and the minimum is the
+  // lowest cluster, or -1 when there is none. A wide reach searches the rows' core runs instead.
   candidate_labels_.resize(candidates_.size());
+  const bool read_window = reach <= kMaxWindowReadReach;
   for (std::size_t c = 0; c < candidates_.size(); ++c) {
     const std::int64_t cell = candidates_[c];
+    const std::ptrdiff_t y = cell / cols;
+    const auto x = static_cast<std::int32_t>(cell % cols);
+    if (!read_window) {
+      candidate_labels_[c] = lowest_label_within_reach(y, x, rows, reach);
+      continue;
+    }
+    const std::ptrdiff_t y0 = std::max<std::ptrdiff_t>(0, y - reach);
+    const std::ptrdiff_t y1 = std::min<std::ptrdiff_t>(rows - 1, y + reach);
+    const std::int32_t x0 = std::max(0, x - reach);
+    const std::int32_t x1 = std::min(cols - 1, x + reach);
+    std::uint32_t best = std::numeric_limits<std::uint32_t>::max();
+    for (std::ptrdiff_t yy = y0; yy <= y1; ++yy) {
+      const auto* row = reinterpret_cast<const std::uint32_t*>(labels + yy * cols);
+      for (std::int32_t xx = x0; xx <= x1; ++xx) {
+        best = std::min(best, row[xx]);
+      }
+    }
     candidate_labels_[c] =
-        lowest_label_within_reach(cell / cols, static_cast<std::int32_t>(cell % cols), rows, reach);
+        best == std::numeric_limits<std::uint32_t>::max() ? -1 : static_cast<std::int32_t>(best);
   }
   for (std::size_t c = 0; c < candidates_.size(); ++c) {
     labels[candidates_[c]] = candidate_labels_[c];
@@ -308,29 +354,6 @@ std::int32_t GridDbscan::lowest_label_within_reach(std::ptrdiff_t row, std::int3
     }
   }
   return best;
-}
-
-std::int32_t GridDbscan::find(std::int32_t segment) {
-  while (parent_[static_cast<std::size_t>(segment)] != segment) {
-    auto& up = parent_[static_cast<std::size_t>(segment)];
-    up = parent_[static_cast<std::size_t>(up)];  // path halving
-    segment = up;
-  }
-  return segment;
-}
-
-void GridDbscan::unite(std::int32_t a, std::int32_t b) {
-  a = find(a);
-  b = find(b);
-  if (a == b) {
-    return;
-  }
-  // The lower index stays the root, which the cluster numbering relies on.
-  if (a < b) {
-    parent_[static_cast<std::size_t>(b)] = a;
-  } else {
-    parent_[static_cast<std::size_t>(a)] = b;
-  }
 }
 
 GridDbscanStats grid_dbscan(const std::uint8_t* occupancy, std::ptrdiff_t rows, std::ptrdiff_t cols,

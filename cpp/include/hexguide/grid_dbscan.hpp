@@ -62,8 +62,6 @@ class GridDbscan {
                            std::ptrdiff_t row_stride, std::int32_t reach, std::int32_t* labels,
                            std::uint8_t* core);
 
-  std::int32_t find(std::int32_t segment);
-  void unite(std::int32_t a, std::int32_t b);
   std::int32_t lowest_label_within_reach(std::ptrdiff_t row, std::int32_t col, std::ptrdiff_t rows,
                                          std::int32_t reach) const;
 
