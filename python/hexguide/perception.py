@@ -38,7 +38,9 @@ class PerceptionConfig:
 
     window_size: side of the square local map centred on the robot.
     resolution: cell side; the grid has round(window_size / resolution) cells a side.
-    z_min, z_max: band of point heights kept (z_max cuts ceilings and overhangs above the user).
+    z_min, z_max: band of point heights kept. z_max cuts ceilings but stays above the user's
+        head; z_min is low enough that the floor beyond a drop-off (stairs down, a platform
+        edge) is still seen, so the slope at its edge can mark it.
     q_th: height threshold of eq. 24: a cell higher than this is an obstacle.
     s_th: slope threshold of eq. 24 (m/m): a cell whose Sobel slope exceeds it is an obstacle.
     k, min_pts: grid DBSCAN neighbourhood reach (cells) and core count.
@@ -50,7 +52,7 @@ class PerceptionConfig:
 
     window_size: float = 15.0
     resolution: float = 0.05
-    z_min: float = -0.3
+    z_min: float = -1.0
     z_max: float = 2.0
     q_th: float = 0.15
     s_th: float = 1.0
