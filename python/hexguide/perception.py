@@ -26,7 +26,7 @@ from . import _core
 from ._validation import finite, integer_at_least, non_negative, positive
 from .clustering import GridDbscan
 from .ellipse import cluster_ellipses
-from .point_cloud import as_cloud, as_pose
+from .point_cloud import as_cloud, as_pose, voxel_downsample
 
 #: Grids larger than this a side are refused (900 x 900 is the paper's finest).
 MAX_GRID_CELLS = 4096
@@ -202,7 +202,7 @@ class Perception:
                 f"cloud has no finite point: all {n_points} rows are NaN/inf (no returns)"
             )
         if cfg.voxel_size is not None and n_kept > 0:
-            kept = _core.voxel_downsample(kept, cfg.voxel_size)
+            kept = voxel_downsample(kept, cfg.voxel_size)
         t1 = clock()
 
         elevation = self._elevation

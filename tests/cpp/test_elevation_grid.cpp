@@ -17,6 +17,7 @@ using hexguide::GridGeometry;
 using hexguide::PointMatrixF;
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr double kPi = 3.14159265358979323846;
 
 GridGeometry geometry(double x0, double y0, double res, Eigen::Index nx, Eigen::Index ny) {
   GridGeometry g;
@@ -123,7 +124,7 @@ TEST(ElevationGrid, CompactGroundKeepsEveryCellMaximum) {
     for (int a = 0; a < 1800; ++a) {
       // Measured ranges are never exact: a point exactly on a cell edge could fall on either
       // side under a different origin's rounding.
-      const double angle = (a + 0.37) * 2.0 * M_PI / 1800.0 + 0.01 * noise(rng);
+      const double angle = (a + 0.37) * 2.0 * kPi / 1800.0 + 0.01 * noise(rng);
       xyz.push_back(static_cast<float>(radius * std::cos(angle)));
       xyz.push_back(static_cast<float>(radius * std::sin(angle)));
       xyz.push_back(a % 97 == 0 ? 0.5f : noise(rng));  // a few obstacle returns too

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -20,6 +21,7 @@ using hexguide::PointMatrixF;
 using hexguide::Pose2D;
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr double kPi = 3.14159265358979323846;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
 PointMatrixF random_points(int n, unsigned seed, float extent) {
@@ -100,7 +102,7 @@ TEST(CropToWorld, RotatesBodyFrameIntoWorldFrame) {
   PointMatrixF points(2, 3);
   points << 1.0f, 0.0f, 0.3f,  // one metre ahead of the robot
       0.0f, 2.0f, 0.1f;        // two metres to its left
-  const Pose2D pose{10.0, 20.0, M_PI / 2.0};
+  const Pose2D pose{10.0, 20.0, kPi / 2.0};
   CropBox box;
   box.center_x = 10.0;
   box.center_y = 20.0;
