@@ -104,7 +104,8 @@ class PerceptionResult:
     origin: world (x0, y0) of the grid's outer corner; resolution: cell side.
     n_points: rows of the input cloud; n_non_finite: its NaN/inf rows (no-returns, dropped);
     n_kept: points of the newest scan inside the window and band; n_history: remembered ground
-    points binned from older scans. stage_seconds: wall time of each stage.
+    records (one per run of returns in a cell) of older scans binned into this frame.
+    stage_seconds: wall time of each stage.
     """
 
     ellipses: NDArray[np.float64]
@@ -213,9 +214,10 @@ class Perception:
             n_history += _core.accumulate_max(
                 ground, (ox, oy), res, elevation, cfg.history_max_height
             )
-        if cfg.n_scans > 1 and kept.shape[0] > 0:
+        if cfg.n_scans > 1:
             # The newest scan's ground, already in the world frame, one record per run of
-            # points in a cell (the same maxima from far fewer points on coarse grids).
+            # points in a cell (the same maxima from far fewer points on coarse grids). An
+            # empty scan is remembered too, so the window always spans n_scans scans.
             self._history.append(
                 _core.compact_ground(kept, (ox, oy), res, (n, n), cfg.history_max_height)
             )

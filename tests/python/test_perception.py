@@ -245,3 +245,15 @@ def test_config_grid_sizes_of_the_paper():
         assert PerceptionConfig(resolution=15.0 / n).grid_cells == n
     with pytest.raises(TypeError, match="config"):
         Perception({"resolution": 0.05})
+
+
+def test_window_spans_n_scans_even_through_empty_scans():
+    perception = Perception(PerceptionConfig(n_scans=3, resolution=0.1))
+    lidar = Lidar(seed=1)
+    world = World()
+    ground = lidar.scan(world, (0.0, 0.0, 0.0))
+    far = np.array([[100.0, 0.0, 0.0]], dtype=np.float32)  # finite, but outside the window
+    assert perception.process(ground, (0, 0, 0)).n_history == 0
+    assert perception.process(far, (0, 0, 0)).n_history > 0
+    assert perception.process(far, (0, 0, 0)).n_history > 0  # the ground scan is 2 scans old
+    assert perception.process(far, (0, 0, 0)).n_history == 0  # and now it has left the window
