@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import hexguide
 from hexguide import Perception, PerceptionConfig
@@ -257,3 +259,49 @@ def test_window_spans_n_scans_even_through_empty_scans():
     assert perception.process(far, (0, 0, 0)).n_history > 0
     assert perception.process(far, (0, 0, 0)).n_history > 0  # the ground scan is 2 scans old
     assert perception.process(far, (0, 0, 0)).n_history == 0  # and now it has left the window
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n_shapes=st.integers(0, 8),
+    cells=st.sampled_from([150, 300, 450]),
+    theta=st.floats(-math.pi, math.pi),
+)
+def test_random_scenes_give_valid_frames(seed, n_shapes, cells, theta):
+    rng = np.random.default_rng(seed)
+    shapes = []
+    for _ in range(n_shapes):
+        centre = tuple(rng.uniform(-7, 7, 2))
+        if np.hypot(*centre) < 1.0:
+            continue
+        if rng.random() < 0.5:
+            shapes.append(
+                Box(
+                    centre,
+                    tuple(rng.uniform(0.1, 2.0, 2)),
+                    rng.uniform(-1.5, 1.5),
+                    rng.uniform(0.05, 2.5),
+                )
+            )
+        else:
+            shapes.append(Cylinder(centre, rng.uniform(0.05, 0.5), rng.uniform(0.05, 2.5)))
+    world = World(statics=tuple(shapes))
+    perception = Perception(PerceptionConfig(resolution=15.0 / cells, n_scans=2))
+    lidar = Lidar(seed=seed % 1000)
+    pose = (0.0, 0.0, theta)
+    for _ in range(2):
+        result = perception.process(lidar.scan(world, pose), pose)
+    assert np.isfinite(result.ellipses).all()
+    assert result.ellipses.shape == (result.labels.max() + 1, 5)
+    assert np.all(result.ellipses[:, 2] >= result.ellipses[:, 3])
+    assert np.all(result.ellipses[:, 3] > 0)
+    assert not (result.binary & np.isnan(result.elevation)).any()
+    assert not ((result.labels >= 0) & ~result.binary).any()  # labels only obstacle cells
+    x0, y0 = result.origin
+    res = result.resolution
+    for label, ellipse in enumerate(result.ellipses):
+        iy, ix = np.nonzero(result.labels == label)
+        for dx in (0, 1):
+            for dy in (0, 1):
+                assert inside_ellipse(ellipse, x0 + (ix + dx) * res, y0 + (iy + dy) * res).all()
