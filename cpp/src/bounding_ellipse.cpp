@@ -173,7 +173,9 @@ void solve_mvee(const std::vector<Eigen::Vector2d>& points, const EllipseOptions
       // system is taken instead.
       const Eigen::LDLT<SmallMatrix> ldlt(hessian);
       bool solved = false;
-      if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.rcond() > 1e-12) {
+      // The pivots' spread is a cheap stand-in for the condition number here.
+      const auto& pivots = ldlt.vectorD();
+      if (ldlt.info() == Eigen::Success && pivots.minCoeff() > 1e-12 * pivots.maxCoeff()) {
         const SmallVector gradient = rhs.head(n);
         const SmallVector along = ldlt.solve(gradient);
         const SmallVector ones = ldlt.solve(SmallVector::Ones(n));
@@ -298,6 +300,22 @@ Ellipse ellipse_of_hull(const std::vector<Eigen::Vector2d>& hull, const EllipseO
   for (const auto& h : hull) {
     low = low.cwiseMin(h);
     high = high.cwiseMax(h);
+  }
+  // An axis-aligned rectangle (a single cell, a bar, a block of cells) is the affine image of a
+  // square, whose minimum ellipse is its circumcircle: semi-axes w / sqrt(2) and h / sqrt(2).
+  if (hull.size() == 4 && std::all_of(hull.begin(), hull.end(), [&](const Eigen::Vector2d& h) {
+        return (h.x() == low.x() || h.x() == high.x()) && (h.y() == low.y() || h.y() == high.y());
+      })) {
+    const Eigen::Vector2d size = high - low;
+    Ellipse e;
+    e.cx = 0.5 * (low.x() + high.x());
+    e.cy = 0.5 * (low.y() + high.y());
+    e.a = (1.0 + kSafety) * size.maxCoeff() / std::sqrt(2.0);
+    e.b = (1.0 + kSafety) * size.minCoeff() / std::sqrt(2.0);
+    e.theta = size.y() > size.x() ? kPi / 2 : 0.0;
+    if (e.b > 0.0) {
+      return e;
+    }
   }
   const Eigen::Vector2d offset = 0.5 * (low + high);
   const double scale = 0.5 * (high - low).maxCoeff();
