@@ -118,6 +118,23 @@ TEST(BoundingEllipse, OneCellTwoCellsAndALine) {
   EXPECT_NEAR(ellipses[2].theta, kPi / 2, 1e-12);
 }
 
+TEST(BoundingEllipse, RectanglesOfCellsMatchCgal) {
+  for (const auto& size : {std::pair<int, int>{1, 1}, {1, 2}, {3, 1}, {4, 4}, {7, 2}, {1, 60}}) {
+    const int rows = size.first;
+    const int cols = size.second;
+    const std::vector<std::int32_t> labels(static_cast<std::size_t>(rows * cols), 0);
+    const auto ellipses = hexguide::cluster_ellipses(labels.data(), rows, cols, 0.0, 0.0, 1.0);
+    ASSERT_EQ(ellipses.size(), 1U);
+    expect_valid(ellipses[0]);
+    const auto corners = corners_of(labels, cols, 0, 0.0, 0.0, 1.0);
+    EXPECT_LE(worst_level(ellipses[0], corners), 1.0 + 1e-9);
+    EXPECT_GE(worst_level(ellipses[0], corners), 1.0 - 1e-9);
+#ifdef HEXGUIDE_HAVE_CGAL
+    EXPECT_NEAR(area(ellipses[0]) / cgal_area(corners), 1.0, 1e-9) << rows << "x" << cols;
+#endif
+  }
+}
+
 TEST(BoundingEllipse, DiagonalLineOfCellsIsNonDegenerate) {
   const int n = 40;
   std::vector<std::int32_t> labels(n * n, -1);
