@@ -224,6 +224,20 @@ def test_reused_clusterer_and_out_buffer():
         assert_matches_sklearn(grid, 1, 3)
 
 
+def test_concurrent_calls_match_sequential_ones():
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(9)
+    grids = [rng.random((int(rng.integers(50, 200)), 150)) < 0.3 for _ in range(16)]
+    expected = [hexguide.grid_dbscan(g, k=2, min_pts=4) for g in grids]
+    shared = hexguide.GridDbscan(k=2, min_pts=4)
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        free = list(pool.map(lambda g: hexguide.grid_dbscan(g, k=2, min_pts=4), grids * 4))
+        objects = list(pool.map(lambda g: shared(g), grids * 4))
+    for got, want in zip(free + objects, expected * 8):
+        np.testing.assert_array_equal(got, want)
+
+
 def test_empty_grids():
     for shape in ((0, 0), (0, 7), (4, 0)):
         labels = hexguide.grid_dbscan(np.zeros(shape, dtype=bool))
