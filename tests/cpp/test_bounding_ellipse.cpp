@@ -199,6 +199,9 @@ TEST(BoundingEllipse, RandomPointSetsMatchCgal) {
     EXPECT_NEAR(area(e) / cgal_area(points), 1.0, 1e-6) << "trial " << trial;
 #endif
   }
+#ifndef HEXGUIDE_HAVE_CGAL
+  GTEST_SKIP() << "CGAL not installed: containment checked, minimality not";
+#endif
 }
 
 TEST(BoundingEllipse, RejectsDegenerateAndInvalidInput) {
