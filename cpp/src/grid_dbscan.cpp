@@ -116,8 +116,10 @@ GridDbscanStats GridDbscan::run(const std::uint8_t* occupancy, std::ptrdiff_t ro
     throw std::invalid_argument("grid sizes must be non-negative");
   }
   constexpr std::ptrdiff_t kMaxSide = std::numeric_limits<std::int32_t>::max() / 4;
-  if (rows > kMaxSide || cols > kMaxSide) {
-    throw std::invalid_argument("grid side too large");
+  if (rows > kMaxSide || cols > kMaxSide ||
+      rows * cols > std::numeric_limits<std::int32_t>::max()) {
+    // Runs and segments are counted in 32 bits.
+    throw std::invalid_argument("grid too large: more than 2^31 - 1 cells");
   }
   if (row_stride < 0) {
     row_stride = cols;
@@ -170,7 +172,8 @@ GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff
 
   const std::int64_t window = static_cast<std::int64_t>(2 * reach + 1) * (2 * reach + 1);
   // A threshold above the window size can never be met; clamping keeps it representable.
-  const auto min_pts = static_cast<Count>(std::min<std::int64_t>(min_pts_, window + 1));
+  const auto min_pts = static_cast<Count>(
+      std::min<std::int64_t>({min_pts_, window + 1, std::numeric_limits<Count>::max()}));
   Count* sums = column_sums.data() + reach;
   auto occupied_row = [&](std::ptrdiff_t y) { return occupancy + y * row_stride; };
 
