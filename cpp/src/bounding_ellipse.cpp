@@ -332,14 +332,30 @@ Ellipse ellipse_of_hull(const std::vector<Eigen::Vector2d>& hull, const EllipseO
     const Eigen::Vector2d& t = unit[(i + 1) % unit.size()];
     area2 += s.x() * t.y() - s.y() * t.x();
   }
-  // Relative to the unit box: below this the hull is a sliver and the shape matrix singular.
-  if (!(std::abs(area2) > 1e-10)) {
-    throw std::invalid_argument("points are (nearly) collinear: the minimum ellipse degenerates");
+  // Twice the hull's area in the unit box (whose longer side is 2). Below this the hull is a
+  // sliver: the ellipse's axis ratio would pass ~1e-6, where double precision can no longer
+  // place its minor axis. Any grid cluster is far above it (a 1 x 10^5 bar of cells gives 8e-5).
+  if (!(std::abs(area2) > 1e-6)) {
+    throw std::invalid_argument(
+        "points are (nearly) collinear: the minimum ellipse degenerates (axis ratio below ~1e-6)");
   }
   Eigen::Vector2d center;
   Eigen::Matrix2d shape;
   solve_mvee(unit, options, &center, &shape);
-  return to_ellipse(center, shape, offset, scale);
+  Ellipse e = to_ellipse(center, shape, offset, scale);
+  // Containment is exact for the shape matrix; for slender ellipses the conversion to axes and
+  // angle can cost it a few ulps scaled by the axis ratio, so it is checked again in the form the
+  // caller will use, and the axes widened if needed.
+  double worst = 0.0;
+  for (const auto& h : hull) {
+    worst = std::max(worst, ellipse_level(e, h.x(), h.y()));
+  }
+  if (worst > 1.0) {
+    const double widen = std::sqrt(worst) * (1.0 + kSafety);
+    e.a *= widen;
+    e.b *= widen;
+  }
+  return e;
 }
 
 void check_options(const EllipseOptions& options) {

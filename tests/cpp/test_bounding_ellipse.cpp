@@ -204,6 +204,28 @@ TEST(BoundingEllipse, RandomPointSetsMatchCgal) {
 #endif
 }
 
+TEST(BoundingEllipse, SlenderPointSetsStayContainedAndMatchCgal) {
+  // Integer points within `spread` of a line 2e6 long: axis ratios down to ~1e-5.
+  std::mt19937 rng(5);
+  for (const int spread : {1000, 100, 10}) {
+    for (int trial = 0; trial < 10; ++trial) {
+      std::uniform_int_distribution<int> along(-1000000, 1000000);
+      std::uniform_int_distribution<int> across(-spread, spread);
+      std::vector<Eigen::Vector2d> points;
+      for (int i = 0; i < 40; ++i) {
+        const int x = along(rng);
+        points.emplace_back(x, std::round(0.3 * x) + across(rng));
+      }
+      const auto e = hexguide::min_bounding_ellipse(points);
+      expect_valid(e);
+      EXPECT_LE(worst_level(e, points), 1.0 + 1e-9) << "spread " << spread;
+#ifdef HEXGUIDE_HAVE_CGAL
+      EXPECT_NEAR(area(e) / cgal_area(points), 1.0, 1e-5) << "spread " << spread;
+#endif
+    }
+  }
+}
+
 TEST(BoundingEllipse, RejectsDegenerateAndInvalidInput) {
   EXPECT_THROW(hexguide::min_bounding_ellipse(std::vector<Eigen::Vector2d>{}),
                std::invalid_argument);

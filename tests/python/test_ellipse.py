@@ -194,6 +194,21 @@ def test_point_sets_are_contained_and_minimal(seed, n, aspect, offset):
     assert area(e) <= ref * (1 + 1e-7)
 
 
+@pytest.mark.parametrize("noise", [1e-3, 1e-5, 1e-6, 1e-8, 1e-12])
+def test_nearly_collinear_points_are_contained_or_rejected(noise):
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-10, 10, 50)
+    points = np.c_[x, 0.3 * x + noise * rng.normal(size=50)]
+    try:
+        e = hexguide.min_bounding_ellipse(points)
+    except ValueError as error:
+        assert "collinear" in str(error)
+        assert noise < 1e-6  # only slivers thinner than ~1e-6 are refused
+        return
+    assert_valid(e)
+    assert levels(e, points).max() <= 1.0 + CONTAIN
+
+
 def test_batch_equals_single_fits_and_permutation_invariance():
     rng = np.random.default_rng(4)
     labels = hexguide.grid_dbscan(rng.random((60, 60)) < 0.25, k=1, min_pts=2)
