@@ -332,9 +332,10 @@ Ellipse ellipse_of_hull(const std::vector<Eigen::Vector2d>& hull, const EllipseO
     const Eigen::Vector2d& t = unit[(i + 1) % unit.size()];
     area2 += s.x() * t.y() - s.y() * t.x();
   }
-  // Twice the hull's area in the unit box (whose longer side is 2). Below this the hull is a
-  // sliver: the ellipse's axis ratio would pass ~1e-6, where double precision can no longer
-  // place its minor axis. Any grid cluster is far above it (a 1 x 10^5 bar of cells gives 8e-5).
+  // Twice the hull's area in the unit box (whose longer side is 2), i.e. 8x the fraction of the
+  // bounding square it covers. Below this the hull is a sliver: the ellipse's axis ratio is
+  // near 1e-6, where double precision can no longer place its minor axis. Any grid cluster is far
+  // above it (a 1 x 10^5 bar of cells gives 8e-5).
   if (!(std::abs(area2) > 1e-6)) {
     throw std::invalid_argument(
         "points are (nearly) collinear: the minimum ellipse degenerates (axis ratio below ~1e-6)");
