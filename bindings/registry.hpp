@@ -16,6 +16,6 @@ void bind_all(pybind11::module_& module);
 
 }  // namespace hexguide::bindings
 
-#define HEXGUIDE_REGISTER_BINDINGS(name, binder) \
+#define HEXGUIDE_REGISTER_BINDINGS(name, binder)         \
   static const int hexguide_binder_registration_##name = \
       ::hexguide::bindings::register_binder(#name, binder)
