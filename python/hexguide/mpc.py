@@ -118,11 +118,12 @@ class MPCConfig:
     sqp_tol: float = 1e-4
     stop_accel: Tuple[float, float, float] = (1.0, 1.0, 2.0)
     osqp_eps_abs: float = 1e-4
-    osqp_eps_rel: float = 1e-4
+    osqp_eps_rel: float = 1e-3
     osqp_max_iter: int = 2000
     osqp_time_limit: float = 0.01
     osqp_polish: bool = False
     osqp_rho: float = 0.1
+    osqp_alpha: float = 1.8
     osqp_accept_residual: float = 1e-3
     osqp_scaling: int = 0
 
@@ -166,6 +167,7 @@ class MPCConfig:
         if not isinstance(self.osqp_polish, bool):
             raise TypeError("osqp_polish must be a bool")
         put(self, "osqp_rho", v.positive(self.osqp_rho, "osqp_rho"))
+        put(self, "osqp_alpha", v.in_interval(self.osqp_alpha, "osqp_alpha", 0.0, 2.0, True, True))
         put(self, "osqp_scaling", v.integer_at_least(self.osqp_scaling, "osqp_scaling", 0))
         put(
             self,
@@ -299,6 +301,31 @@ def _barrier(
     if user:
         return _user_cbf(states[None], obs, d_safe, s, phi)
     return _robot_cbf(states[None], obs, d_safe)
+
+
+def _to_frame(
+    poses: NDArray[np.float64], origin: NDArray[np.float64], heading: float, c: float, s: float
+) -> NDArray[np.float64]:
+    """World poses (n, 3) in the frame at `origin` rotated by `heading`."""
+    out = np.empty_like(poses)
+    rx = poses[:, 0] - origin[0]
+    ry = poses[:, 1] - origin[1]
+    out[:, 0] = c * rx + s * ry
+    out[:, 1] = c * ry - s * rx
+    out[:, 2] = poses[:, 2] - heading
+    return out
+
+
+def _from_frame(
+    points: NDArray[np.float64], origin: NDArray[np.float64], heading: float, c: float, s: float
+) -> NDArray[np.float64]:
+    """The inverse of `_to_frame` for poses (n, 3) or points (n, 2)."""
+    out = np.empty_like(points)
+    out[:, 0] = origin[0] + c * points[:, 0] - s * points[:, 1]
+    out[:, 1] = origin[1] + s * points[:, 0] + c * points[:, 1]
+    if points.shape[1] == 3:
+        out[:, 2] = points[:, 2] + heading
+    return out
 
 
 def _wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -494,6 +521,7 @@ class FCMPC:
             polishing=cfg.osqp_polish,
             warm_starting=True,
             rho=cfg.osqp_rho,
+            alpha=cfg.osqp_alpha,
             adaptive_rho=True,
             check_termination=5,
             scaling=cfg.osqp_scaling,
@@ -622,14 +650,19 @@ class FCMPC:
         x0, vt, ref, padded, obs_all, phi, up = self._inputs(
             state, v_tgt, reference, obstacles, cane_angle, u_prev
         )
-        # plan in a frame centred on the robot: the problem is translation invariant, and OSQP's
-        # relative tolerances would otherwise loosen with the distance from the world origin
+        # plan in the robot's frame (origin at the robot, x along its heading): the problem is
+        # invariant under rigid motions, and OSQP's relative tolerances would otherwise loosen
+        # with the distance from the world origin and with the accumulated heading
         origin = x0[:2].copy()
-        x0 = np.array([0.0, 0.0, x0[2]])
-        ref = ref.copy()
-        ref[:, :2] -= origin
+        heading = float(x0[2])
+        ch, sh = np.cos(heading), np.sin(heading)
+        x0 = np.zeros(3)
+        ref = _to_frame(ref, origin, heading, ch, sh)
         obs_all = obs_all.copy()
-        obs_all[..., :2] -= origin
+        rel = obs_all[..., :2] - origin
+        obs_all[..., 0] = ch * rel[..., 0] + sh * rel[..., 1]
+        obs_all[..., 1] = ch * rel[..., 1] - sh * rel[..., 0]
+        obs_all[..., 4] -= heading
 
         # nominal: shifted previous plan rolled out from the current state
         if self._plan is None:
@@ -714,8 +747,8 @@ class FCMPC:
         if self._nd:
             slack_out[: self._nd // z] = slack.reshape(-1, z)
         cost = self.cost(states, inputs, slack_out, vt, ref, up)
-        states[:, :2] += origin
-        users += origin
+        states = _from_frame(states, origin, heading, ch, sh)
+        users = _from_frame(users, origin, heading, ch, sh)
         return MPCSolution(
             command=inputs[0].copy(),
             inputs=inputs,
@@ -773,22 +806,27 @@ class FCMPC:
     def _select(
         self, obs: NDArray[np.float64], x_bar: NDArray[np.float64], phi: float
     ) -> Tuple[NDArray[np.int64], int]:
-        """The (at most m_max) obstacles nearest to the robot or user along the nominal plan."""
+        """At most m_max obstacles: the nearest to the robot and the nearest to the user along
+        the nominal plan, taken in turn. Ranking by the smaller of the two barriers instead lets
+        one agent's neighbours take every row (a wall of posts beside the robot) and leaves the
+        other unprotected, and the kept set then flips between the two from cycle to cycle."""
         count = obs.shape[0]
         if self.config.agents == 0 or count == 0:
             return np.zeros(0, dtype=np.int64), 0
         if count <= self._m:
             return np.arange(count), 0
+        if not self._m:
+            return np.zeros(0, dtype=np.int64), count
         cfg = self.config
         h_r, _ = _barrier(x_bar, obs, cfg.d_safe_robot, False, cfg.s, phi)
-        closeness = h_r.min(axis=1)
+        ranks = [np.argsort(h_r.min(axis=1), kind="stable")]
         if cfg.agents == 2:
             h_u, _ = _barrier(x_bar, obs, cfg.d_safe_user, True, cfg.s, phi)
-            closeness = np.minimum(closeness, h_u.min(axis=1))
-        kept = np.sort(np.argpartition(closeness, self._m - 1)[: self._m]) if self._m else None
-        if kept is None:
-            return np.zeros(0, dtype=np.int64), count
-        return kept.astype(np.int64), count - self._m
+            ranks.append(np.argsort(h_u.min(axis=1), kind="stable"))
+        turns = np.stack(ranks, axis=1).ravel()  # robot's 1st, user's 1st, robot's 2nd, ...
+        _, first = np.unique(turns, return_index=True)
+        kept = turns[np.sort(first)][: self._m]
+        return np.sort(kept).astype(np.int64), count - self._m
 
     def _limit(
         self, inputs: NDArray[np.float64], u_prev: NDArray[np.float64]

@@ -141,8 +141,8 @@ def _squeeze(kappa_robot: float, kappa_user: float):
     """Robot and user between two rows of large round posts, 1.1 m apart face to face: the robot
     needs x <= -0.25, the user x >= 0.2, so no pose keeps both safe (h_r = -0.25, h_u = -0.2 at
     the start). Sideways motion gains nothing along a row and the yaw limit keeps the cane from
-    turning across the gap. QPs of such conflicts take OSQP thousands of iterations (docs/mpc.md),
-    so the iteration cap is raised to 4000 here."""
+    turning across the gap. The planner runs with its default OSQP settings (iteration cap
+    included); only the wall-clock limit is lifted, so that the run is deterministic."""
     cfg = MPCConfig(
         horizon=12,
         cbf="robot_user",
@@ -158,9 +158,8 @@ def _squeeze(kappa_robot: float, kappa_user: float):
         s=0.9,
         d_safe_robot=0.35,
         d_safe_user=0.3,
-        osqp_max_iter=4000,
-        osqp_time_limit=0.0,
     )
+    assert cfg.osqp_max_iter == MPCConfig().osqp_max_iter
     mpc = FCMPC(_deterministic(cfg))
     z = cfg.horizon
     ys = np.arange(-2.0, 2.0001, 0.1)
@@ -179,18 +178,21 @@ def _violation(h: np.ndarray) -> float:
 
 def test_disjoint_safe_sets_put_the_user_first():
     user_first = _squeeze(1e2, 1e5)
+    # every cycle's QP converged to tolerance within the real-time iteration cap
+    assert set(user_first["status"]) == {"solved"}
     h_u, h_r = user_first["h_u"], user_first["h_r"]
     assert h_u[0] == pytest.approx(-0.2) and h_r[0] == pytest.approx(-0.25)
     # the prioritised user's violation never grows; the robot's does, and is the larger one
     assert np.min(h_u) >= h_u[0] - 0.01
     assert np.min(h_r) < h_r[0] - 0.05
-    assert _violation(h_u) < _violation(h_r)
+    assert _violation(h_u) < 0.25 * _violation(h_r)
     # the priority follows kappa_2 / kappa_1: swapped weights swap the roles
     robot_first = _squeeze(1e5, 1e2)
+    assert set(robot_first["status"]) == {"solved"}
     h_u, h_r = robot_first["h_u"], robot_first["h_r"]
     assert np.min(h_r) >= h_r[0] - 0.01
     assert np.min(h_u) < h_u[0] - 0.05
-    assert _violation(h_r) < _violation(h_u)
+    assert _violation(h_r) < 0.25 * _violation(h_u)
 
 
 @settings(max_examples=16, deadline=None)
