@@ -32,6 +32,9 @@ __all__ = ["FCMPC", "MPCConfig", "MPCSolution", "rollout"]
 CBF_MODES = ("none", "robot", "robot_user")
 CBF_CONSTRAINTS = ("soft", "hard")
 _INF = np.inf
+# OSQP's infinity: bounds are stored clamped to it so that each cycle's update skips the clamp
+_OSQP_INF = float(osqp.constant("OSQP_INFTY"))
+_SOLVED = osqp.SolverStatus.OSQP_SOLVED
 _INEXACT = (
     osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
     osqp.SolverStatus.OSQP_MAX_ITER_REACHED,
@@ -332,6 +335,17 @@ def _wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def _as_slice(slots: NDArray[np.int64]) -> slice:
+    """The slice equal to a block of consecutive slots (as `_Pattern.add` hands them out)."""
+    flat = slots.ravel()
+    if flat.size == 0:
+        return slice(0, 0)
+    start = int(flat[0])
+    if not np.array_equal(flat, np.arange(start, start + flat.size)):
+        raise RuntimeError("pattern block is not contiguous")
+    return slice(start, start + flat.size)
+
+
 class _Pattern:
     """COO slots of a sparse matrix collected block by block, and the map into CSC order."""
 
@@ -459,6 +473,10 @@ class FCMPC:
                 )
             self._cbf_slots.append(slots)
 
+        # every block got consecutive slots: per-cycle writes are slice copies, not scatters
+        self._sl_b = _as_slice(self._s_b)
+        self._sl_xth = _as_slice(self._s_xth)
+        self._sl_cbf = [(_as_slice(c["next"]), _as_slice(c["prev"])) for c in self._cbf_slots]
         a_pattern, self._a_order = pat.finish()
         self._a_values = np.zeros(pat.count)
         # constant entries
@@ -486,9 +504,21 @@ class FCMPC:
             self._u[r_acc : r_acc + 3 * z] = step
         if nd:
             self._l[r_slk : r_slk + nd] = 0.0
-            self._u[r_slk : r_slk + nd] = _INF
-        self._l[r_cbf:] = -_INF
-        self._u[r_cbf:] = _INF
+            self._u[r_slk : r_slk + nd] = _OSQP_INF
+        self._l[r_cbf:] = -_OSQP_INF
+        self._u[r_cbf:] = _OSQP_INF
+        np.clip(self._l, -_OSQP_INF, _OSQP_INF, out=self._l)
+        np.clip(self._u, -_OSQP_INF, _OSQP_INF, out=self._u)
+        # per-cycle work buffers (the cycle allocates as little as it can)
+        self._x_warm = np.zeros(n)
+        self._b_buf = np.empty((z, 5))
+        self._b_buf[:, 4] = -cfg.dt
+        self._cbf_buf = [
+            (np.zeros((m, z, 2 if a == 0 else 3)), np.zeros((m, max(z - 1, 0), 2 if a == 0 else 3)))
+            for a in range(n_agents)
+        ]
+        self._lo_buf = np.empty((m, z))
+        self._acc_step = None if accel is None else np.minimum(accel * cfg.dt, _OSQP_INF)
 
         # cost: 0.5 z'Pz + q'z with P = 2 W
         qm = np.asarray(cfg.Q)
@@ -532,6 +562,11 @@ class FCMPC:
         a_setup = a_pattern.copy()
         a_setup.data = self._a_values[self._a_order] + (self._a_values[self._a_order] == 0.0)
         self._solver.setup(self._p, self._q, a_setup, self._l, self._u, **settings)
+        # the compiled solver behind osqp.OSQP: calling it directly skips the wrapper's per-call
+        # copies, clamps and result namespaces (osqp-python 1.x); the wrapper is the fallback
+        ext = getattr(self._solver, "_solver", None)
+        needed = ("update_data_vec", "update_data_mat", "warm_start", "solve", "info", "solution")
+        self._ext = ext if ext is not None and all(hasattr(ext, a) for a in needed) else None
         self._row_shift = self._dual_shift_map()
 
     def _dual_shift_map(self) -> NDArray[np.int64]:
@@ -614,7 +649,7 @@ class FCMPC:
             up = self._last_command.copy()
         else:
             up = v.real_array(u_prev, "u_prev", shape=(3,), allow_nonfinite=False)
-        up = np.clip(up, -cfg.input_bounds(), cfg.input_bounds())
+        up = np.clip(up, -self._ubound, self._ubound)
         return x0, vt, ref, padded, obs, phi, up
 
     # ---------------------------------------------------------------- the cycle
@@ -688,29 +723,28 @@ class FCMPC:
         for _ in range(cfg.sqp_passes):
             passes += 1
             self._assemble(x0, x_bar, u_bar, vt, ref, obs, phi, up)
-            x_warm = np.concatenate([u_bar.ravel(), x_bar[1:].ravel(), d_bar])
-            if y_warm is not None:
-                self._solver.warm_start(x=x_warm, y=y_warm)
-            else:
-                self._solver.warm_start(x=x_warm)
-            res = self._solver.solve(raise_error=False)
-            iterations += int(res.info.iter)
-            solve_time += float(res.info.solve_time)
-            solver_status = str(res.info.status)
-            ok = res.info.status_val == osqp.SolverStatus.OSQP_SOLVED
-            if not ok and res.info.status_val in _INEXACT:
+            x_warm = self._x_warm
+            x_warm[: 3 * z] = u_bar.ravel()
+            x_warm[3 * z : 6 * z] = x_bar[1:].ravel()
+            x_warm[6 * z :] = d_bar
+            info, x_sol, y_sol = self._run_osqp(x_warm, y_warm)
+            iterations += int(info.iter)
+            solve_time += float(info.solve_time)
+            solver_status = str(info.status)
+            ok = info.status_val == _SOLVED
+            if not ok and info.status_val in _INEXACT:
                 # an inexact or capped ADMM iterate is used only when it meets every row to
                 # within the residual (it is then clipped and rolled out exactly below)
-                ok = res.info.prim_res <= cfg.osqp_accept_residual
+                ok = info.prim_res <= cfg.osqp_accept_residual
                 verdict = "accepted" if ok else "rejected"
-                solver_status = f"{solver_status} ({verdict}, residual {res.info.prim_res:.1e})"
-            if ok and res.x is not None and np.all(np.isfinite(res.x)):
-                u_new = res.x[: 3 * z].reshape(z, 3)
-                step = float(np.max(np.abs(u_new - u_bar))) if z else 0.0
+                solver_status = f"{solver_status} ({verdict}, residual {info.prim_res:.1e})"
+            if ok and x_sol is not None and np.isfinite(x_sol).all():
+                u_new = x_sol[: 3 * z].reshape(z, 3)
+                step = float(np.abs(u_new - u_bar).max()) if z else 0.0
                 u_bar = self._limit(u_new, up)
                 x_bar = rollout(x0, u_bar, cfg.dt)
-                d_bar = np.maximum(res.x[6 * z :], 0.0)
-                y_warm = res.y.copy()
+                d_bar = np.maximum(x_sol[6 * z :], 0.0)
+                y_warm = y_sol
                 result_u, result_d = u_bar, d_bar
                 if step <= cfg.sqp_tol:
                     break
@@ -784,11 +818,14 @@ class FCMPC:
         cfg = self.config
         err = states[1:] - reference[1:]
         err[:, 2] = _wrap(err[:, 2])
-        track = float(np.einsum("ki,kij,kj->", err, self._xw, err))
         fc = inputs - self._mu_pow[:, None] * v_tgt[None, :]
-        du = np.diff(np.concatenate([u_prev[None], inputs]), axis=0)
-        total = track + float(np.einsum("ki,ij,kj->", fc, self._rm, fc))
-        total += float(np.einsum("ki,ij,kj->", du, self._sm, du))
+        du = np.empty_like(inputs)
+        du[0] = inputs[0] - u_prev
+        np.subtract(inputs[1:], inputs[:-1], out=du[1:])
+        total = float(((err[:-1] @ self._qm) * err[:-1]).sum()) + float(
+            err[-1] @ self._qt @ err[-1]
+        )
+        total += float(((fc @ self._rm) * fc).sum()) + float(((du @ self._sm) * du).sum())
         if self.config.soft:
             total += cfg.kappa_robot * float(slack[0] @ slack[0])
             if cfg.agents == 2:
@@ -869,63 +906,94 @@ class FCMPC:
         ux, uy = u_bar[:, 0], u_bar[:, 1]
         a02 = dt * (-s * ux - c * uy)
         a12 = dt * (c * ux - s * uy)
-        bvals = np.stack([-dt * c, dt * s, -dt * s, -dt * c, np.full(z, -dt)], axis=1)
-        vals[self._s_b] = bvals
-        if z > 1:
-            vals[self._s_xth] = -np.stack([a02[1:], a12[1:]], axis=1)
-        rhs = np.empty((z, 3))
+        bvals = self._b_buf
+        bvals[:, 0] = -dt * c
+        bvals[:, 1] = dt * s
+        bvals[:, 2] = -bvals[:, 1]
+        bvals[:, 3] = bvals[:, 0]
+        vals[self._sl_b] = bvals.ravel()
+        dyn = slice(r["dyn"], r["dyn"] + 3 * z)
+        rhs = lower[dyn].reshape(z, 3)
         rhs[0] = x0
-        rhs[1:, 0] = -a02[1:] * th[1:]
-        rhs[1:, 1] = -a12[1:] * th[1:]
-        rhs[1:, 2] = 0.0
-        lower[r["dyn"] : r["dyn"] + 3 * z] = rhs.ravel()
-        upper[r["dyn"] : r["dyn"] + 3 * z] = rhs.ravel()
+        if z > 1:
+            xth = vals[self._sl_xth].reshape(z - 1, 2)
+            np.negative(a02[1:], out=xth[:, 0])
+            np.negative(a12[1:], out=xth[:, 1])
+            rhs[1:, 0] = -a02[1:] * th[1:]
+            rhs[1:, 1] = -a12[1:] * th[1:]
+            rhs[1:, 2] = 0.0
+        upper[dyn] = lower[dyn]
 
         # acceleration: first row is relative to the applied command
-        if self._accel is not None:
-            step = self._accel * dt
-            lower[r["acc"] : r["acc"] + 3] = up - step
-            upper[r["acc"] : r["acc"] + 3] = up + step
+        if self._acc_step is not None:
+            lower[r["acc"] : r["acc"] + 3] = up - self._acc_step
+            upper[r["acc"] : r["acc"] + 3] = up + self._acc_step
 
         # CBF rows
         m_act = obs.shape[0]
         if self._m:
             beta1 = 1.0 - cfg.beta
-            base = r["cbf"]
-            for agent, slots in enumerate(self._cbf_slots):
-                if agent == 0:
-                    h, g = _barrier(x_bar, obs, cfg.d_safe_robot, False, cfg.s, phi)
-                    g = g[..., :2]
-                    xb = x_bar[:, :2]
-                else:
-                    h, g = _barrier(x_bar, obs, cfg.d_safe_user, True, cfg.s, phi)
-                    xb = x_bar
-                rows0 = base + agent * self._m * z
-                lo = np.full((self._m, z), -_INF)
+            lo = self._lo_buf
+            for agent, (sl_next, sl_prev) in enumerate(self._sl_cbf):
+                nxt, prv = self._cbf_buf[agent]
+                rows0 = r["cbf"] + agent * self._m * z
+                lo.fill(-_OSQP_INF)
                 if m_act:
-                    gx = np.einsum("mkc,kc->mk", g, xb)  # G_k . x_bar_k
-                    nxt = np.zeros((self._m, z, g.shape[-1]))
+                    if agent == 0:
+                        h, g = _barrier(x_bar, obs, cfg.d_safe_robot, False, cfg.s, phi)
+                        g = g[..., :2]
+                        xb = x_bar[:, :2]
+                    else:
+                        h, g = _barrier(x_bar, obs, cfg.d_safe_user, True, cfg.s, phi)
+                        xb = x_bar
+                    gx = (g * xb).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
                     nxt[:m_act] = g[:, 1:]
-                    vals[slots["next"]] = nxt
-                    prv = np.zeros((self._m, z - 1, g.shape[-1]))
-                    prv[:m_act] = -beta1 * g[:, 1:z]
-                    vals[slots["prev"]] = prv
-                    bound = -h[:, 1:] + gx[:, 1:] + cfg.cbf_margin
+                    prv[:m_act] = g[:, 1:z]
+                    prv[:m_act] *= -beta1
+                    bound = lo[:m_act]
+                    np.subtract(gx[:, 1:], h[:, 1:], out=bound)
+                    bound += cfg.cbf_margin
                     bound[:, 0] += beta1 * h[:, 0]
                     bound[:, 1:] += beta1 * (h[:, 1:z] - gx[:, 1:z])
-                    lo[:m_act] = bound
+                if m_act < self._m:
+                    nxt[m_act:] = 0.0
+                    prv[m_act:] = 0.0
+                vals[sl_next] = nxt.ravel()
+                vals[sl_prev] = prv.ravel()
                 lower[rows0 : rows0 + self._m * z] = lo.ravel()
 
-        # linear cost
-        qu = -2.0 * (self._mu_pow[:, None] * vt[None, :]) @ self._rm
+        # linear cost (the weights are symmetric)
+        qu = q[: 3 * z].reshape(z, 3)
+        np.multiply(self._mu_pow[:, None], (-2.0 * vt) @ self._rm, out=qu)
         qu[0] -= 2.0 * self._sm @ up
         xd = ref[1:].copy()
         xd[:, 2] = x_bar[1:, 2] + _wrap(xd[:, 2] - x_bar[1:, 2])
-        qx = -2.0 * np.einsum("kij,kj->ki", self._xw, xd)
-        q[: 3 * z] = qu.ravel()
-        q[3 * z : 6 * z] = qx.ravel()
+        qx = q[3 * z : 6 * z].reshape(z, 3)
+        np.matmul(xd, -2.0 * self._qm, out=qx)
+        qx[-1] = -2.0 * self._qt @ xd[-1]
 
-        self._solver.update(q=q, l=lower, u=upper, Ax=vals[self._a_order])
+        ax = vals[self._a_order]
+        if self._ext is not None:
+            self._ext.update_data_vec(q=q, l=lower, u=upper)
+            self._ext.update_data_mat(P_x=None, P_i=None, A_x=ax, A_i=None)
+        else:
+            self._solver.update(q=q, l=lower, u=upper, Ax=ax)
+
+    def _run_osqp(
+        self, x_warm: NDArray[np.float64], y_warm: Optional[NDArray[np.float64]]
+    ) -> Tuple[Any, Optional[NDArray[np.float64]], Optional[NDArray[np.float64]]]:
+        """Warm-start and solve; (info, x, y) with x, y copies owned by the caller."""
+        if self._ext is not None:
+            self._ext.warm_start(x_warm, y_warm)
+            self._ext.solve()
+            solution = self._ext.solution
+            return self._ext.info, solution.x, solution.y
+        if y_warm is not None:
+            self._solver.warm_start(x=x_warm, y=y_warm)
+        else:
+            self._solver.warm_start(x=x_warm)
+        res = self._solver.solve(raise_error=False)
+        return res.info, res.x, res.y
 
     def _fallback(
         self,
