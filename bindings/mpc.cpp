@@ -2,6 +2,9 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <algorithm>
+#include <string>
+
 #include "arrays.hpp"
 #include "hexguide/mpc_cbf.hpp"
 #include "registry.hpp"
@@ -29,7 +32,62 @@ py::tuple mpc_cbf(const py::object& states_obj, const py::object& ellipses_obj, 
   return py::make_tuple(h, grad);
 }
 
+// A writable C-contiguous float64 array of `size` entries, written in place (no copy is made).
+double* output(py::array_t<double>& arr, const char* name, std::size_t size) {
+  if (!arr.writeable() || !(arr.flags() & py::array::c_style) ||
+      static_cast<std::size_t>(arr.size()) != size) {
+    throw py::value_error(std::string(name) + " must be a writable contiguous float64 array of " +
+                          std::to_string(size) + " entries");
+  }
+  return arr.mutable_data();
+}
+
+void mpc_cbf_rows(const py::object& states_obj, const py::object& ellipses_obj, double d_safe,
+                  bool user, double s, double cane_angle, double beta, double margin,
+                  double infinity, std::size_t slots, py::array_t<double> next,
+                  py::array_t<double> prev, py::array_t<double> lower) {
+  auto states = as_double_array(states_obj, "states");
+  auto ellipses = as_double_array(ellipses_obj, "ellipses");
+  require_shape(states, "states", {-1, 3});
+  require_shape(ellipses, "ellipses", {-1, states.shape(0), 5});
+  if (states.shape(0) < 1) {
+    throw py::value_error("states must have at least one row");
+  }
+  const auto z = static_cast<std::size_t>(states.shape(0) - 1);
+  const auto count = static_cast<std::size_t>(ellipses.shape(0));
+  if (count > slots) {
+    throw py::value_error("ellipses has more obstacles than slots");
+  }
+  const std::size_t width = user ? 3 : 2;
+  double* next_out = output(next, "next", slots * z * width);
+  double* prev_out = output(prev, "prev", slots * (z > 0 ? z - 1 : 0) * width);
+  double* lower_out = output(lower, "lower", slots * z);
+  CbfPoint point;
+  point.user = user;
+  point.s = s;
+  point.cane_angle = cane_angle;
+  cbf_rows(states.data(), z, ellipses.data(), count, slots, d_safe, point, beta, margin, infinity,
+           next_out, prev_out, lower_out);
+}
+
 void bind_mpc(py::module_& module) {
+  module.def("mpc_cbf_rows", &mpc_cbf_rows, py::arg("states"), py::arg("ellipses"),
+             py::arg("d_safe"), py::arg("user"), py::arg("s"), py::arg("cane_angle"),
+             py::arg("beta"), py::arg("margin"), py::arg("infinity"), py::arg("slots"),
+             py::arg("next").noconvert(), py::arg("prev").noconvert(), py::arg("lower").noconvert(),
+             R"doc(The linearised barrier rows of eq. 20 for one agent, written in place.
+
+Parameters
+----------
+states : (Z+1, 3) nominal robot states.
+ellipses : (m, Z+1, 5) obstacles, m <= slots.
+d_safe, user, s, cane_angle : as in mpc_cbf.
+beta : CBF decay rate; margin : back-off added to every lower bound.
+infinity : the lower bound of the unused slots (-infinity).
+slots : obstacle slots of the QP (m_max).
+next : (slots * Z * w,) coefficients of x_{k+1}, w = 3 for the user, 2 for the robot (output).
+prev : (slots * (Z-1) * w,) coefficients of x_k, k >= 1 (output).
+lower : (slots * Z,) lower bounds (output).)doc");
   module.def("mpc_cbf", &mpc_cbf, py::arg("states"), py::arg("ellipses"), py::arg("d_safe"),
              py::arg("user"), py::arg("s"), py::arg("cane_angle"),
              R"doc(Robot or user barrier h (eq. 19) and its gradient w.r.t. the robot state.

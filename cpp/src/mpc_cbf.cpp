@@ -1,6 +1,8 @@
 #include "hexguide/mpc_cbf.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace hexguide {
 
@@ -58,6 +60,54 @@ void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses
       // move
       out[2] = point.user ? point.s * (gx * sh - gy * ch) : 0.0;
     }
+  }
+}
+
+void cbf_rows(const double* states, std::size_t horizon, const double* ellipses, std::size_t count,
+              std::size_t slots, double d_safe, const CbfPoint& point, double beta, double margin,
+              double infinity, double* next, double* prev, double* lower) {
+  const std::size_t z = horizon;
+  const std::size_t steps = z + 1;
+  const std::size_t width = point.user ? 3 : 2;
+  const std::size_t n_prev = z > 0 ? z - 1 : 0;
+  std::vector<double> h(count * steps);
+  std::vector<double> grad(count * steps * 3);
+  ellipse_cbf(states, steps, ellipses, count, d_safe, point, h.data(), grad.data());
+  const double keep = 1.0 - beta;
+  std::vector<double> gx(steps);
+  for (std::size_t j = 0; j < count; ++j) {
+    const double* hj = h.data() + j * steps;
+    const double* gj = grad.data() + j * steps * 3;
+    for (std::size_t k = 0; k < steps; ++k) {
+      double dot = 0.0;
+      for (std::size_t c = 0; c < width; ++c) {
+        dot += gj[3 * k + c] * states[3 * k + c];
+      }
+      gx[k] = dot;
+    }
+    double* nj = next + j * z * width;
+    double* pj = prev + j * n_prev * width;
+    double* lj = lower + j * z;
+    for (std::size_t k = 0; k < z; ++k) {
+      for (std::size_t c = 0; c < width; ++c) {
+        nj[k * width + c] = gj[3 * (k + 1) + c];
+      }
+      double bound = gx[k + 1] - hj[k + 1] + margin;
+      if (k == 0) {
+        bound += keep * hj[0];
+      } else {
+        bound += keep * (hj[k] - gx[k]);
+        for (std::size_t c = 0; c < width; ++c) {
+          pj[(k - 1) * width + c] = -keep * gj[3 * k + c];
+        }
+      }
+      lj[k] = bound;
+    }
+  }
+  for (std::size_t j = count; j < slots; ++j) {
+    std::fill(next + j * z * width, next + (j + 1) * z * width, 0.0);
+    std::fill(prev + j * n_prev * width, prev + (j + 1) * n_prev * width, 0.0);
+    std::fill(lower + j * z, lower + (j + 1) * z, -infinity);
   }
 }
 

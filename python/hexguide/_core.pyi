@@ -149,3 +149,18 @@ def mpc_cbf(
     s: float,
     cane_angle: float,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def mpc_cbf_rows(
+    states: NDArray[np.float64],
+    ellipses: NDArray[np.float64],
+    d_safe: float,
+    user: bool,
+    s: float,
+    cane_angle: float,
+    beta: float,
+    margin: float,
+    infinity: float,
+    slots: int,
+    next: NDArray[np.float64],
+    prev: NDArray[np.float64],
+    lower: NDArray[np.float64],
+) -> None: ...

@@ -22,10 +22,12 @@ from numpy.typing import NDArray
 from . import _validation as v
 from .cbf import _robot_cbf, _user_cbf
 
-try:  # the C++ kernel of the barrier evaluation; numpy gives the same numbers, slower
+try:  # the C++ kernels of the barrier evaluation; numpy gives the same numbers, slower
     from ._core import mpc_cbf as _core_cbf
+    from ._core import mpc_cbf_rows as _core_cbf_rows
 except ImportError:  # pragma: no cover - only without the built extension
     _core_cbf = None
+    _core_cbf_rows = None
 
 __all__ = ["FCMPC", "MPCConfig", "MPCSolution", "rollout"]
 
@@ -306,6 +308,60 @@ def _barrier(
     return _robot_cbf(states[None], obs, d_safe)
 
 
+def _cbf_rows(
+    x_bar: NDArray[np.float64],
+    obs: NDArray[np.float64],
+    d_safe: float,
+    user: bool,
+    cfg: MPCConfig,
+    phi: float,
+    slots: int,
+    next_out: NDArray[np.float64],
+    prev_out: NDArray[np.float64],
+    lower_out: NDArray[np.float64],
+) -> None:
+    """Write one agent's linearised eq. 20 rows (coefficients of x_{k+1} and x_k, lower bounds)
+    for the first obstacles into flat views of the QP data; unused slots get zeros and -inf."""
+    if _core_cbf_rows is not None:
+        _core_cbf_rows(
+            x_bar,
+            obs,
+            d_safe,
+            user,
+            cfg.s,
+            phi,
+            cfg.beta,
+            cfg.cbf_margin,
+            _OSQP_INF,
+            slots,
+            next_out,
+            prev_out,
+            lower_out,
+        )
+        return
+    z = x_bar.shape[0] - 1
+    width = 3 if user else 2
+    m_act = obs.shape[0]
+    beta1 = 1.0 - cfg.beta
+    nxt = next_out.reshape(slots, z, width)
+    prv = prev_out.reshape(slots, z - 1, width)
+    lo = lower_out.reshape(slots, z)
+    nxt[m_act:] = 0.0
+    prv[m_act:] = 0.0
+    lo[m_act:] = -_OSQP_INF
+    if not m_act:
+        return
+    h, g = _barrier(x_bar, obs, d_safe, user, cfg.s, phi)
+    g = g[..., :width]
+    gx = (g * x_bar[:, :width]).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
+    nxt[:m_act] = g[:, 1:]
+    prv[:m_act] = -beta1 * g[:, 1:z]
+    bound = gx[:, 1:] - h[:, 1:] + cfg.cbf_margin
+    bound[:, 0] += beta1 * h[:, 0]
+    bound[:, 1:] += beta1 * (h[:, 1:z] - gx[:, 1:z])
+    lo[:m_act] = bound
+
+
 def _to_frame(
     poses: NDArray[np.float64], origin: NDArray[np.float64], heading: float, c: float, s: float
 ) -> NDArray[np.float64]:
@@ -513,11 +569,6 @@ class FCMPC:
         self._x_warm = np.zeros(n)
         self._b_buf = np.empty((z, 5))
         self._b_buf[:, 4] = -cfg.dt
-        self._cbf_buf = [
-            (np.zeros((m, z, 2 if a == 0 else 3)), np.zeros((m, max(z - 1, 0), 2 if a == 0 else 3)))
-            for a in range(n_agents)
-        ]
-        self._lo_buf = np.empty((m, z))
         self._acc_step = None if accel is None else np.minimum(accel * cfg.dt, _OSQP_INF)
 
         # cost: 0.5 z'Pz + q'z with P = 2 W
@@ -930,37 +981,21 @@ class FCMPC:
             upper[r["acc"] : r["acc"] + 3] = up + self._acc_step
 
         # CBF rows
-        m_act = obs.shape[0]
         if self._m:
-            beta1 = 1.0 - cfg.beta
-            lo = self._lo_buf
             for agent, (sl_next, sl_prev) in enumerate(self._sl_cbf):
-                nxt, prv = self._cbf_buf[agent]
                 rows0 = r["cbf"] + agent * self._m * z
-                lo.fill(-_OSQP_INF)
-                if m_act:
-                    if agent == 0:
-                        h, g = _barrier(x_bar, obs, cfg.d_safe_robot, False, cfg.s, phi)
-                        g = g[..., :2]
-                        xb = x_bar[:, :2]
-                    else:
-                        h, g = _barrier(x_bar, obs, cfg.d_safe_user, True, cfg.s, phi)
-                        xb = x_bar
-                    gx = (g * xb).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
-                    nxt[:m_act] = g[:, 1:]
-                    prv[:m_act] = g[:, 1:z]
-                    prv[:m_act] *= -beta1
-                    bound = lo[:m_act]
-                    np.subtract(gx[:, 1:], h[:, 1:], out=bound)
-                    bound += cfg.cbf_margin
-                    bound[:, 0] += beta1 * h[:, 0]
-                    bound[:, 1:] += beta1 * (h[:, 1:z] - gx[:, 1:z])
-                if m_act < self._m:
-                    nxt[m_act:] = 0.0
-                    prv[m_act:] = 0.0
-                vals[sl_next] = nxt.ravel()
-                vals[sl_prev] = prv.ravel()
-                lower[rows0 : rows0 + self._m * z] = lo.ravel()
+                _cbf_rows(
+                    x_bar,
+                    obs,
+                    cfg.d_safe_user if agent else cfg.d_safe_robot,
+                    agent == 1,
+                    cfg,
+                    phi,
+                    self._m,
+                    vals[sl_next],
+                    vals[sl_prev],
+                    lower[rows0 : rows0 + self._m * z],
+                )
 
         # linear cost (the weights are symmetric)
         qu = q[: 3 * z].reshape(z, 3)

@@ -57,5 +57,35 @@ TEST(MpcCbf, CentreIsFinite) {
   EXPECT_NEAR(std::hypot(grad[0], grad[1]), 1.0, 1e-12);
 }
 
+TEST(MpcCbf, LinearisedRowsOfACircle) {
+  // robot on the x axis moving away from a unit circle at the origin: h_k = x_k - 1, G_k = (1, 0)
+  const std::vector<double> states = {2.0, 0.0, 0.0, 2.1, 0.0, 0.0, 2.2, 0.0, 0.0};
+  std::vector<double> ellipses;
+  for (int k = 0; k < 3; ++k) {
+    ellipses.insert(ellipses.end(), {0.0, 0.0, 1.0, 1.0, 0.0});
+  }
+  std::vector<double> next(2 * 2 * 2, 7.0);
+  std::vector<double> prev(2 * 1 * 2, 7.0);
+  std::vector<double> lower(2 * 2, 7.0);
+  cbf_rows(states.data(), 2, ellipses.data(), 1, 2, 0.0, CbfPoint{}, 0.5, 0.01, 1e30, next.data(),
+           prev.data(), lower.data());
+  EXPECT_NEAR(next[0], 1.0, 1e-12);
+  EXPECT_NEAR(next[1], 0.0, 1e-12);
+  EXPECT_NEAR(next[2], 1.0, 1e-12);
+  EXPECT_NEAR(prev[0], -0.5, 1e-12);
+  EXPECT_NEAR(prev[1], 0.0, 1e-12);
+  // lower_0 = G x1 - h1 + margin + (1 - beta) h0; lower_1 adds (1 - beta)(h1 - G x1)
+  EXPECT_NEAR(lower[0], 2.1 - 1.1 + 0.01 + 0.5 * 1.0, 1e-12);
+  EXPECT_NEAR(lower[1], 2.2 - 1.2 + 0.01 + 0.5 * (1.1 - 2.1), 1e-12);
+  // the unused slot is switched off
+  for (int i = 4; i < 8; ++i) {
+    EXPECT_EQ(next[i], 0.0);
+  }
+  EXPECT_EQ(prev[2], 0.0);
+  EXPECT_EQ(prev[3], 0.0);
+  EXPECT_EQ(lower[2], -1e30);
+  EXPECT_EQ(lower[3], -1e30);
+}
+
 }  // namespace
 }  // namespace hexguide

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hexguide.cbf import cbf_robot
+from hexguide.cbf import cbf_robot, cbf_user
 from hexguide.mpc import FCMPC, MPCConfig, rollout
 
 Z = 10
@@ -305,3 +305,55 @@ def test_in_place_updates_match_a_fresh_set_up():
         b = FCMPC(_deterministic(cfg)).solve(state, [0.4, 0.1, 0.0], ref, obs, u_prev=u_prev)
         assert a.status == b.status == "solved"
         np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-5)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10_000), st.booleans(), st.integers(1, 12), st.integers(0, 4))
+def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
+    """The C++ kernel of the linearised eq. 20 rows against the numpy version of the same rows,
+    unused slots included (stale values in the output buffers must be overwritten)."""
+    import hexguide.mpc as mpc_module
+
+    if mpc_module._core_cbf_rows is None:
+        pytest.skip("extension not built")
+    rng = np.random.default_rng(seed)
+    cfg = MPCConfig(horizon=z, beta=rng.uniform(0.05, 1.0), cbf_margin=rng.uniform(0, 0.01))
+    slots = 4
+    x_bar = np.cumsum(rng.normal(0, 0.1, (z + 1, 3)), axis=0)
+    obs = np.concatenate(
+        [
+            rng.uniform(-2, 2, (m_act, z + 1, 2)),
+            rng.uniform(0.1, 0.6, (m_act, z + 1, 2)),
+            rng.uniform(-3, 3, (m_act, z + 1, 1)),
+        ],
+        axis=2,
+    )
+    width = 3 if user else 2
+    phi = rng.uniform(-0.5, 0.5)
+    outs = []
+    for kernel in (mpc_module._core_cbf_rows, None):
+        buffers = [
+            rng.normal(size=slots * z * width),
+            rng.normal(size=slots * (z - 1) * width),
+            rng.normal(size=slots * z),
+        ]
+        saved = mpc_module._core_cbf_rows
+        mpc_module._core_cbf_rows = kernel
+        try:
+            mpc_module._cbf_rows(x_bar, obs, 0.3, user, cfg, phi, slots, *buffers)
+        finally:
+            mpc_module._core_cbf_rows = saved
+        outs.append(buffers)
+    for a, b in zip(*outs):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+    lower = outs[0][2].reshape(slots, z)
+    assert np.all(lower[m_act:] <= -1e29) and np.all(np.isfinite(lower[:m_act]))
+    # the row is the linearisation: at x = x_bar it reads h_{k+1} - (1-beta) h_k >= margin
+    h = cbf_user(x_bar, obs, 0.3, cfg.s, phi)[0] if user else cbf_robot(x_bar, obs, 0.3)[0]
+    nxt = outs[0][0].reshape(slots, z, width)[:m_act]
+    prv = outs[0][1].reshape(slots, z - 1, width)[:m_act]
+    lhs = np.einsum("mkc,kc->mk", nxt, x_bar[1:, :width])
+    lhs[:, 1:] += np.einsum("mkc,kc->mk", prv, x_bar[1:z, :width])
+    np.testing.assert_allclose(
+        lhs - lower[:m_act], h[:, 1:] - (1 - cfg.beta) * h[:, :-1] - cfg.cbf_margin, atol=1e-10
+    )

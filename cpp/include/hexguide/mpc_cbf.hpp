@@ -25,4 +25,20 @@ struct CbfPoint {
 void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses, std::size_t count,
                  double d_safe, const CbfPoint& point, double* h, double* grad);
 
+// The linearised discrete-time barrier rows of eq. 20 for one agent about the nominal states
+// x̄_0..x̄_Z, rearranged so that only the variables x_1..x_Z stay on the left:
+//   G_{k+1} x_{k+1} - (1 - beta) G_k x_k  >=  lower_k,   k = 0..Z-1 (x_0 is data, G_k = dh/dx at
+//   x̄_k) lower_k = -h_{k+1} + G_{k+1} x̄_{k+1} + (1 - beta)(h_k - G_k x̄_k) + margin   (G_0 x_0 kept
+//   in h_0)
+// (the slack, when there is one, has the constant coefficient 1 and is not written here).
+//   states   : (Z+1) x 3, ellipses : count x (Z+1) x 5
+//   next     : slots x Z x width coefficients of x_{k+1}; width 2 (x, y) for the robot, 3 for the
+//              user, whose position moves with the heading
+//   prev     : slots x (Z-1) x width coefficients of x_k, k >= 1
+//   lower    : slots x Z
+// Slots count..slots-1 (no obstacle this cycle) get zero coefficients and lower = -infinity.
+void cbf_rows(const double* states, std::size_t horizon, const double* ellipses, std::size_t count,
+              std::size_t slots, double d_safe, const CbfPoint& point, double beta, double margin,
+              double infinity, double* next, double* prev, double* lower);
+
 }  // namespace hexguide
