@@ -312,7 +312,7 @@ def test_in_place_updates_match_a_fresh_set_up():
 def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
     """The C++ kernel of the linearised eq. 20 rows against the numpy version of the same rows,
     unused slots included (stale values in the output buffers must be overwritten)."""
-    import hexguide.mpc as mpc_module
+    import hexguide.mpc.barrier as mpc_module
 
     if mpc_module._core_cbf_rows is None:
         pytest.skip("extension not built")
@@ -340,7 +340,7 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
         saved = mpc_module._core_cbf_rows
         mpc_module._core_cbf_rows = kernel
         try:
-            mpc_module._cbf_rows(x_bar, obs, 0.3, user, cfg, phi, slots, *buffers)
+            mpc_module.cbf_rows(x_bar, obs, 0.3, user, cfg, phi, slots, *buffers)
         finally:
             mpc_module._core_cbf_rows = saved
         outs.append(buffers)

@@ -1,0 +1,93 @@
+"""The barrier values the QP needs each cycle (eqs. 18-20), on the C++ kernels when built."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Tuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..cbf import _robot_cbf, _user_cbf
+from .solver import OSQP_INF
+
+if TYPE_CHECKING:
+    from .config import MPCConfig
+
+try:  # the C++ kernels of the barrier evaluation; numpy gives the same numbers, slower
+    from .._core import mpc_cbf as _core_cbf
+    from .._core import mpc_cbf_rows as _core_cbf_rows
+except ImportError:  # pragma: no cover - only without the built extension
+    _core_cbf = None
+    _core_cbf_rows = None
+
+__all__ = ["barrier", "cbf_rows"]
+
+
+def barrier(
+    states: NDArray[np.float64],
+    obs: NDArray[np.float64],
+    d_safe: float,
+    user: bool,
+    s: float,
+    phi: float,
+) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """h (m, T) and its gradient (m, T, 3) for states (T, 3) against obstacles (m, T, 5)."""
+    if _core_cbf is not None:
+        return _core_cbf(states, obs, d_safe, user, s, phi)
+    if user:
+        return _user_cbf(states[None], obs, d_safe, s, phi)
+    return _robot_cbf(states[None], obs, d_safe)
+
+
+def cbf_rows(
+    x_bar: NDArray[np.float64],
+    obs: NDArray[np.float64],
+    d_safe: float,
+    user: bool,
+    cfg: MPCConfig,
+    phi: float,
+    slots: int,
+    next_out: NDArray[np.float64],
+    prev_out: NDArray[np.float64],
+    lower_out: NDArray[np.float64],
+) -> None:
+    """Write one agent's linearised eq. 20 rows (coefficients of x_{k+1} and x_k, lower bounds)
+    for the first obstacles into flat views of the QP data; unused slots get zeros and -inf."""
+    if _core_cbf_rows is not None:
+        _core_cbf_rows(
+            x_bar,
+            obs,
+            d_safe,
+            user,
+            cfg.s,
+            phi,
+            cfg.beta,
+            cfg.cbf_margin,
+            OSQP_INF,
+            slots,
+            next_out,
+            prev_out,
+            lower_out,
+        )
+        return
+    z = x_bar.shape[0] - 1
+    width = 3 if user else 2
+    m_act = obs.shape[0]
+    beta1 = 1.0 - cfg.beta
+    nxt = next_out.reshape(slots, z, width)
+    prv = prev_out.reshape(slots, z - 1, width)
+    lo = lower_out.reshape(slots, z)
+    nxt[m_act:] = 0.0
+    prv[m_act:] = 0.0
+    lo[m_act:] = -OSQP_INF
+    if not m_act:
+        return
+    h, g = barrier(x_bar, obs, d_safe, user, cfg.s, phi)
+    g = g[..., :width]
+    gx = (g * x_bar[:, :width]).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
+    nxt[:m_act] = g[:, 1:]
+    prv[:m_act] = -beta1 * g[:, 1:z]
+    bound = gx[:, 1:] - h[:, 1:] + cfg.cbf_margin
+    bound[:, 0] += beta1 * h[:, 0]
+    bound[:, 1:] += beta1 * (h[:, 1:z] - gx[:, 1:z])
+    lo[:m_act] = bound

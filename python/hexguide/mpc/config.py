@@ -1,0 +1,192 @@
+"""Settings of the FC-MPC (paper eqs. 13, 15, 20, 22), validated once when created."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any, Dict, Optional, Tuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import _validation as v
+
+__all__ = ["CBF_CONSTRAINTS", "CBF_MODES", "MPCConfig"]
+
+_INF = np.inf
+CBF_MODES = ("none", "robot", "robot_user")
+CBF_CONSTRAINTS = ("soft", "hard")
+
+
+def _weight(value: Any, name: str) -> Tuple[Tuple[float, ...], ...]:
+    """A 3x3 symmetric positive semi-definite weight from a scalar, a diagonal or a matrix."""
+    array = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else None
+    if array is None or array.dtype.kind not in "fiu":
+        raise TypeError(f"{name} must be a scalar, a 3-vector or a 3x3 matrix of reals")
+    if array.ndim == 0:
+        matrix = float(array) * np.eye(3)
+    elif array.shape == (3,):
+        matrix = np.diag(array)
+    elif array.shape == (3, 3):
+        matrix = array.copy()
+    else:
+        raise ValueError(f"{name} must be a scalar, a 3-vector or a 3x3 matrix, got {array.shape}")
+    if not np.all(np.isfinite(matrix)):
+        raise ValueError(f"{name} must be finite")
+    if not np.allclose(matrix, matrix.T, atol=1e-12):
+        raise ValueError(f"{name} must be symmetric")
+    if np.linalg.eigvalsh(matrix).min() < -1e-12:
+        raise ValueError(f"{name} must be positive semi-definite")
+    return tuple(tuple(float(x) for x in row) for row in matrix)
+
+
+@dataclass(frozen=True)
+class MPCConfig:
+    """Settings of the FC-MPC (eqs. 13, 20, 22). Weights take a scalar, a diagonal or a 3x3 matrix.
+
+    Attributes
+    ----------
+    horizon : Z, number of steps.
+    dt : step (s).
+    Q, Q_terminal : stage and terminal route-tracking weights on `(x, y, theta)` (GN).
+    R : force-compliance weight on `u_k - mu^k v_tgt` (FC).
+    S : smoothness weight on `u_k - u_{k-1}`.
+    mu : virtual damping in (0, 1).
+    v_max, w_max : input bounds of eq. 15 (m/s, rad/s).
+    a_max, alpha_max : optional acceleration bounds (m/s^2 on vx, vy; rad/s^2 on wz); None = off.
+    beta : CBF decay rate in (0, 1].
+    d_safe_robot, d_safe_user : safety distances (m).
+    s : cane length from the robot's centre to the user's grasp (m).
+    kappa_robot, kappa_user : slack weights kappa_1, kappa_2 of eq. 22 (soft mode).
+    cbf : "none" (OA off), "robot" or "robot_user".
+    cbf_constraint : "soft" (slack) or "hard" (no slack).
+    m_max : obstacles the QP has rows for; the nearest are kept when more are given.
+    cbf_margin : every linearised CBF row is tightened by this (m), a back-off that absorbs the
+        solver tolerance and the linearisation error of one step.
+    sqp_passes : maximum linearise-and-solve passes per cycle (>= 1).
+    sqp_tol : a pass that moves no input by more than this ends the cycle early.
+    stop_accel : decelerations (vx, vy, wz) of the fallback stop when no acceleration bounds are
+        set; otherwise the bounds are used.
+    osqp_* : OSQP settings (see docs/mpc.md); time limit in seconds, 0 = none.
+    osqp_accept_residual : an iterate stopped by the iteration cap or the time limit is still
+        used (status "solved_inaccurate") when its primal residual is at most this; 0 = never.
+    """
+
+    horizon: int = 20
+    dt: float = 0.1
+    Q: Any = (1.0, 1.0, 0.2)
+    Q_terminal: Any = (5.0, 5.0, 1.0)
+    R: Any = (1.0, 1.0, 1.0)
+    S: Any = (0.2, 0.2, 0.2)
+    mu: float = 0.9
+    v_max: float = 0.6
+    w_max: float = 1.0
+    a_max: Optional[float] = None
+    alpha_max: Optional[float] = None
+    beta: float = 0.3
+    d_safe_robot: float = 0.35
+    d_safe_user: float = 0.3
+    s: float = 0.9
+    kappa_robot: float = 1.0e3
+    kappa_user: float = 1.0e5
+    cbf: str = "robot_user"
+    cbf_constraint: str = "soft"
+    m_max: int = 10
+    cbf_margin: float = 2e-3
+    sqp_passes: int = 1
+    sqp_tol: float = 1e-4
+    stop_accel: Tuple[float, float, float] = (1.0, 1.0, 2.0)
+    osqp_eps_abs: float = 1e-4
+    osqp_eps_rel: float = 1e-3
+    osqp_max_iter: int = 2000
+    osqp_time_limit: float = 0.01
+    osqp_polish: bool = False
+    osqp_rho: float = 0.1
+    osqp_alpha: float = 1.8
+    osqp_accept_residual: float = 1e-3
+    osqp_scaling: int = 0
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        put(self, "horizon", v.integer_at_least(self.horizon, "horizon", 1))
+        put(self, "dt", v.positive(self.dt, "dt"))
+        for name in ("Q", "Q_terminal", "R", "S"):
+            put(self, name, _weight(getattr(self, name), name))
+        put(self, "mu", v.in_interval(self.mu, "mu", 0.0, 1.0, True, True))
+        put(self, "v_max", v.positive(self.v_max, "v_max"))
+        put(self, "w_max", v.positive(self.w_max, "w_max"))
+        if self.a_max is not None:
+            put(self, "a_max", v.positive(self.a_max, "a_max"))
+        if self.alpha_max is not None:
+            put(self, "alpha_max", v.positive(self.alpha_max, "alpha_max"))
+        put(self, "beta", v.in_interval(self.beta, "beta", 0.0, 1.0, True, False))
+        put(self, "d_safe_robot", v.non_negative(self.d_safe_robot, "d_safe_robot"))
+        put(self, "d_safe_user", v.non_negative(self.d_safe_user, "d_safe_user"))
+        put(self, "s", v.positive(self.s, "s"))
+        put(self, "kappa_robot", v.positive(self.kappa_robot, "kappa_robot"))
+        put(self, "kappa_user", v.positive(self.kappa_user, "kappa_user"))
+        if self.cbf not in CBF_MODES:
+            raise ValueError(f"cbf must be one of {CBF_MODES}, got {self.cbf!r}")
+        if self.cbf_constraint not in CBF_CONSTRAINTS:
+            raise ValueError(
+                f"cbf_constraint must be one of {CBF_CONSTRAINTS}, got {self.cbf_constraint!r}"
+            )
+        put(self, "m_max", v.integer_at_least(self.m_max, "m_max", 0))
+        put(self, "cbf_margin", v.non_negative(self.cbf_margin, "cbf_margin"))
+        put(self, "sqp_passes", v.integer_at_least(self.sqp_passes, "sqp_passes", 1))
+        put(self, "sqp_tol", v.non_negative(self.sqp_tol, "sqp_tol"))
+        stop = v.real_array(self.stop_accel, "stop_accel", shape=(3,), allow_nonfinite=False)
+        if np.any(stop <= 0):
+            raise ValueError("stop_accel entries must be > 0")
+        put(self, "stop_accel", tuple(float(x) for x in stop))
+        put(self, "osqp_eps_abs", v.positive(self.osqp_eps_abs, "osqp_eps_abs"))
+        put(self, "osqp_eps_rel", v.non_negative(self.osqp_eps_rel, "osqp_eps_rel"))
+        put(self, "osqp_max_iter", v.integer_at_least(self.osqp_max_iter, "osqp_max_iter", 1))
+        put(self, "osqp_time_limit", v.non_negative(self.osqp_time_limit, "osqp_time_limit"))
+        if not isinstance(self.osqp_polish, bool):
+            raise TypeError("osqp_polish must be a bool")
+        put(self, "osqp_rho", v.positive(self.osqp_rho, "osqp_rho"))
+        put(self, "osqp_alpha", v.in_interval(self.osqp_alpha, "osqp_alpha", 0.0, 2.0, True, True))
+        put(self, "osqp_scaling", v.integer_at_least(self.osqp_scaling, "osqp_scaling", 0))
+        put(
+            self,
+            "osqp_accept_residual",
+            v.non_negative(self.osqp_accept_residual, "osqp_accept_residual"),
+        )
+
+    @classmethod
+    def for_functions(cls, fc: bool, gn: bool, oa: bool, **overrides: Any) -> MPCConfig:
+        """The Table II switches: FC off zeroes R, GN off zeroes Q and Q', OA off drops the CBFs."""
+        config = cls(**overrides)
+        changes: Dict[str, Any] = {}
+        if not fc:
+            changes["R"] = 0.0
+        if not gn:
+            changes["Q"] = 0.0
+            changes["Q_terminal"] = 0.0
+        if not oa:
+            changes["cbf"] = "none"
+        return replace(config, **changes)
+
+    @property
+    def agents(self) -> int:
+        """How many barrier families the QP holds: 0, 1 (robot) or 2 (robot and user)."""
+        return {"none": 0, "robot": 1, "robot_user": 2}[self.cbf]
+
+    @property
+    def soft(self) -> bool:
+        return self.cbf_constraint == "soft" and self.agents > 0
+
+    @property
+    def gn_on(self) -> bool:
+        return bool(np.any(np.asarray(self.Q)) or np.any(np.asarray(self.Q_terminal)))
+
+    def input_bounds(self) -> NDArray[np.float64]:
+        return np.array([self.v_max, self.v_max, self.w_max])
+
+    def accel_bounds(self) -> Optional[NDArray[np.float64]]:
+        """Per-axis |u_k - u_{k-1}| / dt limit, inf on an axis without a bound; None if none."""
+        if self.a_max is None and self.alpha_max is None:
+            return None
+        lin = _INF if self.a_max is None else self.a_max
+        ang = _INF if self.alpha_max is None else self.alpha_max
+        return np.array([lin, lin, ang])

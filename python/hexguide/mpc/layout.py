@@ -1,0 +1,322 @@
+"""The layout of the FC-MPC QP: variables, constraint rows, the fixed sparsity pattern sized for
+`m_max` obstacles and the maps from each block to its value slots, and the per-cycle assembly
+that writes new numbers into them.
+
+Variables `z = (u_0..u_{Z-1}, x_1..x_Z, delta)`; rows, in order: dynamics (equalities), input
+bounds, acceleration bounds (if set), slack >= 0 (soft mode), CBF rows ordered (agent, obstacle, k).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Dict, List, Tuple
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from .barrier import cbf_rows
+from .config import MPCConfig
+from .kinematics import wrap
+from .solver import OSQP_INF
+
+__all__ = ["QPLayout"]
+
+
+def as_slice(slots: NDArray[np.int64]) -> slice:
+    """The slice equal to a block of consecutive slots (as `Pattern.add` hands them out)."""
+    flat = slots.ravel()
+    if flat.size == 0:
+        return slice(0, 0)
+    start = int(flat[0])
+    if not np.array_equal(flat, np.arange(start, start + flat.size)):
+        raise RuntimeError("pattern block is not contiguous")
+    return slice(start, start + flat.size)
+
+
+class Pattern:
+    """COO slots of a sparse matrix collected block by block, and the map into CSC order."""
+
+    def __init__(self, shape: Tuple[int, int]) -> None:
+        self.shape = shape
+        self.rows: List[NDArray[np.int64]] = []
+        self.cols: List[NDArray[np.int64]] = []
+        self.count = 0
+
+    def add(self, rows: Any, cols: Any) -> NDArray[np.int64]:
+        rows, cols = np.broadcast_arrays(np.asarray(rows, dtype=np.int64), np.asarray(cols))
+        slots = self.count + np.arange(rows.size, dtype=np.int64).reshape(rows.shape)
+        self.rows.append(rows.ravel())
+        self.cols.append(np.asarray(cols, dtype=np.int64).ravel())
+        self.count += rows.size
+        return slots
+
+    def finish(self) -> Tuple[sp.csc_matrix, NDArray[np.int64]]:
+        rows = np.concatenate(self.rows) if self.rows else np.zeros(0, dtype=np.int64)
+        cols = np.concatenate(self.cols) if self.cols else np.zeros(0, dtype=np.int64)
+        ids = np.arange(1, self.count + 1, dtype=np.float64)
+        matrix = sp.csc_matrix((ids, (rows, cols)), shape=self.shape)
+        matrix.sort_indices()
+        if matrix.nnz != self.count:
+            raise RuntimeError("duplicate entries in the constraint pattern")
+        order = (matrix.data - 1).astype(np.int64)  # CSC position -> COO slot
+        matrix.data = np.ones(self.count)
+        return matrix, order
+
+
+class QPLayout:
+    """Everything about the QP that is fixed for a configuration, and the vectors it updates."""
+
+    def __init__(self, config: MPCConfig) -> None:
+        self.config = config
+        cfg = config
+        z = cfg.horizon
+        n_agents = cfg.agents
+        m = cfg.m_max if n_agents else 0
+        nd = n_agents * z if cfg.soft else 0
+        self.nu, self.nx, self.nd = 3 * z, 3 * z, nd
+        n = 6 * z + nd
+        self.n = n
+        ox = 3 * z  # offset of x_1
+        od = 6 * z
+        accel = cfg.accel_bounds()
+        self.accel = accel
+        self.ubound = cfg.input_bounds()
+        ks = np.arange(z)
+
+        # rows
+        r_dyn = 0
+        r_ub = r_dyn + 3 * z
+        r_acc = r_ub + 3 * z
+        n_acc = 3 * z if accel is not None else 0
+        r_slk = r_acc + n_acc
+        r_cbf = r_slk + nd
+        n_cbf = n_agents * m * z
+        n_rows = r_cbf + n_cbf
+        self.rows = dict(dyn=r_dyn, ub=r_ub, acc=r_acc, slk=r_slk, cbf=r_cbf, n=n_rows)
+        self.m = m
+        pat = Pattern((n_rows, n))
+
+        # dynamics: x_{k+1} - A_k x_k - B_k u_k = c_k (x_0 is data)
+        dyn_row = r_dyn + 3 * ks[:, None] + np.arange(3)[None, :]  # (z, 3)
+        self.s_xnext = pat.add(dyn_row, ox + 3 * ks[:, None] + np.arange(3)[None, :])
+        k1 = ks[1:]
+        self.s_xprev = pat.add(
+            r_dyn + 3 * k1[:, None] + np.arange(3)[None, :],
+            ox + 3 * (k1[:, None] - 1) + np.arange(3)[None, :],
+        )
+        self.s_xth = pat.add(
+            r_dyn + 3 * k1[:, None] + np.arange(2)[None, :], ox + 3 * (k1[:, None] - 1) + 2
+        )  # (z-1, 2)
+        b_rows = np.array([0, 0, 1, 1, 2])
+        b_cols = np.array([0, 1, 0, 1, 2])
+        self.s_b = pat.add(
+            r_dyn + 3 * ks[:, None] + b_rows[None, :], 3 * ks[:, None] + b_cols[None, :]
+        )  # (z, 5)
+
+        # input bounds
+        self.s_ub = pat.add(r_ub + np.arange(3 * z), np.arange(3 * z))
+        # acceleration bounds: u_k - u_{k-1}
+        if accel is not None:
+            self.s_acc_cur = pat.add(r_acc + np.arange(3 * z), np.arange(3 * z))
+            self.s_acc_prev = pat.add(r_acc + np.arange(3, 3 * z), np.arange(3 * z - 3))
+        # slack >= 0
+        if nd:
+            self.s_slk = pat.add(r_slk + np.arange(nd), od + np.arange(nd))
+
+        # CBF rows, ordered (agent, obstacle, k)
+        self.cbf_slots: List[Dict[str, NDArray[np.int64]]] = []
+        for agent in range(n_agents):
+            ncol = 2 if agent == 0 else 3
+            base = r_cbf + agent * m * z
+            rows = base + np.arange(m)[:, None] * z + ks[None, :]  # (m, z)
+            cols_next = ox + 3 * ks[None, :, None] + np.arange(ncol)[None, None, :]
+            slots = {
+                "next": pat.add(rows[:, :, None], np.broadcast_to(cols_next, (m, z, ncol))),
+                "prev": pat.add(
+                    rows[:, 1:, None],
+                    np.broadcast_to(
+                        ox + 3 * (ks[None, 1:, None] - 1) + np.arange(ncol)[None, None, :],
+                        (m, z - 1, ncol),
+                    ),
+                ),
+            }
+            if nd:
+                slots["slack"] = pat.add(
+                    rows, np.broadcast_to(od + agent * z + ks[None, :], (m, z))
+                )
+            self.cbf_slots.append(slots)
+
+        # every block got consecutive slots: per-cycle writes are slice copies, not scatters
+        self.sl_b = as_slice(self.s_b)
+        self.sl_xth = as_slice(self.s_xth)
+        self.sl_cbf = [(as_slice(c["next"]), as_slice(c["prev"])) for c in self.cbf_slots]
+        a_pattern, self.a_order = pat.finish()
+        self.a_values = np.zeros(pat.count)
+        # constant entries
+        self.a_values[self.s_xnext] = 1.0
+        self.a_values[self.s_xprev] = -1.0
+        self.a_values[self.s_ub] = 1.0
+        if accel is not None:
+            self.a_values[self.s_acc_cur] = 1.0
+            self.a_values[self.s_acc_prev] = -1.0
+        if nd:
+            self.a_values[self.s_slk] = 1.0
+            for slots in self.cbf_slots:
+                self.a_values[slots["slack"]] = 1.0
+
+        # bounds (constant parts)
+        self.lower = np.zeros(n_rows)
+        self.upper = np.zeros(n_rows)
+        ub = np.tile(cfg.input_bounds(), z)
+        self.lower[r_ub : r_ub + 3 * z] = -ub
+        self.upper[r_ub : r_ub + 3 * z] = ub
+        if accel is not None:
+            step = np.tile(accel * cfg.dt, z)
+            self.lower[r_acc : r_acc + 3 * z] = -step
+            self.upper[r_acc : r_acc + 3 * z] = step
+        if nd:
+            self.lower[r_slk : r_slk + nd] = 0.0
+            self.upper[r_slk : r_slk + nd] = OSQP_INF
+        self.lower[r_cbf:] = -OSQP_INF
+        self.upper[r_cbf:] = OSQP_INF
+        np.clip(self.lower, -OSQP_INF, OSQP_INF, out=self.lower)
+        np.clip(self.upper, -OSQP_INF, OSQP_INF, out=self.upper)
+        # per-cycle work buffers (the cycle allocates as little as it can)
+        self.x_warm = np.zeros(n)
+        self.b_buf = np.empty((z, 5))
+        self.b_buf[:, 4] = -cfg.dt
+        self.acc_step = None if accel is None else np.minimum(accel * cfg.dt, OSQP_INF)
+
+        # cost: 0.5 z'Pz + q'z with P = 2 W
+        qm = np.asarray(cfg.Q)
+        qt = np.asarray(cfg.Q_terminal)
+        rm = np.asarray(cfg.R)
+        sm = np.asarray(cfg.S)
+        x_blocks = [qm] * (z - 1) + [qt]
+        p_x = sp.block_diag(x_blocks, format="csc")
+        tri = sp.diags([np.full(z, 2.0), np.full(z - 1, -1.0), np.full(z - 1, -1.0)], [0, 1, -1])
+        tri = sp.lil_matrix(tri)
+        tri[z - 1, z - 1] = 1.0  # u_{Z-1} appears in one difference only
+        p_u = sp.kron(sp.eye(z), rm) + sp.kron(tri, sm)
+        blocks = [p_u, p_x]
+        if nd:
+            kappa = [cfg.kappa_robot] * z + ([cfg.kappa_user] * z if n_agents == 2 else [])
+            blocks.append(sp.diags(kappa))
+        p_full = 2.0 * sp.block_diag(blocks, format="csc")
+        self.p = sp.triu(p_full, format="csc")
+        self.q = np.zeros(n)
+        self.rm, self.sm, self.qm, self.qt = rm, sm, qm, qt
+        self.mu_pow = cfg.mu ** np.arange(z)
+
+        self.a_pattern = a_pattern
+        self.row_shift = self._dual_shift_map()
+
+    def _dual_shift_map(self) -> NDArray[np.int64]:
+        """For each constraint row, the row of the same constraint one step later (itself at
+        the last step)."""
+        z = self.config.horizon
+        r = self.rows
+        shift = np.arange(r["n"])
+
+        def per_k(start: int, count: int, width: int) -> None:
+            idx = start + np.arange(count * width).reshape(count, width)
+            shift[idx[:-1].ravel()] = idx[1:].ravel()
+
+        per_k(r["dyn"], z, 3)
+        per_k(r["ub"], z, 3)
+        if self.accel is not None:
+            per_k(r["acc"], z, 3)
+        if self.nd:
+            for agent in range(self.nd // z):
+                per_k(r["slk"] + agent * z, z, 1)
+        if self.m:
+            for block in range(self.config.agents * self.m):
+                per_k(r["cbf"] + block * z, z, 1)
+        return shift
+
+    def setup_matrix(self) -> sp.csc_matrix:
+        """A with its full pattern for OSQP's set-up: structural entries that are zero now get a
+        placeholder 1 so that none is dropped (the values are rewritten every cycle)."""
+        a_setup = self.a_pattern.copy()
+        values = self.a_values[self.a_order]
+        a_setup.data = values + (values == 0.0)
+        return a_setup
+
+    def assemble(
+        self,
+        x0: NDArray[np.float64],
+        x_bar: NDArray[np.float64],
+        u_bar: NDArray[np.float64],
+        vt: NDArray[np.float64],
+        ref: NDArray[np.float64],
+        obs: NDArray[np.float64],
+        phi: float,
+        up: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """Write this cycle's numbers into `q`, `lower`, `upper` and the value slots; returns the
+        values of A in CSC order (OSQP's `Ax`)."""
+        cfg = self.config
+        z = cfg.horizon
+        dt = cfg.dt
+        vals = self.a_values
+        lower, upper, q = self.lower, self.upper, self.q
+        r = self.rows
+
+        # dynamics
+        th = x_bar[:z, 2]
+        c = np.cos(th)
+        s = np.sin(th)
+        ux, uy = u_bar[:, 0], u_bar[:, 1]
+        a02 = dt * (-s * ux - c * uy)
+        a12 = dt * (c * ux - s * uy)
+        bvals = self.b_buf
+        bvals[:, 0] = -dt * c
+        bvals[:, 1] = dt * s
+        bvals[:, 2] = -bvals[:, 1]
+        bvals[:, 3] = bvals[:, 0]
+        vals[self.sl_b] = bvals.ravel()
+        dyn = slice(r["dyn"], r["dyn"] + 3 * z)
+        rhs = lower[dyn].reshape(z, 3)
+        rhs[0] = x0
+        if z > 1:
+            xth = vals[self.sl_xth].reshape(z - 1, 2)
+            np.negative(a02[1:], out=xth[:, 0])
+            np.negative(a12[1:], out=xth[:, 1])
+            rhs[1:, 0] = -a02[1:] * th[1:]
+            rhs[1:, 1] = -a12[1:] * th[1:]
+            rhs[1:, 2] = 0.0
+        upper[dyn] = lower[dyn]
+
+        # acceleration: first row is relative to the applied command
+        if self.acc_step is not None:
+            lower[r["acc"] : r["acc"] + 3] = up - self.acc_step
+            upper[r["acc"] : r["acc"] + 3] = up + self.acc_step
+
+        # CBF rows
+        if self.m:
+            for agent, (sl_next, sl_prev) in enumerate(self.sl_cbf):
+                rows0 = r["cbf"] + agent * self.m * z
+                cbf_rows(
+                    x_bar,
+                    obs,
+                    cfg.d_safe_user if agent else cfg.d_safe_robot,
+                    agent == 1,
+                    cfg,
+                    phi,
+                    self.m,
+                    vals[sl_next],
+                    vals[sl_prev],
+                    lower[rows0 : rows0 + self.m * z],
+                )
+
+        # linear cost (the weights are symmetric)
+        qu = q[: 3 * z].reshape(z, 3)
+        np.multiply(self.mu_pow[:, None], (-2.0 * vt) @ self.rm, out=qu)
+        qu[0] -= 2.0 * self.sm @ up
+        xd = ref[1:].copy()
+        xd[:, 2] = x_bar[1:, 2] + wrap(xd[:, 2] - x_bar[1:, 2])
+        qx = q[3 * z : 6 * z].reshape(z, 3)
+        np.matmul(xd, -2.0 * self.qm, out=qx)
+        qx[-1] = -2.0 * self.qt @ xd[-1]
+
+        return vals[self.a_order]
