@@ -7,6 +7,7 @@
 
 #include "arrays.hpp"
 #include "hexguide/mpc_cbf.hpp"
+#include "hexguide/mpc_kinematics.hpp"
 #include "registry.hpp"
 
 namespace hexguide::bindings {
@@ -70,7 +71,31 @@ void mpc_cbf_rows(const py::object& states_obj, const py::object& ellipses_obj, 
            next_out, prev_out, lower_out);
 }
 
+py::array_t<double> mpc_rollout(const py::object& state_obj, const py::object& inputs_obj,
+                                double dt) {
+  auto state = as_double_array(state_obj, "state");
+  auto inputs = as_double_array(inputs_obj, "inputs");
+  require_shape(state, "state", {3});
+  require_shape(inputs, "inputs", {-1, 3});
+  py::array_t<double> out({inputs.shape(0) + 1, static_cast<py::ssize_t>(3)});
+  rollout(state.data(), inputs.data(), static_cast<std::size_t>(inputs.shape(0)), dt,
+          out.mutable_data());
+  return out;
+}
+
 void bind_mpc(py::module_& module) {
+  module.def("mpc_rollout", &mpc_rollout, py::arg("state"), py::arg("inputs"), py::arg("dt"),
+             R"doc(States x_0..x_Z of eq. 12 under body-frame inputs.
+
+Parameters
+----------
+state : (3,) start (x, y, theta).
+inputs : (Z, 3) inputs (vx, vy, wz).
+dt : step (s).
+
+Returns
+-------
+(Z+1, 3) states.)doc");
   module.def("mpc_cbf_rows", &mpc_cbf_rows, py::arg("states"), py::arg("ellipses"),
              py::arg("d_safe"), py::arg("user"), py::arg("s"), py::arg("cane_angle"),
              py::arg("beta"), py::arg("margin"), py::arg("infinity"), py::arg("slots"),

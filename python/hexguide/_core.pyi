@@ -164,3 +164,6 @@ def mpc_cbf_rows(
     prev: NDArray[np.float64],
     lower: NDArray[np.float64],
 ) -> None: ...
+def mpc_rollout(
+    state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float
+) -> NDArray[np.float64]: ...

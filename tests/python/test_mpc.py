@@ -357,3 +357,31 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
     np.testing.assert_allclose(
         lhs - lower[:m_act], h[:, 1:] - (1 - cfg.beta) * h[:, :-1] - cfg.cbf_margin, atol=1e-10
     )
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 40))
+def test_rollout_kernel_matches_numpy_and_the_recursion(seed, z):
+    """eq. 12 step by step in plain Python, the numpy cumulative sums and the C++ kernel."""
+    import hexguide.mpc.kinematics as kin
+
+    rng = np.random.default_rng(seed)
+    state = rng.uniform(-5, 5, 3)
+    inputs = rng.uniform(-1, 1, (z, 3))
+    dt = float(rng.uniform(0.01, 0.3))
+    x, y, th = state
+    expected = [state.copy()]
+    for vx, vy, wz in inputs:
+        x += dt * (math.cos(th) * vx - math.sin(th) * vy)
+        y += dt * (math.sin(th) * vx + math.cos(th) * vy)
+        th += dt * wz
+        expected.append(np.array([x, y, th]))
+    np.testing.assert_allclose(kin._rollout_numpy(state, inputs, dt), expected, atol=1e-12)
+    np.testing.assert_allclose(rollout(state, inputs, dt), expected, atol=1e-12)
+    if kin._core_rollout is not None:
+        np.testing.assert_allclose(
+            kin._core_rollout(state, inputs, dt),
+            kin._rollout_numpy(state, inputs, dt),
+            rtol=0,
+            atol=1e-15,
+        )
