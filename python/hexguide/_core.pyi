@@ -234,3 +234,21 @@ def compact_ground(
 def voxel_downsample(
     points: NDArray[np.float32] | NDArray[np.float64], leaf_size: float
 ) -> NDArray[np.float32]: ...
+def mpc_cbf_rows(
+    states: NDArray[np.float64],
+    ellipses: NDArray[np.float64],
+    d_safe: float,
+    user: bool,
+    s: float,
+    cane_angle: float,
+    beta: float,
+    margin: float,
+    infinity: float,
+    slots: int,
+    next: NDArray[np.float64],
+    prev: NDArray[np.float64],
+    lower: NDArray[np.float64],
+) -> None: ...
+def mpc_rollout(
+    state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float
+) -> NDArray[np.float64]: ...
