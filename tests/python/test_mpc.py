@@ -385,3 +385,27 @@ def test_rollout_kernel_matches_numpy_and_the_recursion(seed, z):
             rtol=0,
             atol=1e-15,
         )
+
+
+def test_public_osqp_wrapper_path_gives_the_same_plans():
+    """The planner calls OSQP's compiled solver directly when osqp-python exposes it; the
+    public `osqp.OSQP` methods are the fallback for other osqp releases and must agree."""
+    cfg = _deterministic(MPCConfig(horizon=Z, m_max=4, cbf="robot_user"))
+    direct, wrapped = FCMPC(cfg), FCMPC(cfg)
+    if direct._osqp._ext is None:
+        pytest.skip("this osqp release exposes no compiled solver object; only one path exists")
+    wrapped._osqp._ext = None
+    rng = np.random.default_rng(3)
+    ref = np.zeros((Z + 1, 3))
+    ref[:, 0] = 0.05 * np.arange(Z + 1)
+    state = np.zeros(3)
+    for _ in range(15):
+        obs = np.concatenate(
+            [rng.uniform(0.8, 2.5, (3, 2)), np.full((3, 2), 0.3), np.zeros((3, 1))], axis=1
+        )
+        a = direct.solve(state, [0.3, 0.1, 0.0], ref, obs)
+        b = wrapped.solve(state, [0.3, 0.1, 0.0], ref, obs)
+        assert a.status == b.status == "solved"
+        np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-7)
+        assert a.iterations == b.iterations
+        state = a.states[1]
