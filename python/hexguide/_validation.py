@@ -7,7 +7,7 @@ was expected, and so that the C++ kernels only ever see contiguous arrays of the
 from __future__ import annotations
 
 import math
-from typing import Any, Optional, Sequence
+from typing import Any, Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,14 +58,41 @@ def non_negative(value: Any, name: str) -> float:
     return number
 
 
-def finite(value: Any, name: str) -> float:
-    """A finite real number as float."""
+def _number(value: Any, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    number = float(value)
+    return float(value)
+
+
+def real(value: Any, name: str) -> float:
+    """A real number as float; +-inf is accepted (it reads as "no limit"), NaN is not."""
+    number = _number(value, name)
+    if math.isnan(number):
+        raise ValueError(f"{name} must not be NaN")
+    return number
+
+
+def finite(value: Any, name: str) -> float:
+    """A finite real number as float."""
+    number = _number(value, name)
     if not math.isfinite(number):
         raise ValueError(f"{name} must be finite, got {number}")
     return number
+
+
+def finite_tuple(value: Any, name: str, fields: Sequence[str]) -> Tuple[float, ...]:
+    """A sequence of finite reals, one per entry of `fields` (e.g. a pose ("x", "y", "theta"));
+    a bad entry is named `name[i]` in the error."""
+    spec = "(" + ", ".join(fields) + ")"
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"{name} must be a sequence {spec}")
+    try:
+        items = tuple(value)
+    except TypeError:
+        raise TypeError(f"{name} must be a sequence {spec}") from None
+    if len(items) != len(fields):
+        raise ValueError(f"{name} must have {len(fields)} entries {spec}, got {len(items)}")
+    return tuple(finite(item, f"{name}[{i}]") for i, item in enumerate(items))
 
 
 def integer_at_least(value: Any, name: str, minimum: int) -> int:

@@ -16,20 +16,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._validation import finite, integer_at_least, positive
+from ._validation import finite, finite_tuple, integer_at_least, positive
 from .point_cloud import as_cloud
 
 
 def as_origin(origin: Any, name: str = "origin") -> tuple[float, float]:
-    if isinstance(origin, (str, bytes)):
-        raise TypeError(f"{name} must be a pair (x0, y0)")
-    try:
-        items = tuple(origin)
-    except TypeError:
-        raise TypeError(f"{name} must be a pair (x0, y0)") from None
-    if len(items) != 2:
-        raise ValueError(f"{name} must have 2 entries (x0, y0), got {len(items)}")
-    return finite(items[0], f"{name}[0]"), finite(items[1], f"{name}[1]")
+    """A finite (x0, y0) pair."""
+    x0, y0 = finite_tuple(origin, name, ("x0", "y0"))
+    return x0, y0
 
 
 def as_grid(grid: Any, name: str) -> NDArray[np.float32]:

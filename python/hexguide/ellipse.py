@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._validation import finite, positive, real_array
+from ._validation import finite_tuple, positive, real_array
 
 
 def min_bounding_ellipse(points: Any) -> tuple[float, float, float, float, float]:
@@ -68,11 +68,6 @@ def cluster_ellipses(labels: Any, origin: Any, resolution: float) -> NDArray[np.
         if grid.size and (grid.min() < -1 or grid.max() > np.iinfo(np.int32).max):
             raise ValueError("labels must be -1 or cluster numbers 0..n-1 that fit in int32")
         grid = grid.astype(np.int32)
-    try:
-        x0, y0 = origin
-    except (TypeError, ValueError):
-        raise ValueError(f"origin must be a pair (x0, y0), got {origin!r}") from None
-    x0 = finite(x0, "origin[0]")
-    y0 = finite(y0, "origin[1]")
+    x0, y0 = finite_tuple(origin, "origin", ("x0", "y0"))
     res = positive(resolution, "resolution")
     return _core.cluster_ellipses(grid, x0, y0, res)

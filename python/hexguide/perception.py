@@ -13,7 +13,6 @@ gradient stencil known neighbours. See docs/perception.md.
 
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from dataclasses import dataclass, field, replace
@@ -23,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._validation import finite, integer_at_least, non_negative, positive
+from ._validation import finite, integer_at_least, non_negative, positive, real
 from .clustering import GridDbscan
 from .ellipse import cluster_ellipses
 from .point_cloud import as_cloud, as_pose, voxel_downsample
@@ -80,12 +79,7 @@ class PerceptionConfig:
         if self.voxel_size is not None:
             positive(self.voxel_size, "voxel_size")
         integer_at_least(self.n_scans, "n_scans", 1)
-        if isinstance(self.history_max_height, bool) or not isinstance(
-            self.history_max_height, (int, float, np.integer, np.floating)
-        ):
-            raise TypeError("history_max_height must be a real number")
-        if math.isnan(self.history_max_height):
-            raise ValueError("history_max_height must not be NaN")
+        real(self.history_max_height, "history_max_height")
 
     @property
     def grid_cells(self) -> int:

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._validation import finite, positive
+from ._validation import finite_tuple, positive, real
 
 Pose = Tuple[float, float, float]
 
@@ -52,36 +52,16 @@ def as_cloud(points: Any, name: str = "points") -> NDArray[Any]:
 
 def as_pose(pose: Any, name: str = "pose") -> Pose:
     """A finite (x, y, theta) triple."""
-    if isinstance(pose, (str, bytes)):
-        raise TypeError(f"{name} must be a sequence (x, y, theta)")
-    try:
-        items = tuple(pose)
-    except TypeError:
-        raise TypeError(f"{name} must be a sequence (x, y, theta)") from None
-    if len(items) != 3:
-        raise ValueError(f"{name} must have 3 entries (x, y, theta), got {len(items)}")
-    return (
-        finite(items[0], f"{name}[0]"),
-        finite(items[1], f"{name}[1]"),
-        finite(items[2], f"{name}[2]"),
-    )
+    x, y, theta = finite_tuple(pose, name, ("x", "y", "theta"))
+    return x, y, theta
 
 
 def height_band(z_min: Any, z_max: Any) -> tuple[float, float]:
     """A (z_min, z_max) pair with z_min <= z_max; infinities allowed (no limit), NaN not."""
-    lo, hi = _real(z_min, "z_min"), _real(z_max, "z_max")
+    lo, hi = real(z_min, "z_min"), real(z_max, "z_max")
     if lo > hi:
         raise ValueError(f"z_min must be <= z_max, got {lo} and {hi}")
     return lo, hi
-
-
-def _real(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    number = float(value)
-    if math.isnan(number):
-        raise ValueError(f"{name} must not be NaN")
-    return number
 
 
 def crop_points(
@@ -100,13 +80,7 @@ def crop_points(
     x, y, theta = as_pose(pose, "pose")
     size = positive(window_size, "window_size")
     lo, hi = height_band(z_min, z_max)
-    if center is None:
-        cx, cy = x, y
-    else:
-        items = tuple(center)
-        if len(items) != 2:
-            raise ValueError(f"center must have 2 entries (x, y), got {len(items)}")
-        cx, cy = finite(items[0], "center[0]"), finite(items[1], "center[1]")
+    cx, cy = (x, y) if center is None else finite_tuple(center, "center", ("x", "y"))
     kept, (n_input, n_non_finite, n_outside, _) = _core.crop_to_world(
         cloud, (x, y, theta), (cx, cy), size, lo, hi
     )

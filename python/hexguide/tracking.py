@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from . import _core
-from ._validation import finite, integer_at_least, non_negative, positive, real_array
+from ._validation import finite, integer_at_least, non_negative, positive, real, real_array
 
 __all__ = [
     "ObstacleTracker",
@@ -86,11 +86,7 @@ class TrackerConfig:
 
     def __post_init__(self) -> None:
         positive(self.d_max, "d_max")
-        if isinstance(self.gate_sigmas, bool) or not isinstance(
-            self.gate_sigmas, (int, float, np.integer, np.floating)
-        ):
-            raise TypeError("gate_sigmas must be a real number")
-        if not self.gate_sigmas > 0.0:
+        if not real(self.gate_sigmas, "gate_sigmas") > 0.0:
             raise ValueError(f"gate_sigmas must be > 0, got {self.gate_sigmas}")
         integer_at_least(self.confirm_hits, "confirm_hits", 1)
         non_negative(self.tentative_timeout, "tentative_timeout")
@@ -148,9 +144,7 @@ class TrackerConfig:
 
 
 def _triple(value: Any, name: str) -> Tuple[float, float, float]:
-    array = real_array(value, name, shape=(3,))
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite")
+    array = real_array(value, name, shape=(3,), allow_nonfinite=False)
     return (float(array[0]), float(array[1]), float(array[2]))
 
 

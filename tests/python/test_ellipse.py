@@ -290,7 +290,7 @@ def test_min_bounding_ellipse_bad_input(points, error, match):
         (np.zeros((3, 3), dtype=np.int32), (0, 0), math.nan, ValueError, "resolution"),
         (np.zeros((3, 3), dtype=np.int32), (0, math.inf), 1.0, ValueError, "origin"),
         (np.zeros((3, 3), dtype=np.int32), (0,), 1.0, ValueError, "origin"),
-        (np.zeros((3, 3), dtype=np.int32), 5.0, 1.0, ValueError, "origin"),
+        (np.zeros((3, 3), dtype=np.int32), 5.0, 1.0, TypeError, "origin"),
         ("labels", (0, 0), 1.0, TypeError, "labels"),
     ],
 )

@@ -160,3 +160,11 @@ def test_voxel_downsample_rejects_bad_leaf():
     with pytest.raises(ValueError, match="leaf_size"):
         hexguide.voxel_downsample(cloud, 1e-4)  # PCL's voxel indices would overflow
     assert hexguide.voxel_downsample(np.full((4, 3), np.nan, np.float32), 0.1).shape == (0, 3)
+
+
+def test_crop_rejects_bad_center():
+    cloud = np.zeros((3, 3))
+    with pytest.raises(TypeError, match="center"):
+        hexguide.crop_points(cloud, center=1.0)
+    with pytest.raises(ValueError, match=r"center\[0\]"):
+        hexguide.crop_points(cloud, center=(math.nan, 0.0))

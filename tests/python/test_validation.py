@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -42,3 +44,23 @@ def test_scalars():
     with pytest.raises(ValueError, match=r"alpha must be in \(0.0, 1.0\]"):
         v.in_interval(0.0, "alpha", 0.0, 1.0, low_open=True, high_open=False)
     assert v.in_interval(1.0, "alpha", 0.0, 1.0, low_open=True, high_open=False) == 1.0
+
+
+def test_real_allows_infinity_but_not_nan():
+    assert v.real(-math.inf, "z_min") == -math.inf
+    assert v.real(np.float32(2.5), "z_min") == 2.5
+    with pytest.raises(ValueError, match="z_min must not be NaN"):
+        v.real(math.nan, "z_min")
+    with pytest.raises(TypeError, match="z_min must be a real number"):
+        v.real("1", "z_min")
+
+
+def test_finite_tuple_names_the_entry():
+    assert v.finite_tuple(np.array([1, 2, 3]), "pose", ("x", "y", "theta")) == (1.0, 2.0, 3.0)
+    with pytest.raises(ValueError, match=r"pose must have 3 entries \(x, y, theta\), got 2"):
+        v.finite_tuple((0.0, 0.0), "pose", ("x", "y", "theta"))
+    with pytest.raises(ValueError, match=r"pose\[1\] must be finite"):
+        v.finite_tuple((0.0, math.inf, 0.0), "pose", ("x", "y", "theta"))
+    for bad in (5.0, "xy", None):
+        with pytest.raises(TypeError, match=r"center must be a sequence \(x, y\)"):
+            v.finite_tuple(bad, "center", ("x", "y"))
