@@ -12,6 +12,15 @@ namespace hexguide::bindings {
 
 namespace py = pybind11;
 
+// Throws TypeError unless `arr` holds real numbers (float, signed or unsigned integer dtype).
+inline void require_real(const py::array& arr, const char* name) {
+  const char kind = arr.dtype().kind();
+  if (kind != 'f' && kind != 'i' && kind != 'u') {
+    throw py::type_error(std::string(name) + " must hold real numbers, got dtype " +
+                         std::string(py::str(arr.dtype())));
+  }
+}
+
 // A C-contiguous float64 view of `obj`; converts other real dtypes, rejects the rest.
 inline py::array_t<double, py::array::c_style> as_double_array(const py::handle& obj,
                                                                const char* name) {
@@ -22,11 +31,7 @@ inline py::array_t<double, py::array::c_style> as_double_array(const py::handle&
   if (!arr) {
     throw py::type_error(std::string(name) + " could not be converted to an array");
   }
-  const char kind = arr.dtype().kind();
-  if (kind != 'f' && kind != 'i' && kind != 'u') {
-    throw py::type_error(std::string(name) + " must hold real numbers, got dtype " +
-                         std::string(py::str(arr.dtype())));
-  }
+  require_real(arr, name);
   return py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(arr);
 }
 
@@ -61,6 +66,30 @@ void require_shape(const Array& arr, const char* name, std::initializer_list<py:
     }
     ++axis;
   }
+}
+
+// A caller-provided output buffer, written in place: exactly dtype T, shape (rows, cols) (a
+// negative size accepts any), C-contiguous and writeable. None gives a new (rows, cols) array.
+template <typename T>
+py::array_t<T, py::array::c_style> output_array(const py::object& out, const char* name,
+                                                py::ssize_t rows, py::ssize_t cols) {
+  if (out.is_none()) {
+    return py::array_t<T, py::array::c_style>({rows, cols});
+  }
+  if (!py::isinstance<py::array>(out)) {
+    throw py::type_error(std::string(name) + " must be a numpy array");
+  }
+  auto arr = py::reinterpret_borrow<py::array>(out);
+  if (!arr.dtype().is(py::dtype::of<T>())) {
+    throw py::type_error(std::string(name) + " must have dtype " +
+                         std::string(py::str(py::dtype::of<T>())) + ", got " +
+                         std::string(py::str(arr.dtype())));
+  }
+  require_shape(arr, name, {rows, cols});
+  if (!(arr.flags() & py::array::c_style) || !arr.writeable()) {
+    throw py::value_error(std::string(name) + " must be C-contiguous and writeable");
+  }
+  return py::reinterpret_borrow<py::array_t<T, py::array::c_style>>(arr);
 }
 
 }  // namespace hexguide::bindings

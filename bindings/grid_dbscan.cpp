@@ -42,57 +42,21 @@ py::array occupancy_grid(const py::handle& obj) {
   return arr;
 }
 
-py::array_t<std::int32_t> labels_for(const py::array& grid, const py::object& out) {
-  if (out.is_none()) {
-    return py::array_t<std::int32_t>({grid.shape(0), grid.shape(1)});
-  }
-  if (!py::isinstance<py::array>(out)) {
-    throw py::type_error("out must be a numpy int32 array");
-  }
-  auto arr = py::reinterpret_borrow<py::array>(out);
-  if (!arr.dtype().is(py::dtype::of<std::int32_t>())) {
-    throw py::type_error("out must have dtype int32, got " + std::string(py::str(arr.dtype())));
-  }
-  if (arr.ndim() != 2 || arr.shape(0) != grid.shape(0) || arr.shape(1) != grid.shape(1)) {
-    throw py::value_error("out must have the shape of occupancy");
-  }
-  if (!(arr.flags() & py::array::c_style) || !arr.writeable()) {
-    throw py::value_error("out must be C-contiguous and writeable");
-  }
-  return py::reinterpret_borrow<py::array_t<std::int32_t>>(arr);
-}
-
-// The optional core-cell mask output: bool, the grid's shape, C-contiguous and writeable.
-std::uint8_t* core_mask_for(const py::array& grid, const py::object& core) {
-  if (core.is_none()) {
-    return nullptr;
-  }
-  if (!py::isinstance<py::array>(core)) {
-    throw py::type_error("core must be a numpy bool array");
-  }
-  auto arr = py::reinterpret_borrow<py::array>(core);
-  if (arr.dtype().kind() != 'b') {
-    throw py::type_error("core must have dtype bool, got " + std::string(py::str(arr.dtype())));
-  }
-  if (arr.ndim() != 2 || arr.shape(0) != grid.shape(0) || arr.shape(1) != grid.shape(1)) {
-    throw py::value_error("core must have the shape of occupancy");
-  }
-  if (!(arr.flags() & py::array::c_style) || !arr.writeable()) {
-    throw py::value_error("core must be C-contiguous and writeable");
-  }
-  return static_cast<std::uint8_t*>(arr.mutable_data());
-}
-
 py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle& occupancy,
                                         const py::object& out, std::mutex* lock,
                                         const py::object& core) {
   const py::array grid = occupancy_grid(occupancy);
-  py::array_t<std::int32_t> labels = labels_for(grid, out);
-  std::uint8_t* core_data = core_mask_for(grid, core);
-  const auto* cells = static_cast<const std::uint8_t*>(grid.data());
-  std::int32_t* label_data = labels.mutable_data();
   const py::ssize_t rows = grid.shape(0);
   const py::ssize_t cols = grid.shape(1);
+  auto labels = output_array<std::int32_t>(out, "out", rows, cols);
+  std::uint8_t* core_data = nullptr;
+  if (!core.is_none()) {
+    // numpy bools are single bytes holding 0 or 1, which is what the kernel writes.
+    core_data = reinterpret_cast<std::uint8_t*>(
+        output_array<bool>(core, "core", rows, cols).mutable_data());
+  }
+  const auto* cells = static_cast<const std::uint8_t*>(grid.data());
+  std::int32_t* label_data = labels.mutable_data();
   const py::ssize_t stride = rows > 1 ? grid.strides(0) : cols;
   {
     py::gil_scoped_release release;

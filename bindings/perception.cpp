@@ -62,36 +62,9 @@ py::array_t<float, py::array::c_style> grid_of(const py::handle& obj, const char
     throw py::type_error(std::string(name) + " must be a 2-D numpy array of floats");
   }
   auto arr = py::reinterpret_borrow<py::array>(obj);
-  const char kind = arr.dtype().kind();
-  if (kind != 'f' && kind != 'i' && kind != 'u') {
-    throw py::type_error(std::string(name) + " must hold real numbers, got dtype " +
-                         std::string(py::str(arr.dtype())));
-  }
+  require_real(arr, name);
   require_shape(arr, name, {-1, -1});
   return py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(arr);
-}
-
-// A caller-provided output buffer: exact dtype, shape, C order, writeable; else a new array.
-template <typename T>
-py::array_t<T, py::array::c_style> out_of(const py::object& out, const char* name, py::ssize_t rows,
-                                          py::ssize_t cols) {
-  if (out.is_none()) {
-    return py::array_t<T, py::array::c_style>({rows, cols});
-  }
-  if (!py::isinstance<py::array>(out)) {
-    throw py::type_error(std::string(name) + " must be a numpy array");
-  }
-  auto arr = py::reinterpret_borrow<py::array>(out);
-  if (!arr.dtype().is(py::dtype::of<T>())) {
-    throw py::type_error(std::string(name) + " must have dtype " +
-                         std::string(py::str(py::dtype::of<T>())) + ", got " +
-                         std::string(py::str(arr.dtype())));
-  }
-  require_shape(arr, name, {rows, cols});
-  if (!(arr.flags() & py::array::c_style) || !arr.writeable()) {
-    throw py::value_error(std::string(name) + " must be C-contiguous and writeable");
-  }
-  return py::reinterpret_borrow<py::array_t<T, py::array::c_style>>(arr);
 }
 
 bool overlap(const py::array& a, const py::array& b) {
@@ -121,7 +94,7 @@ GridGeometry geometry_of(const Pair& origin, double resolution, py::ssize_t ny, 
 py::tuple crop(const py::handle& points_obj, const Triple& pose, const Pair& center, double size,
                double z_min, double z_max, const py::object& out_obj) {
   const Points points = points_of(points_obj, "points");
-  auto out = out_of<float>(out_obj, "out", static_cast<py::ssize_t>(points.n), 3);
+  auto out = output_array<float>(out_obj, "out", static_cast<py::ssize_t>(points.n), 3);
   if (!out_obj.is_none()) {
     require_disjoint(out, points.keep, "out", "points");
   }
@@ -152,12 +125,10 @@ py::tuple crop(const py::handle& points_obj, const Triple& pose, const Pair& cen
 std::size_t accumulate(const py::handle& points_obj, const Pair& origin, double resolution,
                        const py::object& grid_obj, float z_accept) {
   const Points points = points_of(points_obj, "points");
-  if (!py::isinstance<py::array>(grid_obj)) {
+  if (grid_obj.is_none()) {
     throw py::type_error("grid must be a float32 numpy array");
   }
-  const auto grid_arr = py::reinterpret_borrow<py::array>(grid_obj);
-  require_shape(grid_arr, "grid", {-1, -1});
-  auto grid = out_of<float>(grid_obj, "grid", grid_arr.shape(0), grid_arr.shape(1));
+  auto grid = output_array<float>(grid_obj, "grid", -1, -1);
   require_disjoint(grid, points.keep, "grid", "points");
   const GridGeometry geometry = geometry_of(origin, resolution, grid.shape(0), grid.shape(1));
   Eigen::Map<ElevationMatrix> cells(grid.mutable_data(), grid.shape(0), grid.shape(1));
@@ -190,7 +161,7 @@ py::array_t<float> elevation(const py::handle& points_obj, const Pair& origin, d
 py::array_t<float> sobel(const py::handle& elevation_obj, double resolution,
                          const py::object& out_obj) {
   const auto q = grid_of(elevation_obj, "elevation");
-  auto out = out_of<float>(out_obj, "out", q.shape(0), q.shape(1));
+  auto out = output_array<float>(out_obj, "out", q.shape(0), q.shape(1));
   require_disjoint(out, q, "out", "elevation");
   Eigen::Map<const ElevationMatrix> qm(q.data(), q.shape(0), q.shape(1));
   Eigen::Map<ElevationMatrix> sm(out.mutable_data(), q.shape(0), q.shape(1));
@@ -208,7 +179,7 @@ py::array_t<bool> binary(const py::handle& elevation_obj, const py::handle& grad
   if (s.shape(0) != q.shape(0) || s.shape(1) != q.shape(1)) {
     throw py::value_error("gradient must have the shape of elevation");
   }
-  auto out = out_of<bool>(out_obj, "out", q.shape(0), q.shape(1));
+  auto out = output_array<bool>(out_obj, "out", q.shape(0), q.shape(1));
   Eigen::Map<const ElevationMatrix> qm(q.data(), q.shape(0), q.shape(1));
   Eigen::Map<const ElevationMatrix> sm(s.data(), q.shape(0), q.shape(1));
   // numpy bools are single bytes holding 0 or 1, which is what the kernel writes.
@@ -228,8 +199,8 @@ std::size_t gradient_binary(const py::handle& elevation_obj, double resolution, 
   if (gradient_obj.is_none() || binary_obj.is_none()) {
     throw py::type_error("gradient and binary output arrays are required");
   }
-  auto s = out_of<float>(gradient_obj, "gradient", q.shape(0), q.shape(1));
-  auto g = out_of<bool>(binary_obj, "binary", q.shape(0), q.shape(1));
+  auto s = output_array<float>(gradient_obj, "gradient", q.shape(0), q.shape(1));
+  auto g = output_array<bool>(binary_obj, "binary", q.shape(0), q.shape(1));
   require_disjoint(s, q, "gradient", "elevation");
   require_disjoint(g, q, "binary", "elevation");
   require_disjoint(g, s, "binary", "gradient");

@@ -40,18 +40,6 @@ def _parameters(k: Any, min_pts: Any) -> tuple[int, int]:
     return k, min_pts
 
 
-def _out(out: Any, shape: tuple[int, ...]) -> NDArray[np.int32] | None:
-    if out is None:
-        return None
-    if not isinstance(out, np.ndarray) or out.dtype != np.int32:
-        raise TypeError("out must be a numpy int32 array")
-    if out.shape != shape:
-        raise ValueError(f"out must have the shape of occupancy {shape}, got {out.shape}")
-    if not out.flags.c_contiguous or not out.flags.writeable:
-        raise ValueError("out must be C-contiguous and writeable")
-    return out
-
-
 def grid_dbscan(
     occupancy: Any, k: int = 1, min_pts: int = 3, return_core: bool = False
 ) -> NDArray[np.int32] | tuple[NDArray[np.int32], NDArray[np.bool_]]:
@@ -113,7 +101,7 @@ class GridDbscan:
         (int32, same shape, C-contiguous) when given, and the core-cell mask into `core` (bool,
         same shape, C-contiguous) when given. See `grid_dbscan`."""
         grid = _occupancy(occupancy)
-        return self._impl(grid, _out(out, grid.shape), core)
+        return self._impl(grid, out, core)
 
     def __repr__(self) -> str:
         return f"GridDbscan(k={self.k}, min_pts={self.min_pts})"

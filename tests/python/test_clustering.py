@@ -313,3 +313,18 @@ def test_bench_clustering_reports_every_method(capsys):
     assert (
         entry["methods"]["hexguide"]["clusters"] == int(sklearn_reference(grid, 1, 3)[0].max()) + 1
     )
+
+
+def test_bad_core_mask_is_refused_before_clustering():
+    clusterer = hexguide.GridDbscan()
+    grid = np.ones((4, 5), dtype=bool)
+    labels = np.full((4, 5), 7, dtype=np.int32)
+    for core, error in (
+        (np.empty((4, 5), dtype=np.uint8), TypeError),
+        ([[False] * 5] * 4, TypeError),
+        (np.empty((5, 4), dtype=bool), ValueError),
+        (np.empty((4, 10), dtype=bool)[:, ::2], ValueError),
+    ):
+        with pytest.raises(error, match="core"):
+            clusterer(grid, labels, core)
+        assert np.all(labels == 7)
