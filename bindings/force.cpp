@@ -15,11 +15,30 @@ namespace {
 
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-Eigen::MatrixXd square_or_empty(const py::object& obj, const char* name, py::ssize_t n) {
+// The estimator's optional arguments: None is its default, which RlsEstimator reads from an
+// empty matrix, so an empty array must not pass for one. Sizes are checked, naming the
+// argument, by RlsEstimator itself.
+template <typename Array>
+void require_not_empty(const Array& arr, const char* name) {
+  if (arr.size() == 0) {
+    throw py::value_error(std::string(name) + " must not be empty (None gives the default)");
+  }
+}
+
+Eigen::MatrixXd matrix_or_empty(const py::object& obj, const char* name) {
   if (obj.is_none()) return Eigen::MatrixXd();
   auto arr = as_double_array(obj, name);
-  require_shape(arr, name, {n, n});
+  require_shape(arr, name, {-1, -1});
+  require_not_empty(arr, name);
   return Eigen::Map<const RowMatrix>(arr.data(), arr.shape(0), arr.shape(1));
+}
+
+Eigen::VectorXd vector_or_empty(const py::object& obj, const char* name) {
+  if (obj.is_none()) return Eigen::VectorXd();
+  auto arr = as_double_array(obj, name);
+  require_shape(arr, name, {-1});
+  require_not_empty(arr, name);
+  return Eigen::Map<const Eigen::VectorXd>(arr.data(), arr.shape(0));
 }
 
 py::array_t<double> to_numpy(const Eigen::VectorXd& v) {
@@ -59,26 +78,9 @@ initial_covariance : (n, n) array, optional
 )doc")
       .def(py::init([](int dim, double forgetting, const py::object& weight,
                        const py::object& initial, const py::object& initial_covariance) {
-             if (dim < 1) throw py::value_error("dim must be >= 1, got " + std::to_string(dim));
-             Eigen::MatrixXd d;
-             if (!weight.is_none()) {
-               auto arr = as_double_array(weight, "weight");
-               require_shape(arr, "weight", {-1, -1});
-               if (arr.shape(0) != arr.shape(1)) {
-                 throw py::value_error("weight must be square (m, m), got (" +
-                                       std::to_string(arr.shape(0)) + ", " +
-                                       std::to_string(arr.shape(1)) + ")");
-               }
-               d = square_or_empty(weight, "weight", arr.shape(0));
-             }
-             Eigen::VectorXd x0;
-             if (!initial.is_none()) {
-               auto arr = as_double_array(initial, "initial");
-               require_shape(arr, "initial", {dim});
-               x0 = Eigen::Map<const Eigen::VectorXd>(arr.data(), dim);
-             }
-             Eigen::MatrixXd p0 = square_or_empty(initial_covariance, "initial_covariance", dim);
-             return RlsEstimator(dim, forgetting, d, x0, p0);
+             return RlsEstimator(dim, forgetting, matrix_or_empty(weight, "weight"),
+                                 vector_or_empty(initial, "initial"),
+                                 matrix_or_empty(initial_covariance, "initial_covariance"));
            }),
            py::arg("dim"), py::arg("forgetting"), py::arg("weight") = py::none(),
            py::arg("initial") = py::none(), py::arg("initial_covariance") = py::none())

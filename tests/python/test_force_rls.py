@@ -157,6 +157,14 @@ def test_bad_arguments_name_themselves():
         RlsEstimator(3, 0.9, initial_covariance=-np.eye(3))
     with pytest.raises(TypeError, match="weight"):
         RlsEstimator(3, 0.9, weight="eye")
+    # An empty array is not the default (None): it is refused, naming the argument.
+    for name, empty in (
+        ("weight", np.zeros((0, 0))),
+        ("initial", np.zeros(0)),
+        ("initial_covariance", np.zeros((0, 0))),
+    ):
+        with pytest.raises(ValueError, match=f"{name} must not be empty"):
+            RlsEstimator(3, 0.9, **{name: empty})
 
 
 def test_update_shape_errors_name_the_argument():
