@@ -105,21 +105,23 @@ class ForceConfig:
         positive(self.yaw_inertia, "yaw_inertia")
         non_negative(self.force_deadband, "force_deadband")
         non_negative(self.moment_deadband, "moment_deadband")
-        limits = real_array(self.max_velocity, "max_velocity", shape=(3,), allow_nonfinite=False)
-        if np.any(limits <= 0):
-            raise ValueError(f"max_velocity must be > 0, got {tuple(limits)}")
-        object.__setattr__(self, "max_velocity", tuple(float(v) for v in limits))
+        object.__setattr__(
+            self, "max_velocity", _positive_triple(self.max_velocity, "max_velocity")
+        )
         if self.max_acceleration is not None:
-            acc = real_array(
-                self.max_acceleration, "max_acceleration", shape=(3,), allow_nonfinite=False
-            )
-            if np.any(acc <= 0):
-                raise ValueError(f"max_acceleration must be > 0, got {tuple(acc)}")
-            object.__setattr__(self, "max_acceleration", tuple(float(v) for v in acc))
+            limits = _positive_triple(self.max_acceleration, "max_acceleration")
+            object.__setattr__(self, "max_acceleration", limits)
         if self.initial_velocity not in ("history", "zero"):
             raise ValueError(
                 f"initial_velocity must be 'history' or 'zero', got {self.initial_velocity!r}"
             )
+
+
+def _positive_triple(value: Any, name: str) -> Tuple[float, float, float]:
+    limits = real_array(value, name, shape=(3,), allow_nonfinite=False)
+    if np.any(limits <= 0):
+        raise ValueError(f"{name} must be > 0, got {tuple(limits)}")
+    return (float(limits[0]), float(limits[1]), float(limits[2]))
 
 
 class ForceCompliance:

@@ -79,10 +79,13 @@ class EstimatorConfig:
         positive(self.prior_sigma, "prior_sigma")
         in_interval(self.accel_filter, "accel_filter", 0.0, 1.0, False, False)
 
+    def sigmas(self) -> np.ndarray:
+        """(24,) expected noise of each row of tau_obs: base rows then joint rows."""
+        return np.concatenate([np.full(6, self.base_sigma), np.full(N_MOTORS, self.torque_sigma)])
+
     def weight(self) -> np.ndarray:
         """D = diag of inverse variances, base rows then joint rows."""
-        sig = np.concatenate([np.full(6, self.base_sigma), np.full(N_MOTORS, self.torque_sigma)])
-        return np.diag(1.0 / sig**2)
+        return np.diag(1.0 / self.sigmas() ** 2)
 
     def make_rls(self) -> RlsEstimator:
         """The 24-unknown RLS of the paper's formulation (weight D, P_0 = prior_sigma^2 I)."""
@@ -100,9 +103,7 @@ class WrenchRls:
 
     def __init__(self, config: EstimatorConfig) -> None:
         self.config = config
-        self._sqrt_d = 1.0 / np.concatenate(
-            [np.full(6, config.base_sigma), np.full(N_MOTORS, config.torque_sigma)]
-        )
+        self._sqrt_d = 1.0 / config.sigmas()
         if config.formulation == "joint":
             self.rls = config.make_rls()
         else:
@@ -258,7 +259,11 @@ class ForceEstimator:
     def __init__(
         self, config: Optional[EstimatorConfig] = None, model: Optional[Any] = None
     ) -> None:
-        self.config = config or EstimatorConfig()
+        if config is None:
+            config = EstimatorConfig()
+        if not isinstance(config, EstimatorConfig):
+            raise TypeError(f"config must be an EstimatorConfig, got {type(config).__name__}")
+        self.config = config
         self.jacobian = GeneralisedJacobian(model)
         self.rls = WrenchRls(self.config)
         self._gravity = np.array([0.0, 0.0, -9.81])

@@ -236,6 +236,11 @@ def test_estimator_config_validation(kw, match):
         EstimatorConfig(**kw)
 
 
+def test_estimator_rejects_a_config_of_another_type():
+    with pytest.raises(TypeError, match="config must be an EstimatorConfig"):
+        ForceEstimator(config={"dt": 0.002})
+
+
 def test_standing_path_rejects_bad_wrench():
     path = StandingForceSensing(noise=QUIET)
     with pytest.raises(ValueError, match="wrench"):
