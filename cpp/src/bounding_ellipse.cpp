@@ -58,17 +58,6 @@ std::vector<Point<T>> convex_hull(std::vector<Point<T>> points) {
   return convex_hull_of_sorted(points);
 }
 
-double wrap_half_turn(double angle) {
-  // Into (-pi/2, pi/2]: an ellipse is symmetric under a half turn.
-  while (angle <= -kPi / 2) {
-    angle += kPi;
-  }
-  while (angle > kPi / 2) {
-    angle -= kPi;
-  }
-  return angle;
-}
-
 // Newton systems are small (the support is a handful of points); fixed capacity keeps them off
 // the heap, and a larger support falls back to Khachiyan steps.
 constexpr Eigen::Index kMaxNewton = 15;
@@ -369,6 +358,17 @@ void check_options(const EllipseOptions& options) {
 }
 
 }  // namespace
+
+double wrap_half_turn(double angle) {
+  // fmod is exact, and bounded in time for any finite angle; the result is in (-pi, pi).
+  angle = std::fmod(angle, kPi);
+  if (angle > kPi / 2) {
+    angle -= kPi;
+  } else if (angle <= -kPi / 2) {
+    angle += kPi;
+  }
+  return angle;
+}
 
 double ellipse_level(const Ellipse& ellipse, double x, double y) {
   const double c = std::cos(ellipse.theta);

@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "hexguide/bounding_ellipse.hpp"
+
 namespace hexguide {
 namespace {
 
@@ -165,14 +167,7 @@ EllipseVector normalize_ellipse(const EllipseVector& ellipse) {
     std::swap(out(2), out(3));
     theta += kHalfPi;
   }
-  // Into (-pi/2, pi/2].
-  theta = std::fmod(theta, kPi);
-  if (theta > kHalfPi) {
-    theta -= kPi;
-  } else if (theta <= -kHalfPi) {
-    theta += kPi;
-  }
-  out(4) = theta;
+  out(4) = wrap_half_turn(theta);
   return out;
 }
 

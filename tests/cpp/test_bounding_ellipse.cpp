@@ -247,3 +247,27 @@ TEST(BoundingEllipse, RejectsDegenerateAndInvalidInput) {
 }
 
 }  // namespace
+
+TEST(WrapHalfTurn, LandsInTheContractRangeAHalfTurnMultipleAway) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> angle(-1e4, 1e4);
+  for (int i = 0; i < 2000; ++i) {
+    const double a = angle(rng);
+    const double w = hexguide::wrap_half_turn(a);
+    ASSERT_GT(w, -kPi / 2) << a;
+    ASSERT_LE(w, kPi / 2) << a;
+    const double turns = (a - w) / kPi;
+    ASSERT_NEAR(turns, std::round(turns), 1e-9 * (1.0 + std::abs(turns))) << a;
+    // Independent reference: the same direction of an undirected axis.
+    ASSERT_NEAR(std::sin(2.0 * w), std::sin(2.0 * a), 1e-9) << a;
+    ASSERT_NEAR(std::cos(2.0 * w), std::cos(2.0 * a), 1e-9) << a;
+  }
+  EXPECT_DOUBLE_EQ(hexguide::wrap_half_turn(-kPi / 2), kPi / 2);
+  EXPECT_DOUBLE_EQ(hexguide::wrap_half_turn(kPi / 2), kPi / 2);
+  EXPECT_DOUBLE_EQ(hexguide::wrap_half_turn(0.25), 0.25);
+  EXPECT_NEAR(hexguide::wrap_half_turn(3 * kPi - 0.25), -0.25, 1e-12);
+  // Bounded in time and in range for a huge angle, where adding pi changes nothing.
+  const double huge = hexguide::wrap_half_turn(1e300);
+  EXPECT_GT(huge, -kPi / 2);
+  EXPECT_LE(huge, kPi / 2);
+}

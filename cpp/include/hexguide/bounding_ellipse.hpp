@@ -21,6 +21,10 @@ struct Ellipse {
   double theta = 0.0;
 };
 
+// `angle` moved by a whole number of half turns into (-pi/2, pi/2], the range of Ellipse::theta
+// (an ellipse is symmetric under a half turn).
+double wrap_half_turn(double angle);
+
 struct EllipseOptions {
   // Optimality target of the dual (Khachiyan) problem: the returned area exceeds the minimum
   // by a relative ~1.5 * tolerance at most.
