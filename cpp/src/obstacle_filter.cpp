@@ -341,20 +341,13 @@ ObstacleCovariance ObstacleFilter::model_covariance(MotionModel m) const {
 }
 
 ObstacleState ObstacleFilter::state() const {
-  Kinematics x = Kinematics::Zero();
-  for (int j = 0; j < kMotionModels; ++j) {
-    x += probability_[j] * kin_[j];
-  }
   ObstacleState out;
-  out << x, shape_;
+  out << mixed_kinematics(), shape_;
   return out;
 }
 
 ObstacleCovariance ObstacleFilter::covariance() const {
-  Kinematics x = Kinematics::Zero();
-  for (int j = 0; j < kMotionModels; ++j) {
-    x += probability_[j] * kin_[j];
-  }
+  const Kinematics x = mixed_kinematics();
   ObstacleCovariance P = ObstacleCovariance::Zero();
   for (int j = 0; j < kMotionModels; ++j) {
     const Kinematics d = kin_[j] - x;
@@ -365,19 +358,19 @@ ObstacleCovariance ObstacleFilter::covariance() const {
 }
 
 EllipseVector ObstacleFilter::ellipse() const {
-  const Eigen::Vector2d c = mean_position();
+  const Eigen::Vector2d c = mixed_kinematics().head<2>();
   EllipseVector e;
   e << c(0), c(1), std::max(shape_(0), config_.min_axis), std::max(shape_(1), config_.min_axis),
       shape_(2);
   return normalize_ellipse(e);
 }
 
-Eigen::Vector2d ObstacleFilter::mean_position() const {
-  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+ObstacleFilter::Kinematics ObstacleFilter::mixed_kinematics() const {
+  Kinematics x = Kinematics::Zero();
   for (int j = 0; j < kMotionModels; ++j) {
-    mean += probability_[j] * kin_[j].head<2>();
+    x += probability_[j] * kin_[j];
   }
-  return mean;
+  return x;
 }
 
 namespace {
@@ -392,7 +385,7 @@ double largest_sigma(const Eigen::Matrix2d& S) {
 }  // namespace
 
 double ObstacleFilter::centre_sigma() const {
-  const Eigen::Vector2d mean = mean_position();
+  const Eigen::Vector2d mean = mixed_kinematics().head<2>();
   const double sp2 = config_.sigma_position * config_.sigma_position;
   Eigen::Matrix2d S = sp2 * Eigen::Matrix2d::Identity();
   for (int j = 0; j < kMotionModels; ++j) {

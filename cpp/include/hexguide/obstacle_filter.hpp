@@ -107,7 +107,8 @@ class ObstacleFilter {
   using Shape = Eigen::Vector3d;
 
   void normalize_labels();
-  Eigen::Vector2d mean_position() const;
+  // The probability-weighted mean of the models' kinematics.
+  Kinematics mixed_kinematics() const;
 
   ObstacleFilterConfig config_;
   // The 9-state of each model is held as its kinematic part (x, y, vx, vy, ax, ay) and one
