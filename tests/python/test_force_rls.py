@@ -59,7 +59,10 @@ def test_estimate_equals_batch_weighted_least_squares(seed, alpha, steps):
     p = rls.covariance
     assert np.linalg.norm(p - p_ref) <= 1e-8 * np.linalg.norm(p_ref)
     np.testing.assert_array_equal(p, p.T)
-    assert np.linalg.eigvalsh(p).min() > 0
+    # Positive semi-definite to rounding, repaired or not (a sample of size 1e41 pins a
+    # direction down to a variance of 1e-53, which reads as 0 or -1e-22 beside 0.6).
+    eig = np.linalg.eigvalsh(p)
+    assert eig.min() >= -1e-12 * eig.max()
 
 
 def test_rectangular_samples_without_weight_match_batch():
@@ -206,7 +209,10 @@ def test_estimate_and_covariance_stay_finite_for_any_finite_sample(h, y):
     assert np.all(np.isfinite(out)) and np.all(np.isfinite(rls.covariance))
     p = rls.covariance
     np.testing.assert_array_equal(p, p.T)
-    assert np.linalg.eigvalsh(p).min() > 0 or rls.covariance_repairs > 0
+    # Positive semi-definite to rounding, repaired or not (a sample of size 1e41 pins a
+    # direction down to a variance of 1e-53, which reads as 0 or -1e-22 beside 0.6).
+    eig = np.linalg.eigvalsh(p)
+    assert eig.min() >= -1e-12 * eig.max()
     if rls.rejected:
         np.testing.assert_array_equal(out, good)
     # The estimator keeps working afterwards.
