@@ -301,10 +301,14 @@ def test_inflation_grows_with_uncertainty_and_horizon():
     assert np.all(grow > 0) and np.all(np.diff(grow) > 0)
     np.testing.assert_allclose(pred.ellipses[0, :, 2] - pred.ellipses[0, :, 3], 0.1, atol=0.02)
     np.testing.assert_allclose(pred.ellipses[..., :2], plain[..., :2])
-    # Inflation by the position covariance of the mixture, at k = 0: the filter's own numbers.
-    f = tracker.tracks()
-    assert f.ids.size == 1
-    assert pred.velocities[0, 0] == pytest.approx(1.5, abs=0.1)
+    assert pred.velocities[0] == pytest.approx([1.5, 0.0], abs=0.1)
+    # The track set predicts each track as its filter alone would (the filter's horizon is
+    # checked against a direct mixture computation below).
+    f = _core.ObstacleFilter(tracker.config.filter_config(), [0.0, 0.0, 0.3, 0.2, 0.0])
+    for k in range(1, 10):
+        f.predict(0.1)
+        f.update([0.15 * k, 0.0, 0.3, 0.2, 0.0])
+    np.testing.assert_allclose(pred.ellipses[0], f.predict_horizon(20, 0.1, 2.0), atol=1e-12)
 
 
 def test_horizon_matches_a_direct_mixture_computation():
