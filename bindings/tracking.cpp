@@ -6,6 +6,8 @@
 #include <pybind11/stl.h>
 
 #include <cstdint>
+#include <limits>
+#include <string>
 #include <vector>
 
 #include "arrays.hpp"
@@ -25,12 +27,20 @@ EllipseVector as_ellipse(const py::handle& obj, const char* name) {
   return e;
 }
 
+// Row indices: an integer array, so a fractional or huge index is an error rather than
+// truncated into another row (ObstacleTrackSet::apply checks the range).
 std::vector<int> as_rows(const py::handle& obj, const char* name) {
-  auto arr = as_double_array(obj, name);
+  auto arr = py::array::ensure(obj);
+  if (!arr || (arr.dtype().kind() != 'i' && arr.dtype().kind() != 'u')) {
+    throw py::type_error(std::string(name) + " must be an array of integers");
+  }
   require_shape(arr, name, {-1});
-  std::vector<int> rows(static_cast<std::size_t>(arr.shape(0)));
-  for (py::ssize_t i = 0; i < arr.shape(0); ++i) {
-    rows[static_cast<std::size_t>(i)] = static_cast<int>(arr.at(i));
+  const auto wide = py::array_t<std::int64_t, py::array::forcecast>::ensure(arr);
+  std::vector<int> rows(static_cast<std::size_t>(wide.shape(0)));
+  for (py::ssize_t i = 0; i < wide.shape(0); ++i) {
+    const std::int64_t r = wide.at(i);
+    rows[static_cast<std::size_t>(i)] =
+        r < 0 || r > std::numeric_limits<int>::max() ? -1 : static_cast<int>(r);
   }
   return rows;
 }
@@ -192,21 +202,6 @@ void bind_tracking(py::module_& m) {
       .def_property_readonly("has_time", &ObstacleTrackSet::has_time)
       .def_property_readonly("time", &ObstacleTrackSet::time)
       .def_property_readonly("next_id", &ObstacleTrackSet::next_id)
-      .def(
-          "centres",
-          [](const ObstacleTrackSet& set) {
-            py::array_t<double> out({py::ssize_t{set.size()}, py::ssize_t{3}});
-            auto o = out.mutable_unchecked<2>();
-            for (int i = 0; i < set.size(); ++i) {
-              const ObstacleState x = set.filter(i).state();
-              o(i, 0) = x(0);
-              o(i, 1) = x(1);
-              o(i, 2) = set.filter(i).centre_sigma();
-            }
-            return out;
-          },
-          "(n, 3): every track's predicted centre x, y and the standard deviation of its next "
-          "measured centre (worst direction).")
       .def(
           "statuses",
           [](const ObstacleTrackSet& set) {

@@ -464,3 +464,17 @@ def test_config_type_errors():
         bad = _core.ObstacleFilterConfig()
         bad.sigma_axis = -1.0
         _core.ObstacleFilter(bad, [0, 0, 1, 1, 0])
+
+
+def test_track_set_refuses_rows_that_are_not_integers_in_range():
+    tracks = _core.ObstacleTrackSet(_core.ObstacleFilterConfig(), _core.TrackLifecycleConfig())
+    det = np.array([[0.0, 0.0, 0.3, 0.2, 0.0]])
+    tracks.advance(0.0)
+    tracks.apply(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), det)
+    tracks.advance(0.1)
+    with pytest.raises(TypeError, match="track_rows must be an array of integers"):
+        tracks.apply(np.array([0.5]), np.array([0]), det)
+    for row in (-1, 1, 2**40):
+        with pytest.raises(ValueError, match="track row out of range"):
+            tracks.apply(np.array([row]), np.array([0]), det)
+    assert tracks.size == 1
