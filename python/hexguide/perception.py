@@ -25,7 +25,7 @@ from . import _core
 from ._validation import finite, integer_at_least, non_negative, positive, real
 from .clustering import GridDbscan
 from .ellipse import cluster_ellipses
-from .point_cloud import as_cloud, as_pose, voxel_downsample
+from .point_cloud import as_cloud, as_pose
 
 #: Grids larger than this a side are refused (900 x 900 is the paper's finest).
 MAX_GRID_CELLS = 4096
@@ -148,6 +148,8 @@ class Perception:
             config = PerceptionConfig()
         if not isinstance(config, PerceptionConfig):
             raise TypeError(f"config must be a PerceptionConfig, got {type(config).__name__}")
+        if config.voxel_size is not None and not _core.with_pcl:
+            raise NotImplementedError("voxel_size needs hexguide built with PCL")
         self.config = config
         n = config.grid_cells
         self._elevation = np.full((n, n), np.nan, dtype=np.float32)
@@ -197,7 +199,7 @@ class Perception:
                 f"cloud has no finite point: all {n_points} rows are NaN/inf (no returns)"
             )
         if cfg.voxel_size is not None and n_kept > 0:
-            kept = voxel_downsample(kept, cfg.voxel_size)
+            kept = _core.voxel_downsample(kept, cfg.voxel_size)
         t1 = clock()
 
         elevation = self._elevation

@@ -183,6 +183,7 @@ def test_results_are_read_only_views_until_copied():
     }
 
 
+@pytest.mark.skipif(not hexguide._core.with_pcl, reason="built without PCL")
 def test_voxel_option_runs_and_keeps_obstacles():
     perception = Perception(PerceptionConfig(voxel_size=0.05, n_scans=1))
     result, _, _, _ = run_scans(SCENE, perception, 1)
