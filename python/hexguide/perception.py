@@ -24,7 +24,6 @@ from numpy.typing import NDArray
 from . import _core
 from ._validation import finite, integer_at_least, non_negative, positive, real
 from .clustering import GridDbscan
-from .ellipse import cluster_ellipses
 from .point_cloud import as_cloud, as_pose
 
 #: Grids larger than this a side are refused (900 x 900 is the paper's finest).
@@ -225,7 +224,7 @@ class Perception:
         t3 = clock()
         self._clusterer(self._binary, self._labels)
         t4 = clock()
-        ellipses = cluster_ellipses(self._labels, (ox, oy), res)
+        ellipses = _core.cluster_ellipses(self._labels, ox, oy, res)
         t5 = clock()
 
         return PerceptionResult(
