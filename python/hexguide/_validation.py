@@ -116,3 +116,11 @@ def in_interval(
         interval = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
         raise ValueError(f"{name} must be in {interval}, got {number}")
     return number
+
+
+def grid_shape(value: Any, name: str = "shape") -> Tuple[int, int]:
+    """A grid shape (ny, nx) of two ints >= 1."""
+    dims = () if isinstance(value, (str, bytes, int)) else tuple(value)
+    if len(dims) != 2:
+        raise ValueError(f"{name} must be (ny, nx), got {value!r}")
+    return integer_at_least(dims[0], f"{name}[0]", 1), integer_at_least(dims[1], f"{name}[1]", 1)

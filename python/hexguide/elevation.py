@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._validation import finite, finite_tuple, integer_at_least, positive
+from ._validation import finite, finite_tuple, grid_shape, positive
 from .point_cloud import as_cloud
 
 
@@ -52,12 +52,7 @@ def elevation_grid(
     cloud = as_cloud(points, "points")
     x0, y0 = as_origin(origin)
     res = positive(resolution, "resolution")
-    dims = tuple(shape) if not isinstance(shape, (str, bytes, int)) else ()
-    if len(dims) != 2:
-        raise ValueError(f"shape must be (ny, nx), got {shape!r}")
-    ny = integer_at_least(dims[0], "shape[0]", 1)
-    nx = integer_at_least(dims[1], "shape[1]", 1)
-    return _core.elevation_grid(cloud, (x0, y0), res, (ny, nx))
+    return _core.elevation_grid(cloud, (x0, y0), res, grid_shape(shape))
 
 
 def sobel_gradient(elevation: Any, resolution: float) -> NDArray[np.float32]:

@@ -64,3 +64,14 @@ def test_finite_tuple_names_the_entry():
     for bad in (5.0, "xy", None):
         with pytest.raises(TypeError, match=r"center must be a sequence \(x, y\)"):
             v.finite_tuple(bad, "center", ("x", "y"))
+
+
+def test_grid_shape():
+    assert v.grid_shape((3, np.int64(4))) == (3, 4)
+    for bad in ((3,), (1, 2, 3), 5, "ab"):
+        with pytest.raises(ValueError, match=r"shape must be \(ny, nx\)"):
+            v.grid_shape(bad)
+    with pytest.raises(ValueError, match=r"shape\[1\] must be >= 1"):
+        v.grid_shape((3, 0))
+    with pytest.raises(TypeError, match=r"shape\[0\] must be an integer"):
+        v.grid_shape((2.5, 3))

@@ -112,7 +112,7 @@ def test_clustering_scene_is_deterministic_and_clear_around_the_robot():
         (lambda: Box((0, math.nan), (1.0, 1.0)), ValueError, r"center\[1\]"),
         (lambda: Box((0, 0, 0), (1.0, 1.0)), ValueError, "center"),
         (lambda: Cylinder((0, 0), 0.0, 1.0), ValueError, "radius"),
-        (lambda: Pedestrian((0, 0), "ab"), TypeError, r"velocity\[0\]"),
+        (lambda: Pedestrian((0, 0), "ab"), TypeError, "velocity must be a sequence"),
         (lambda: World(statics=(Box((0, 0), (1, 1)), "wall")), TypeError, r"statics\[1\]"),
         (lambda: World(pedestrians=(Cylinder((0, 0), 1, 1),)), TypeError, "pedestrians"),
         (lambda: World().occupancy((0, 0), 0.0, (3, 3)), ValueError, "resolution"),

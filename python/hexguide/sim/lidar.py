@@ -18,7 +18,14 @@ from typing import Sequence, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validation import finite, in_interval, integer_at_least, non_negative, positive
+from .._validation import (
+    finite,
+    finite_tuple,
+    in_interval,
+    integer_at_least,
+    non_negative,
+    positive,
+)
 from .world import Box, Cylinder, World
 
 Pose = Tuple[float, float, float]
@@ -73,13 +80,8 @@ class LidarConfig:
 
 
 def _pose(pose: Pose | Sequence[float]) -> Pose:
-    try:
-        items = tuple(pose)
-    except TypeError:
-        raise TypeError("pose must be a sequence (x, y, theta)") from None
-    if len(items) != 3:
-        raise ValueError(f"pose must have 3 entries (x, y, theta), got {len(items)}")
-    return (finite(items[0], "pose[0]"), finite(items[1], "pose[1]"), finite(items[2], "pose[2]"))
+    x, y, theta = finite_tuple(pose, "pose", ("x", "y", "theta"))
+    return x, y, theta
 
 
 class Lidar:

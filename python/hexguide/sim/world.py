@@ -14,17 +14,12 @@ from typing import Union
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validation import finite, integer_at_least, non_negative, positive
+from .._validation import finite, finite_tuple, grid_shape, integer_at_least, non_negative, positive
 
 
-def _pair(value: object, name: str) -> tuple[float, float]:
-    try:
-        items = tuple(value)  # type: ignore[call-overload]
-    except TypeError:
-        raise TypeError(f"{name} must be a pair of real numbers") from None
-    if len(items) != 2:
-        raise ValueError(f"{name} must have 2 entries, got {len(items)}")
-    return (finite(items[0], f"{name}[0]"), finite(items[1], f"{name}[1]"))
+def _pair(value: object, name: str, fields: tuple[str, str] = ("x", "y")) -> tuple[float, float]:
+    x, y = finite_tuple(value, name, fields)
+    return x, y
 
 
 @dataclass(frozen=True)
@@ -38,7 +33,7 @@ class Box:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", _pair(self.center, "center"))
-        size = _pair(self.size, "size")
+        size = _pair(self.size, "size", ("length", "width"))
         positive(size[0], "size[0]")
         positive(size[1], "size[1]")
         object.__setattr__(self, "size", size)
@@ -156,13 +151,9 @@ class World:
         Returns a bool grid of `shape` = (ny, nx), indexed [iy, ix], True where the cell centre
         (x0 + (ix + 0.5) * res, y0 + (iy + 0.5) * res) lies inside a footprint.
         """
-        x0, y0 = _pair(origin, "origin")
+        x0, y0 = _pair(origin, "origin", ("x0", "y0"))
         res = positive(resolution, "resolution")
-        dims = tuple(shape) if not isinstance(shape, (str, bytes, int)) else ()
-        if len(dims) != 2:
-            raise ValueError(f"shape must be (ny, nx), got {shape!r}")
-        ny = integer_at_least(dims[0], "shape[0]", 1)
-        nx = integer_at_least(dims[1], "shape[1]", 1)
+        ny, nx = grid_shape(shape)
         min_height = non_negative(min_height, "min_height")
         grid = np.zeros((ny, nx), dtype=bool)
         for item in self.shapes_at(t):
