@@ -7,6 +7,41 @@
 namespace hexguide {
 namespace {
 
+// The binning rule of accumulate_max and compact_ground, which must agree cell for cell.
+class CellLocator {
+ public:
+  explicit CellLocator(const GridGeometry& geometry)
+      : x0_(geometry.origin_x),
+        y0_(geometry.origin_y),
+        inv_res_(1.0 / geometry.resolution),
+        nx_(static_cast<double>(geometry.nx)),
+        ny_(static_cast<double>(geometry.ny)) {}
+
+  // The cell (ix, iy) of (x, y); false outside the grid or for a non-finite coordinate.
+  bool locate(double x, double y, Eigen::Index& ix, Eigen::Index& iy) const {
+    // A multiplied reciprocal: two divisions per point were a third of the time.
+    const double fx = (x - x0_) * inv_res_;
+    const double fy = (y - y0_) * inv_res_;
+    // Written so that NaN and +-inf fail the test; truncation equals floor for fx >= 0.
+    if (!(fx >= 0.0 && fx < nx_ && fy >= 0.0 && fy < ny_)) {
+      return false;
+    }
+    ix = static_cast<Eigen::Index>(fx);
+    iy = static_cast<Eigen::Index>(fy);
+    return true;
+  }
+
+ private:
+  double x0_;
+  double y0_;
+  double inv_res_;
+  double nx_;
+  double ny_;
+};
+
+// A height that is binned: finite and at most the limit.
+bool accepted_height(float z, float limit) { return std::isfinite(z) && z <= limit; }
+
 template <typename Scalar>
 std::size_t accumulate_impl(const Scalar* xyz, std::size_t n, std::size_t stride,
                             const GridGeometry& geometry, ElevationRef grid, float z_accept) {
@@ -23,28 +58,20 @@ std::size_t accumulate_impl(const Scalar* xyz, std::size_t n, std::size_t stride
   if (std::isnan(z_accept)) {
     throw std::invalid_argument("z_accept must not be NaN");
   }
-  const double x0 = geometry.origin_x;
-  const double y0 = geometry.origin_y;
-  const double inv_res = 1.0 / geometry.resolution;
-  const auto nx = static_cast<double>(geometry.nx);
-  const auto ny = static_cast<double>(geometry.ny);
+  const CellLocator locator(geometry);
   float* data = grid.data();
   const Eigen::Index row_stride = grid.outerStride();
   std::size_t binned = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const Scalar* p = xyz + i * stride;
     const auto z = static_cast<float>(p[2]);
-    if (!std::isfinite(z) || !(z <= z_accept)) {
+    Eigen::Index ix = 0;
+    Eigen::Index iy = 0;
+    if (!accepted_height(z, z_accept) ||
+        !locator.locate(static_cast<double>(p[0]), static_cast<double>(p[1]), ix, iy)) {
       continue;
     }
-    // A multiplied reciprocal: two divisions per point were a third of the time.
-    const double fx = (static_cast<double>(p[0]) - x0) * inv_res;
-    const double fy = (static_cast<double>(p[1]) - y0) * inv_res;
-    // Written so that NaN and +-inf fail the test; truncation equals floor for fx >= 0.
-    if (!(fx >= 0.0 && fx < nx && fy >= 0.0 && fy < ny)) {
-      continue;
-    }
-    float& cell = data[static_cast<Eigen::Index>(fy) * row_stride + static_cast<Eigen::Index>(fx)];
+    float& cell = data[iy * row_stride + ix];
     // Branch-free: which point is the highest is data, not a predictable pattern. A NaN (empty)
     // cell compares false and takes z.
     cell = cell > z ? cell : z;
@@ -147,24 +174,18 @@ std::size_t compact_ground(const float* xyz, std::size_t n, const GridGeometry& 
   const double x0 = geometry.origin_x;
   const double y0 = geometry.origin_y;
   const double res = geometry.resolution;
-  const double inv_res = 1.0 / res;
-  const auto nx = static_cast<double>(geometry.nx);
-  const auto ny = static_cast<double>(geometry.ny);
+  const CellLocator locator(geometry);
   std::size_t count = 0;
   Eigen::Index last = -1;
   for (std::size_t i = 0; i < n; ++i) {
     const float* p = xyz + 3 * i;
     const float z = p[2];
-    if (!std::isfinite(z) || !(z <= z_max)) {
+    Eigen::Index ix = 0;
+    Eigen::Index iy = 0;
+    if (!accepted_height(z, z_max) ||
+        !locator.locate(static_cast<double>(p[0]), static_cast<double>(p[1]), ix, iy)) {
       continue;
     }
-    const double fx = (static_cast<double>(p[0]) - x0) * inv_res;
-    const double fy = (static_cast<double>(p[1]) - y0) * inv_res;
-    if (!(fx >= 0.0 && fx < nx && fy >= 0.0 && fy < ny)) {
-      continue;
-    }
-    const auto ix = static_cast<Eigen::Index>(fx);
-    const auto iy = static_cast<Eigen::Index>(fy);
     const Eigen::Index cell = iy * geometry.nx + ix;
     if (cell == last) {
       float& top = out[3 * (count - 1) + 2];
