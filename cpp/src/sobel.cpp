@@ -31,8 +31,13 @@ void check_thresholds(float q_th, float s_th) {
 
 constexpr Eigen::Index kBlock = 64;
 
-// An unknown cell is never an obstacle, whatever gradient a caller supplies for it.
 inline bool known(float q) { return q == q; }
+
+// Eq. 24 as an OR of height and slope; an unknown cell is never an obstacle, whatever gradient a
+// caller supplies for it. Branch-free: the outcome is data, not a predictable pattern.
+inline bool obstacle_cell(float q, float s, float q_th, float s_th) {
+  return known(q) & ((q > q_th) | (s > s_th));
+}
 
 // NaN anywhere in the stencil propagates through the sums (every neighbour has a non-zero
 // weight in gx or gy; the centre enters through 0 * b1), so no branch is needed per cell.
@@ -64,9 +69,8 @@ void stencil_block(const float* a, const float* b, const float* c, Length m, flo
   block = block.sqrt() * scale;
 }
 
-// One row: a, b, c are the rows above, at and below (repeated at the border). The interior is
-// an Eigen array expression so that the square root is vectorised (a scalar std::sqrt loop is
-// not, because of errno); the binary row is a second, branch-free pass over the written slopes.
+// One row: a, b, c are the rows above, at and below (repeated at the border); the binary row is
+// a second, branch-free pass over the written slopes.
 template <bool kBinarize>
 std::size_t process_row(const float* a, const float* b, const float* c, Eigen::Index nx,
                         float scale, float q_th, float s_th, float* grad, std::uint8_t* out) {
@@ -87,7 +91,7 @@ std::size_t process_row(const float* a, const float* b, const float* c, Eigen::I
   auto binarize_span = [&](Eigen::Index j0, Eigen::Index m) {
     if (kBinarize) {
       for (Eigen::Index j = j0; j < j0 + m; ++j) {
-        const bool obstacle = known(b[j]) & ((b[j] > q_th) | (grad[j] > s_th));
+        const bool obstacle = obstacle_cell(b[j], grad[j], q_th, s_th);
         out[j] = static_cast<std::uint8_t>(obstacle);
         count += static_cast<std::size_t>(obstacle);
       }
@@ -164,7 +168,7 @@ std::size_t binarize(const ConstElevationRef& elevation, const ConstElevationRef
     const float* s = gradient.data() + i * gradient.outerStride();
     std::uint8_t* out = binary.data() + i * binary.outerStride();
     for (Eigen::Index j = 0; j < elevation.cols(); ++j) {
-      const bool obstacle = known(q[j]) & ((q[j] > q_th) | (s[j] > s_th));
+      const bool obstacle = obstacle_cell(q[j], s[j], q_th, s_th);
       out[j] = static_cast<std::uint8_t>(obstacle);
       count += static_cast<std::size_t>(obstacle);
     }
