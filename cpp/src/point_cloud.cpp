@@ -71,22 +71,19 @@ CropStats crop_ref(const ConstPointsRef<Scalar>& points, const Pose2D& pose, con
   if (out.rows() < points.rows()) {
     throw std::invalid_argument("out must have at least as many rows as points");
   }
-  // Row-major (n, 3) Refs are packed triples unless the caller passed a strided view.
-  if (points.rows() > 1 && points.outerStride() != 3) {
-    const PointMatrix<Scalar> packed = points;
-    return crop_impl(packed.data(), static_cast<std::size_t>(packed.rows()), 3, pose, box,
-                     out.data());
-  }
+  // The input is read through its row stride (a view of wider rows needs no copy); the output
+  // is written as packed triples, so a strided output view goes through a packed buffer.
+  const auto n = static_cast<std::size_t>(points.rows());
+  const auto stride =
+      points.rows() > 1 ? static_cast<std::size_t>(points.outerStride()) : std::size_t{3};
   if (out.rows() > 1 && out.outerStride() != 3) {
     PointMatrixF packed(points.rows(), 3);
-    const CropStats stats = crop_impl(points.data(), static_cast<std::size_t>(points.rows()), 3,
-                                      pose, box, packed.data());
+    const CropStats stats = crop_impl(points.data(), n, stride, pose, box, packed.data());
     out.topRows(static_cast<Eigen::Index>(stats.kept)) =
         packed.topRows(static_cast<Eigen::Index>(stats.kept));
     return stats;
   }
-  return crop_impl(points.data(), static_cast<std::size_t>(points.rows()), 3, pose, box,
-                   out.data());
+  return crop_impl(points.data(), n, stride, pose, box, out.data());
 }
 
 }  // namespace

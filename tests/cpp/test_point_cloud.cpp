@@ -152,6 +152,32 @@ TEST(CropToWorld, DoubleInputAgreesWithFloatInput) {
   EXPECT_TRUE(out_f.topRows(kept).isApprox(out_d.topRows(kept), 1e-6f));
 }
 
+TEST(CropToWorld, StridedViewsInAndOutMatchPackedArrays) {
+  const PointMatrixF points = random_points(500, 4, 10.0f);
+  using Wide = Eigen::Matrix<float, Eigen::Dynamic, 5, Eigen::RowMajor>;
+  Wide wide_in = Wide::Constant(points.rows(), 5, kNaN);
+  wide_in.leftCols<3>() = points;
+  const Pose2D pose{1.0, -0.5, 0.7};
+  CropBox box;
+  box.center_x = 1.0;
+  box.center_y = -0.5;
+  box.size = 12.0;
+  PointMatrixF packed_out(points.rows(), 3);
+  const CropStats packed = hexguide::crop_to_world(points, pose, box, packed_out);
+  Wide wide_out = Wide::Constant(points.rows(), 5, -7.0f);
+  const hexguide::ConstPointsRef<float> view_in = wide_in.leftCols<3>();
+  ASSERT_EQ(view_in.outerStride(), 5);  // a view, not a packed copy
+  const CropStats strided = hexguide::crop_to_world(view_in, pose, box, wide_out.leftCols<3>());
+  ASSERT_EQ(strided.kept, packed.kept);
+  ASSERT_GT(packed.kept, 0u);
+  EXPECT_EQ(strided.non_finite, packed.non_finite);
+  const auto kept = static_cast<Eigen::Index>(packed.kept);
+  EXPECT_EQ(wide_out.leftCols<3>().topRows(kept), packed_out.topRows(kept));
+  // Nothing outside the written rows and columns is touched.
+  EXPECT_TRUE((wide_out.rightCols<2>().array() == -7.0f).all());
+  EXPECT_TRUE((wide_out.bottomRows(points.rows() - kept).array() == -7.0f).all());
+}
+
 TEST(CropToWorld, EmptyInputGivesEmptyOutput) {
   const PointMatrixF points(0, 3);
   CropStats stats;
