@@ -6,7 +6,6 @@
 
 #include <cstdint>
 #include <mutex>
-#include <stdexcept>
 #include <string>
 
 #include "arrays.hpp"
@@ -69,15 +68,6 @@ py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle&
   return labels;
 }
 
-void check_parameters(int k, int min_pts) {
-  if (k < 1) {
-    throw py::value_error("k must be >= 1, got " + std::to_string(k));
-  }
-  if (min_pts < 1) {
-    throw py::value_error("min_pts must be >= 1, got " + std::to_string(min_pts));
-  }
-}
-
 // A clusterer with its own lock, so sharing one between Python threads is safe.
 struct SharedGridDbscan {
   GridDbscan clusterer;
@@ -90,7 +80,6 @@ void bind_grid_dbscan(py::module_& m) {
       "grid_dbscan",
       [](const py::handle& occupancy, int k, int min_pts, const py::object& out,
          const py::object& core) {
-        check_parameters(k, min_pts);
         // One workspace per thread keeps repeated calls free of grid-sized allocations.
         thread_local GridDbscan clusterer;
         clusterer.set_parameters(k, min_pts);
@@ -120,11 +109,7 @@ ndarray, shape (rows, cols), int32
 )doc");
 
   py::class_<SharedGridDbscan>(m, "GridDbscan", "Grid DBSCAN with a workspace kept across calls.")
-      .def(py::init([](int k, int min_pts) {
-             check_parameters(k, min_pts);
-             return new SharedGridDbscan(k, min_pts);
-           }),
-           py::arg("k") = 1, py::arg("min_pts") = 3)
+      .def(py::init<int, int>(), py::arg("k") = 1, py::arg("min_pts") = 3)
       .def_property_readonly("k", [](const SharedGridDbscan& self) { return self.clusterer.k(); })
       .def_property_readonly("min_pts",
                              [](const SharedGridDbscan& self) { return self.clusterer.min_pts(); })
