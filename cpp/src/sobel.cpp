@@ -21,6 +21,11 @@ void check_resolution(double resolution) {
   if (!std::isfinite(resolution) || resolution <= 0.0) {
     throw std::invalid_argument("resolution must be finite and > 0");
   }
+  // The float scale 1 / (8 res) must be finite too: an infinite one turns a flat, known stencil
+  // into 0 * inf = NaN, which would read as unknown.
+  if (!std::isfinite(static_cast<float>(1.0 / (8.0 * resolution)))) {
+    throw std::invalid_argument("resolution is too small: 1 / (8 resolution) overflows a float");
+  }
 }
 
 void check_thresholds(float q_th, float s_th) {

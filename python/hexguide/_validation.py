@@ -31,7 +31,7 @@ def real_array(
     if array.dtype == object or array.dtype.kind not in "fiub":
         raise TypeError(f"{name} must hold real numbers, got dtype {array.dtype}")
     if shape is not None:
-        expected = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
+        expected = str(tuple("n" if s is None else s for s in shape)).replace("'", "")
         if array.ndim != len(shape) or any(
             s is not None and s != got for s, got in zip(shape, array.shape)
         ):

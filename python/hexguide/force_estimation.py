@@ -289,6 +289,8 @@ class ForceEstimator:
 
     def update(self, z: Measurement) -> np.ndarray:
         """Add one measurement; returns the (6,) wrench estimate (base frame)."""
+        if not isinstance(z, Measurement):
+            raise TypeError(f"z must be a Measurement, got {type(z).__name__}")
         cfg = self.config
         quat = real_array(z.base_quat, "base_quat", shape=(4,))
         vel = real_array(z.base_velocity, "base_velocity", shape=(3,))

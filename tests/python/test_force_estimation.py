@@ -236,9 +236,11 @@ def test_estimator_config_validation(kw, match):
         EstimatorConfig(**kw)
 
 
-def test_estimator_rejects_a_config_of_another_type():
+def test_estimator_rejects_a_config_or_measurement_of_another_type():
     with pytest.raises(TypeError, match="config must be an EstimatorConfig"):
         ForceEstimator(config={"dt": 0.002})
+    with pytest.raises(TypeError, match="z must be a Measurement, got dict"):
+        ForceEstimator().update({"gyro": np.zeros(3)})
 
 
 def test_standing_path_rejects_bad_wrench():

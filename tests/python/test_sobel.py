@@ -89,6 +89,11 @@ def test_sobel_and_binarize_reject_bad_input():
         hexguide.binarize(q, np.zeros((3, 4)), 0.1, 1.0)
     with pytest.raises(ValueError, match="q_th"):
         hexguide.binarize(q, q, np.nan, 1.0)
+    # So small that the float scale 1 / (8 res) overflows: refused rather than NaN slopes on
+    # flat, known cells.
+    with pytest.raises(ValueError, match="resolution is too small"):
+        hexguide.sobel_gradient(np.zeros((3, 3), dtype=np.float32), 1e-300)
+    assert np.all(hexguide.sobel_gradient(np.zeros((3, 3), dtype=np.float32), 1e-39) == 0.0)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

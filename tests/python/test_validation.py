@@ -17,7 +17,7 @@ def test_real_array_accepts_and_converts():
         ("abc", TypeError, "cloud must be an array"),
         (np.array([["a", "b", "c"]]), TypeError, "real numbers"),
         (np.zeros((4, 2)), ValueError, r"shape \(n, 3\), got \(4, 2\)"),
-        (np.zeros(3), ValueError, "shape"),
+        (np.zeros(3), ValueError, r"shape \(n, 3\), got \(3,\)"),
     ],
 )
 def test_real_array_rejects(value, error, fragment):
@@ -75,3 +75,8 @@ def test_grid_shape():
         v.grid_shape((3, 0))
     with pytest.raises(TypeError, match=r"shape\[0\] must be an integer"):
         v.grid_shape((2.5, 3))
+
+
+def test_real_array_names_a_one_axis_shape_as_a_tuple():
+    with pytest.raises(ValueError, match=r"motor_torque must have shape \(18,\), got \(17,\)"):
+        v.real_array(np.zeros(17), "motor_torque", shape=(18,))

@@ -21,7 +21,8 @@
 
 namespace hexguide {
 
-// `gradient` must have the shape of `elevation`; resolution must be finite and > 0.
+// `gradient` must have the shape of `elevation`; resolution must be finite, > 0 and large enough
+// that the float scale 1 / (8 resolution) is finite (about 4e-40).
 void sobel_gradient(const ConstElevationRef& elevation, double resolution, ElevationRef gradient);
 
 // Writes 1 where eq. 24 holds, else 0; returns the number of obstacle cells.
