@@ -314,9 +314,7 @@ class ObstacleTracker:
             free[cols_a] = False
             rows_b, cols_b = _match(cost, np.flatnonzero(tentative), np.flatnonzero(free))
             return np.concatenate([rows_a, rows_b]), np.concatenate([cols_a, cols_b])
-        r, c = linear_sum_assignment(cost)
-        inside = cost[r, c] < _OUTSIDE_GATE
-        return r[inside], c[inside]
+        return _match(cost, np.arange(n), np.arange(m))
 
     def predict(
         self,
