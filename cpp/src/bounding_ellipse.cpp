@@ -290,6 +290,9 @@ Ellipse ellipse_of_hull(const std::vector<Eigen::Vector2d>& hull, const EllipseO
     low = low.cwiseMin(h);
     high = high.cwiseMax(h);
   }
+  if (!(high - low).allFinite()) {
+    throw std::invalid_argument("points span more than the largest double: the ellipse overflows");
+  }
   // An axis-aligned rectangle (a single cell, a bar, a block of cells) is the affine image of a
   // square, whose minimum ellipse is its circumcircle: semi-axes w / sqrt(2) and h / sqrt(2).
   if (hull.size() == 4 && std::all_of(hull.begin(), hull.end(), [&](const Eigen::Vector2d& h) {
@@ -344,6 +347,9 @@ Ellipse ellipse_of_hull(const std::vector<Eigen::Vector2d>& hull, const EllipseO
     const double widen = std::sqrt(worst) * (1.0 + kSafety);
     e.a *= widen;
     e.b *= widen;
+  }
+  if (!std::isfinite(e.a)) {
+    throw std::invalid_argument("points span more than the largest double: the ellipse overflows");
   }
   return e;
 }
@@ -533,6 +539,10 @@ std::vector<Ellipse> cluster_ellipses(const std::int32_t* labels, std::ptrdiff_t
     e.cy = y0 + resolution * e.cy;
     e.a *= resolution;
     e.b *= resolution;
+    if (!std::isfinite(e.cx) || !std::isfinite(e.cy) || !std::isfinite(e.a)) {
+      throw std::invalid_argument(
+          "origin and resolution put the cluster beyond the largest double: the ellipse overflows");
+    }
     ellipses[cluster] = e;
   }
   return ellipses;

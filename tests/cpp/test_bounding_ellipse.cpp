@@ -271,3 +271,21 @@ TEST(WrapHalfTurn, LandsInTheContractRangeAHalfTurnMultipleAway) {
   EXPECT_GT(huge, -kPi / 2);
   EXPECT_LE(huge, kPi / 2);
 }
+
+TEST(BoundingEllipse, OverflowIsRefusedNotReturnedAsInfinity) {
+  const std::vector<Eigen::Vector2d> wide = {{-1e308, -1e308}, {1e308, -1e308}, {0.0, 1e308}};
+  EXPECT_THROW(hexguide::min_bounding_ellipse(wide), std::invalid_argument);
+  const std::vector<Eigen::Vector2d> box = {
+      {-1e308, -1e308}, {1e308, -1e308}, {1e308, 1e308}, {-1e308, 1e308}};
+  EXPECT_THROW(hexguide::min_bounding_ellipse(box), std::invalid_argument);
+  const std::vector<std::int32_t> labels(9, 0);
+  EXPECT_THROW(hexguide::cluster_ellipses(labels.data(), 3, 3, 0.0, 0.0, 1e308),
+               std::invalid_argument);
+  // Just inside the range the result is finite and still contains the points.
+  const std::vector<Eigen::Vector2d> large = {{-1e306, -1e306}, {1e306, -1e306}, {0.0, 1e306}};
+  const hexguide::Ellipse e = hexguide::min_bounding_ellipse(large);
+  EXPECT_TRUE(std::isfinite(e.a) && std::isfinite(e.b) && e.b > 0.0);
+  for (const auto& p : large) {
+    EXPECT_LE(hexguide::ellipse_level(e, p.x(), p.y()), 1.0);
+  }
+}
