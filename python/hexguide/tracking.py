@@ -31,6 +31,18 @@ __all__ = [
     "Tracks",
 ]
 
+# The scalar fields TrackerConfig passes to the C++ filter (_core.ObstacleFilterConfig), by the
+# check they need.
+_FILTER_POSITIVE = (
+    "sigma_position",
+    "sigma_axis",
+    "sigma_theta",
+    "sigma_velocity0",
+    "sigma_acceleration0",
+    "min_axis",
+)
+_FILTER_NON_NEGATIVE = ("q_static", "q_velocity", "q_jerk", "q_axis", "q_theta")
+
 # Cost of a pair outside the gate: large enough that the assignment first maximises the number
 # of pairs inside the gate, finite so scipy accepts it.
 _OUTSIDE_GATE = 1e9
@@ -94,16 +106,9 @@ class TrackerConfig:
         non_negative(self.inflate_sigmas, "inflate_sigmas")
         if not isinstance(self.include_tentative, bool):
             raise TypeError("include_tentative must be a bool")
-        for name in (
-            "sigma_position",
-            "sigma_axis",
-            "sigma_theta",
-            "sigma_velocity0",
-            "sigma_acceleration0",
-            "min_axis",
-        ):
+        for name in _FILTER_POSITIVE:
             positive(getattr(self, name), name)
-        for name in ("q_static", "q_velocity", "q_jerk", "q_axis", "q_theta"):
+        for name in _FILTER_NON_NEGATIVE:
             non_negative(getattr(self, name), name)
         prior = _triple(self.initial_probability, "initial_probability")
         if any(p <= 0.0 for p in prior) or abs(sum(prior) - 1.0) > 1e-6:
@@ -117,19 +122,7 @@ class TrackerConfig:
     def filter_config(self) -> Any:
         """The C++ filter parameters (``_core.ObstacleFilterConfig``)."""
         config = _core.ObstacleFilterConfig()
-        for name in (
-            "sigma_position",
-            "sigma_axis",
-            "sigma_theta",
-            "q_static",
-            "q_velocity",
-            "q_jerk",
-            "q_axis",
-            "q_theta",
-            "sigma_velocity0",
-            "sigma_acceleration0",
-            "min_axis",
-        ):
+        for name in _FILTER_POSITIVE + _FILTER_NON_NEGATIVE:
             setattr(config, name, float(getattr(self, name)))
         config.initial_probability = list(self.initial_probability)
         config.leave_rate = list(self.leave_rate)

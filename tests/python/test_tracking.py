@@ -478,3 +478,21 @@ def test_track_set_refuses_rows_that_are_not_integers_in_range():
         with pytest.raises(ValueError, match="track row out of range"):
             tracks.apply(np.array([row]), np.array([0]), det)
     assert tracks.size == 1
+
+
+def test_config_reaches_every_field_of_the_cpp_filter_and_lifecycle():
+    cpp_fields = [
+        name
+        for name in dir(_core.ObstacleFilterConfig())
+        if not name.startswith("_") and name != "validate"
+    ]
+    # Values unlike any default, so a field left at its C++ default shows.
+    changed = {name: 0.5 + 0.01 * i for i, name in enumerate(cpp_fields)}
+    changed["initial_probability"] = (0.2, 0.3, 0.5)
+    changed["leave_rate"] = (0.7, 0.8, 0.9)
+    config = TrackerConfig(**changed, confirm_hits=7, tentative_timeout=0.3, coast_timeout=2.5)
+    filt = config.filter_config()
+    for name, value in changed.items():
+        assert getattr(filt, name) == pytest.approx(value), name
+    life = config.lifecycle_config()
+    assert (life.confirm_hits, life.tentative_timeout, life.coast_timeout) == (7, 0.3, 2.5)
