@@ -6,7 +6,6 @@
 
 #include <cstdint>
 #include <mutex>
-#include <stdexcept>
 #include <string>
 
 #include "arrays.hpp"
@@ -42,57 +41,21 @@ py::array occupancy_grid(const py::handle& obj) {
   return arr;
 }
 
-py::array_t<std::int32_t> labels_for(const py::array& grid, const py::object& out) {
-  if (out.is_none()) {
-    return py::array_t<std::int32_t>({grid.shape(0), grid.shape(1)});
-  }
-  if (!py::isinstance<py::array>(out)) {
-    throw py::type_error("out must be a numpy int32 array");
-  }
-  auto arr = py::reinterpret_borrow<py::array>(out);
-  if (!arr.dtype().is(py::dtype::of<std::int32_t>())) {
-    throw py::type_error("out must have dtype int32, got " + std::string(py::str(arr.dtype())));
-  }
-  if (arr.ndim() != 2 || arr.shape(0) != grid.shape(0) || arr.shape(1) != grid.shape(1)) {
-    throw py::value_error("out must have the shape of occupancy");
-  }
-  if (!(arr.flags() & py::array::c_style) || !arr.writeable()) {
-    throw py::value_error("out must be C-contiguous and writeable");
-  }
-  return py::reinterpret_borrow<py::array_t<std::int32_t>>(arr);
-}
-
-// The optional core-cell mask output: bool, the grid's shape, C-contiguous and writeable.
-std::uint8_t* core_mask_for(const py::array& grid, const py::object& core) {
-  if (core.is_none()) {
-    return nullptr;
-  }
-  if (!py::isinstance<py::array>(core)) {
-    throw py::type_error("core must be a numpy bool array");
-  }
-  auto arr = py::reinterpret_borrow<py::array>(core);
-  if (arr.dtype().kind() != 'b') {
-    throw py::type_error("core must have dtype bool, got " + std::string(py::str(arr.dtype())));
-  }
-  if (arr.ndim() != 2 || arr.shape(0) != grid.shape(0) || arr.shape(1) != grid.shape(1)) {
-    throw py::value_error("core must have the shape of occupancy");
-  }
-  if (!(arr.flags() & py::array::c_style) || !arr.writeable()) {
-    throw py::value_error("core must be C-contiguous and writeable");
-  }
-  return static_cast<std::uint8_t*>(arr.mutable_data());
-}
-
 py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle& occupancy,
                                         const py::object& out, std::mutex* lock,
                                         const py::object& core) {
   const py::array grid = occupancy_grid(occupancy);
-  py::array_t<std::int32_t> labels = labels_for(grid, out);
-  std::uint8_t* core_data = core_mask_for(grid, core);
-  const auto* cells = static_cast<const std::uint8_t*>(grid.data());
-  std::int32_t* label_data = labels.mutable_data();
   const py::ssize_t rows = grid.shape(0);
   const py::ssize_t cols = grid.shape(1);
+  auto labels = output_array<std::int32_t>(out, "out", rows, cols);
+  std::uint8_t* core_data = nullptr;
+  if (!core.is_none()) {
+    // numpy bools are single bytes holding 0 or 1, which is what the kernel writes.
+    core_data = reinterpret_cast<std::uint8_t*>(
+        output_array<bool>(core, "core", rows, cols).mutable_data());
+  }
+  const auto* cells = static_cast<const std::uint8_t*>(grid.data());
+  std::int32_t* label_data = labels.mutable_data();
   const py::ssize_t stride = rows > 1 ? grid.strides(0) : cols;
   {
     py::gil_scoped_release release;
@@ -103,15 +66,6 @@ py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle&
     clusterer.run(cells, rows, cols, label_data, stride, core_data);
   }
   return labels;
-}
-
-void check_parameters(int k, int min_pts) {
-  if (k < 1) {
-    throw py::value_error("k must be >= 1, got " + std::to_string(k));
-  }
-  if (min_pts < 1) {
-    throw py::value_error("min_pts must be >= 1, got " + std::to_string(min_pts));
-  }
 }
 
 // A clusterer with its own lock, so sharing one between Python threads is safe.
@@ -126,7 +80,6 @@ void bind_grid_dbscan(py::module_& m) {
       "grid_dbscan",
       [](const py::handle& occupancy, int k, int min_pts, const py::object& out,
          const py::object& core) {
-        check_parameters(k, min_pts);
         // One workspace per thread keeps repeated calls free of grid-sized allocations.
         thread_local GridDbscan clusterer;
         clusterer.set_parameters(k, min_pts);
@@ -156,11 +109,7 @@ ndarray, shape (rows, cols), int32
 )doc");
 
   py::class_<SharedGridDbscan>(m, "GridDbscan", "Grid DBSCAN with a workspace kept across calls.")
-      .def(py::init([](int k, int min_pts) {
-             check_parameters(k, min_pts);
-             return new SharedGridDbscan(k, min_pts);
-           }),
-           py::arg("k") = 1, py::arg("min_pts") = 3)
+      .def(py::init<int, int>(), py::arg("k") = 1, py::arg("min_pts") = 3)
       .def_property_readonly("k", [](const SharedGridDbscan& self) { return self.clusterer.k(); })
       .def_property_readonly("min_pts",
                              [](const SharedGridDbscan& self) { return self.clusterer.min_pts(); })

@@ -58,17 +58,6 @@ std::vector<Point<T>> convex_hull(std::vector<Point<T>> points) {
   return convex_hull_of_sorted(points);
 }
 
-double wrap_half_turn(double angle) {
-  // Into (-pi/2, pi/2]: an ellipse is symmetric under a half turn.
-  while (angle <= -kPi / 2) {
-    angle += kPi;
-  }
-  while (angle > kPi / 2) {
-    angle -= kPi;
-  }
-  return angle;
-}
-
 // Newton systems are small (the support is a handful of points); fixed capacity keeps them off
 // the heap, and a larger support falls back to Khachiyan steps.
 constexpr Eigen::Index kMaxNewton = 15;
@@ -301,6 +290,9 @@ Ellipse ellipse_of_hull(const std::vector<Eigen::Vector2d>& hull, const EllipseO
     low = low.cwiseMin(h);
     high = high.cwiseMax(h);
   }
+  if (!(high - low).allFinite()) {
+    throw std::invalid_argument("points span more than the largest double: the ellipse overflows");
+  }
   // An axis-aligned rectangle (a single cell, a bar, a block of cells) is the affine image of a
   // square, whose minimum ellipse is its circumcircle: semi-axes w / sqrt(2) and h / sqrt(2).
   if (hull.size() == 4 && std::all_of(hull.begin(), hull.end(), [&](const Eigen::Vector2d& h) {
@@ -356,6 +348,9 @@ Ellipse ellipse_of_hull(const std::vector<Eigen::Vector2d>& hull, const EllipseO
     e.a *= widen;
     e.b *= widen;
   }
+  if (!std::isfinite(e.a)) {
+    throw std::invalid_argument("points span more than the largest double: the ellipse overflows");
+  }
   return e;
 }
 
@@ -369,6 +364,17 @@ void check_options(const EllipseOptions& options) {
 }
 
 }  // namespace
+
+double wrap_half_turn(double angle) {
+  // fmod is exact, and bounded in time for any finite angle; the result is in (-pi, pi).
+  angle = std::fmod(angle, kPi);
+  if (angle > kPi / 2) {
+    angle -= kPi;
+  } else if (angle <= -kPi / 2) {
+    angle += kPi;
+  }
+  return angle;
+}
 
 double ellipse_level(const Ellipse& ellipse, double x, double y) {
   const double c = std::cos(ellipse.theta);
@@ -533,6 +539,10 @@ std::vector<Ellipse> cluster_ellipses(const std::int32_t* labels, std::ptrdiff_t
     e.cy = y0 + resolution * e.cy;
     e.a *= resolution;
     e.b *= resolution;
+    if (!std::isfinite(e.cx) || !std::isfinite(e.cy) || !std::isfinite(e.a)) {
+      throw std::invalid_argument(
+          "origin and resolution put the cluster beyond the largest double: the ellipse overflows");
+    }
     ellipses[cluster] = e;
   }
   return ellipses;

@@ -16,20 +16,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._validation import finite, integer_at_least, positive
+from ._validation import finite, finite_tuple, grid_shape, positive
 from .point_cloud import as_cloud
 
 
 def as_origin(origin: Any, name: str = "origin") -> tuple[float, float]:
-    if isinstance(origin, (str, bytes)):
-        raise TypeError(f"{name} must be a pair (x0, y0)")
-    try:
-        items = tuple(origin)
-    except TypeError:
-        raise TypeError(f"{name} must be a pair (x0, y0)") from None
-    if len(items) != 2:
-        raise ValueError(f"{name} must have 2 entries (x0, y0), got {len(items)}")
-    return finite(items[0], f"{name}[0]"), finite(items[1], f"{name}[1]")
+    """A finite (x0, y0) pair."""
+    x0, y0 = finite_tuple(origin, name, ("x0", "y0"))
+    return x0, y0
 
 
 def as_grid(grid: Any, name: str) -> NDArray[np.float32]:
@@ -58,12 +52,7 @@ def elevation_grid(
     cloud = as_cloud(points, "points")
     x0, y0 = as_origin(origin)
     res = positive(resolution, "resolution")
-    dims = tuple(shape) if not isinstance(shape, (str, bytes, int)) else ()
-    if len(dims) != 2:
-        raise ValueError(f"shape must be (ny, nx), got {shape!r}")
-    ny = integer_at_least(dims[0], "shape[0]", 1)
-    nx = integer_at_least(dims[1], "shape[1]", 1)
-    return _core.elevation_grid(cloud, (x0, y0), res, (ny, nx))
+    return _core.elevation_grid(cloud, (x0, y0), res, grid_shape(shape))
 
 
 def sobel_gradient(elevation: Any, resolution: float) -> NDArray[np.float32]:

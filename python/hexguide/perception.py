@@ -13,7 +13,6 @@ gradient stencil known neighbours. See docs/perception.md.
 
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from dataclasses import dataclass, field, replace
@@ -23,10 +22,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._validation import finite, integer_at_least, non_negative, positive
+from ._validation import finite, integer_at_least, non_negative, positive, real
 from .clustering import GridDbscan
-from .ellipse import cluster_ellipses
-from .point_cloud import as_cloud, as_pose, voxel_downsample
+from .point_cloud import as_cloud, as_pose
 
 #: Grids larger than this a side are refused (900 x 900 is the paper's finest).
 MAX_GRID_CELLS = 4096
@@ -80,12 +78,7 @@ class PerceptionConfig:
         if self.voxel_size is not None:
             positive(self.voxel_size, "voxel_size")
         integer_at_least(self.n_scans, "n_scans", 1)
-        if isinstance(self.history_max_height, bool) or not isinstance(
-            self.history_max_height, (int, float, np.integer, np.floating)
-        ):
-            raise TypeError("history_max_height must be a real number")
-        if math.isnan(self.history_max_height):
-            raise ValueError("history_max_height must not be NaN")
+        real(self.history_max_height, "history_max_height")
 
     @property
     def grid_cells(self) -> int:
@@ -154,6 +147,8 @@ class Perception:
             config = PerceptionConfig()
         if not isinstance(config, PerceptionConfig):
             raise TypeError(f"config must be a PerceptionConfig, got {type(config).__name__}")
+        if config.voxel_size is not None and not _core.with_pcl:
+            raise NotImplementedError("voxel_size needs hexguide built with PCL")
         self.config = config
         n = config.grid_cells
         self._elevation = np.full((n, n), np.nan, dtype=np.float32)
@@ -203,7 +198,7 @@ class Perception:
                 f"cloud has no finite point: all {n_points} rows are NaN/inf (no returns)"
             )
         if cfg.voxel_size is not None and n_kept > 0:
-            kept = voxel_downsample(kept, cfg.voxel_size)
+            kept = _core.voxel_downsample(kept, cfg.voxel_size)
         t1 = clock()
 
         elevation = self._elevation
@@ -229,7 +224,7 @@ class Perception:
         t3 = clock()
         self._clusterer(self._binary, self._labels)
         t4 = clock()
-        ellipses = cluster_ellipses(self._labels, (ox, oy), res)
+        ellipses = _core.cluster_ellipses(self._labels, ox, oy, res)
         t5 = clock()
 
         return PerceptionResult(

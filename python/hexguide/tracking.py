@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from . import _core
-from ._validation import finite, integer_at_least, non_negative, positive, real_array
+from ._validation import finite, integer_at_least, non_negative, positive, real, real_array
 
 __all__ = [
     "ObstacleTracker",
@@ -30,6 +30,18 @@ __all__ = [
     "TrackerStatus",
     "Tracks",
 ]
+
+# The scalar fields TrackerConfig passes to the C++ filter (_core.ObstacleFilterConfig), by the
+# check they need.
+_FILTER_POSITIVE = (
+    "sigma_position",
+    "sigma_axis",
+    "sigma_theta",
+    "sigma_velocity0",
+    "sigma_acceleration0",
+    "min_axis",
+)
+_FILTER_NON_NEGATIVE = ("q_static", "q_velocity", "q_jerk", "q_axis", "q_theta")
 
 # Cost of a pair outside the gate: large enough that the assignment first maximises the number
 # of pairs inside the gate, finite so scipy accepts it.
@@ -86,11 +98,7 @@ class TrackerConfig:
 
     def __post_init__(self) -> None:
         positive(self.d_max, "d_max")
-        if isinstance(self.gate_sigmas, bool) or not isinstance(
-            self.gate_sigmas, (int, float, np.integer, np.floating)
-        ):
-            raise TypeError("gate_sigmas must be a real number")
-        if not self.gate_sigmas > 0.0:
+        if not real(self.gate_sigmas, "gate_sigmas") > 0.0:
             raise ValueError(f"gate_sigmas must be > 0, got {self.gate_sigmas}")
         integer_at_least(self.confirm_hits, "confirm_hits", 1)
         non_negative(self.tentative_timeout, "tentative_timeout")
@@ -98,16 +106,9 @@ class TrackerConfig:
         non_negative(self.inflate_sigmas, "inflate_sigmas")
         if not isinstance(self.include_tentative, bool):
             raise TypeError("include_tentative must be a bool")
-        for name in (
-            "sigma_position",
-            "sigma_axis",
-            "sigma_theta",
-            "sigma_velocity0",
-            "sigma_acceleration0",
-            "min_axis",
-        ):
+        for name in _FILTER_POSITIVE:
             positive(getattr(self, name), name)
-        for name in ("q_static", "q_velocity", "q_jerk", "q_axis", "q_theta"):
+        for name in _FILTER_NON_NEGATIVE:
             non_negative(getattr(self, name), name)
         prior = _triple(self.initial_probability, "initial_probability")
         if any(p <= 0.0 for p in prior) or abs(sum(prior) - 1.0) > 1e-6:
@@ -121,19 +122,7 @@ class TrackerConfig:
     def filter_config(self) -> Any:
         """The C++ filter parameters (``_core.ObstacleFilterConfig``)."""
         config = _core.ObstacleFilterConfig()
-        for name in (
-            "sigma_position",
-            "sigma_axis",
-            "sigma_theta",
-            "q_static",
-            "q_velocity",
-            "q_jerk",
-            "q_axis",
-            "q_theta",
-            "sigma_velocity0",
-            "sigma_acceleration0",
-            "min_axis",
-        ):
+        for name in _FILTER_POSITIVE + _FILTER_NON_NEGATIVE:
             setattr(config, name, float(getattr(self, name)))
         config.initial_probability = list(self.initial_probability)
         config.leave_rate = list(self.leave_rate)
@@ -148,9 +137,7 @@ class TrackerConfig:
 
 
 def _triple(value: Any, name: str) -> Tuple[float, float, float]:
-    array = real_array(value, name, shape=(3,))
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite")
+    array = real_array(value, name, shape=(3,), allow_nonfinite=False)
     return (float(array[0]), float(array[1]), float(array[2]))
 
 
@@ -320,9 +307,7 @@ class ObstacleTracker:
             free[cols_a] = False
             rows_b, cols_b = _match(cost, np.flatnonzero(tentative), np.flatnonzero(free))
             return np.concatenate([rows_a, rows_b]), np.concatenate([cols_a, cols_b])
-        r, c = linear_sum_assignment(cost)
-        inside = cost[r, c] < _OUTSIDE_GATE
-        return r[inside], c[inside]
+        return _match(cost, np.arange(n), np.arange(m))
 
     def predict(
         self,

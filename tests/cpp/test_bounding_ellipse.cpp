@@ -247,3 +247,45 @@ TEST(BoundingEllipse, RejectsDegenerateAndInvalidInput) {
 }
 
 }  // namespace
+
+TEST(WrapHalfTurn, LandsInTheContractRangeAHalfTurnMultipleAway) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> angle(-1e4, 1e4);
+  for (int i = 0; i < 2000; ++i) {
+    const double a = angle(rng);
+    const double w = hexguide::wrap_half_turn(a);
+    ASSERT_GT(w, -kPi / 2) << a;
+    ASSERT_LE(w, kPi / 2) << a;
+    const double turns = (a - w) / kPi;
+    ASSERT_NEAR(turns, std::round(turns), 1e-9 * (1.0 + std::abs(turns))) << a;
+    // Independent reference: the same direction of an undirected axis.
+    ASSERT_NEAR(std::sin(2.0 * w), std::sin(2.0 * a), 1e-9) << a;
+    ASSERT_NEAR(std::cos(2.0 * w), std::cos(2.0 * a), 1e-9) << a;
+  }
+  EXPECT_DOUBLE_EQ(hexguide::wrap_half_turn(-kPi / 2), kPi / 2);
+  EXPECT_DOUBLE_EQ(hexguide::wrap_half_turn(kPi / 2), kPi / 2);
+  EXPECT_DOUBLE_EQ(hexguide::wrap_half_turn(0.25), 0.25);
+  EXPECT_NEAR(hexguide::wrap_half_turn(3 * kPi - 0.25), -0.25, 1e-12);
+  // Bounded in time and in range for a huge angle, where adding pi changes nothing.
+  const double huge = hexguide::wrap_half_turn(1e300);
+  EXPECT_GT(huge, -kPi / 2);
+  EXPECT_LE(huge, kPi / 2);
+}
+
+TEST(BoundingEllipse, OverflowIsRefusedNotReturnedAsInfinity) {
+  const std::vector<Eigen::Vector2d> wide = {{-1e308, -1e308}, {1e308, -1e308}, {0.0, 1e308}};
+  EXPECT_THROW(hexguide::min_bounding_ellipse(wide), std::invalid_argument);
+  const std::vector<Eigen::Vector2d> box = {
+      {-1e308, -1e308}, {1e308, -1e308}, {1e308, 1e308}, {-1e308, 1e308}};
+  EXPECT_THROW(hexguide::min_bounding_ellipse(box), std::invalid_argument);
+  const std::vector<std::int32_t> labels(9, 0);
+  EXPECT_THROW(hexguide::cluster_ellipses(labels.data(), 3, 3, 0.0, 0.0, 1e308),
+               std::invalid_argument);
+  // Just inside the range the result is finite and still contains the points.
+  const std::vector<Eigen::Vector2d> large = {{-1e306, -1e306}, {1e306, -1e306}, {0.0, 1e306}};
+  const hexguide::Ellipse e = hexguide::min_bounding_ellipse(large);
+  EXPECT_TRUE(std::isfinite(e.a) && std::isfinite(e.b) && e.b > 0.0);
+  for (const auto& p : large) {
+    EXPECT_LE(hexguide::ellipse_level(e, p.x(), p.y()), 1.0);
+  }
+}

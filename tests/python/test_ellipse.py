@@ -265,6 +265,7 @@ def test_labels_without_clusters_and_other_integer_dtypes():
         ([[1.0, 2.0]] * 5, ValueError, "collinear"),
         ([[0.0, 0.0], [1.0, np.nan], [0.0, 1.0]], ValueError, "finite"),
         ([[0.0, 0.0], [np.inf, 0.0], [0.0, 1.0]], ValueError, "finite"),
+        ([[-1e308, -1e308], [1e308, -1e308], [0.0, 1e308]], ValueError, "overflows"),
         ("abc", TypeError, "points"),
         (None, TypeError, "points"),
         (np.array([["a", "b"]]), TypeError, "points"),
@@ -289,8 +290,9 @@ def test_min_bounding_ellipse_bad_input(points, error, match):
         (np.zeros((3, 3), dtype=np.int32), (0, 0), -1.0, ValueError, "resolution"),
         (np.zeros((3, 3), dtype=np.int32), (0, 0), math.nan, ValueError, "resolution"),
         (np.zeros((3, 3), dtype=np.int32), (0, math.inf), 1.0, ValueError, "origin"),
+        (np.zeros((3, 3), dtype=np.int32), (0, 0), 1e308, ValueError, "overflows"),
         (np.zeros((3, 3), dtype=np.int32), (0,), 1.0, ValueError, "origin"),
-        (np.zeros((3, 3), dtype=np.int32), 5.0, 1.0, ValueError, "origin"),
+        (np.zeros((3, 3), dtype=np.int32), 5.0, 1.0, TypeError, "origin"),
         ("labels", (0, 0), 1.0, TypeError, "labels"),
     ],
 )

@@ -301,10 +301,14 @@ def test_inflation_grows_with_uncertainty_and_horizon():
     assert np.all(grow > 0) and np.all(np.diff(grow) > 0)
     np.testing.assert_allclose(pred.ellipses[0, :, 2] - pred.ellipses[0, :, 3], 0.1, atol=0.02)
     np.testing.assert_allclose(pred.ellipses[..., :2], plain[..., :2])
-    # Inflation by the position covariance of the mixture, at k = 0: the filter's own numbers.
-    f = tracker.tracks()
-    assert f.ids.size == 1
-    assert pred.velocities[0, 0] == pytest.approx(1.5, abs=0.1)
+    assert pred.velocities[0] == pytest.approx([1.5, 0.0], abs=0.1)
+    # The track set predicts each track as its filter alone would (the filter's horizon is
+    # checked against a direct mixture computation below).
+    f = _core.ObstacleFilter(tracker.config.filter_config(), [0.0, 0.0, 0.3, 0.2, 0.0])
+    for k in range(1, 10):
+        f.predict(0.1)
+        f.update([0.15 * k, 0.0, 0.3, 0.2, 0.0])
+    np.testing.assert_allclose(pred.ellipses[0], f.predict_horizon(20, 0.1, 2.0), atol=1e-12)
 
 
 def test_horizon_matches_a_direct_mixture_computation():
@@ -460,3 +464,35 @@ def test_config_type_errors():
         bad = _core.ObstacleFilterConfig()
         bad.sigma_axis = -1.0
         _core.ObstacleFilter(bad, [0, 0, 1, 1, 0])
+
+
+def test_track_set_refuses_rows_that_are_not_integers_in_range():
+    tracks = _core.ObstacleTrackSet(_core.ObstacleFilterConfig(), _core.TrackLifecycleConfig())
+    det = np.array([[0.0, 0.0, 0.3, 0.2, 0.0]])
+    tracks.advance(0.0)
+    tracks.apply(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), det)
+    tracks.advance(0.1)
+    with pytest.raises(TypeError, match="track_rows must be an array of integers"):
+        tracks.apply(np.array([0.5]), np.array([0]), det)
+    for row in (-1, 1, 2**40):
+        with pytest.raises(ValueError, match="track row out of range"):
+            tracks.apply(np.array([row]), np.array([0]), det)
+    assert tracks.size == 1
+
+
+def test_config_reaches_every_field_of_the_cpp_filter_and_lifecycle():
+    cpp_fields = [
+        name
+        for name in dir(_core.ObstacleFilterConfig())
+        if not name.startswith("_") and name != "validate"
+    ]
+    # Values unlike any default, so a field left at its C++ default shows.
+    changed = {name: 0.5 + 0.01 * i for i, name in enumerate(cpp_fields)}
+    changed["initial_probability"] = (0.2, 0.3, 0.5)
+    changed["leave_rate"] = (0.7, 0.8, 0.9)
+    config = TrackerConfig(**changed, confirm_hits=7, tentative_timeout=0.3, coast_timeout=2.5)
+    filt = config.filter_config()
+    for name, value in changed.items():
+        assert getattr(filt, name) == pytest.approx(value), name
+    life = config.lifecycle_config()
+    assert (life.confirm_hits, life.tentative_timeout, life.coast_timeout) == (7, 0.3, 2.5)
