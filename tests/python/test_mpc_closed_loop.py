@@ -12,6 +12,7 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from hexguide.bench.mpc_conflict import posts
 from hexguide.cbf import cbf_robot, cbf_user
 from hexguide.mpc import FCMPC, MPCConfig, rollout
 from hexguide.route import Route
@@ -143,33 +144,9 @@ def _squeeze(kappa_robot: float, kappa_user: float):
     the start). Sideways motion gains nothing along a row and the yaw limit keeps the cane from
     turning across the gap. The planner runs with its default OSQP settings (iteration cap
     included); only the wall-clock limit is lifted, so that the run is deterministic."""
-    cfg = MPCConfig(
-        horizon=12,
-        cbf="robot_user",
-        cbf_constraint="soft",
-        Q=0.0,
-        Q_terminal=0.0,
-        R=0.05,
-        S=0.05,
-        kappa_robot=kappa_robot,
-        kappa_user=kappa_user,
-        w_max=0.05,
-        m_max=6,
-        s=0.9,
-        d_safe_robot=0.35,
-        d_safe_user=0.3,
-    )
+    cfg, cycles, v_tgt, _, obstacles = posts(kappa_robot, kappa_user)
     assert cfg.osqp_max_iter == MPCConfig().osqp_max_iter
-    mpc = FCMPC(_deterministic(cfg))
-    z = cfg.horizon
-    ys = np.arange(-2.0, 2.0001, 0.1)
-    n = len(ys)
-    posts = np.zeros((2 * n, z + 1, 5))
-    posts[:n, :, 0] = 0.7  # faces at x = 0.1
-    posts[n:, :, 0] = -1.6  # faces at x = -1.0
-    posts[:, :, 1] = np.concatenate([ys, ys])[:, None]
-    posts[:, :, 2:4] = 0.6
-    return _run(mpc, [0, 0, 0], 40, lambda i: np.zeros(3), lambda i: posts)
+    return _run(FCMPC(_deterministic(cfg)), [0, 0, 0], cycles, v_tgt, obstacles)
 
 
 def _violation(h: np.ndarray) -> float:
