@@ -3,58 +3,16 @@ detections and clutter, several seeds each so the bounds are not luck."""
 
 from __future__ import annotations
 
-from typing import Callable, Dict, List, Tuple
+from typing import Dict, List
 
 import numpy as np
 import pytest
 
 from hexguide import ObstacleTracker, TrackStatus
+from hexguide.sim.detections import line, scene, turn_then_stop
 
 DT = 0.1
 SEEDS = range(8)
-Trajectory = Callable[[float], np.ndarray]
-
-
-def line(start: Tuple[float, float], velocity: Tuple[float, float]) -> Trajectory:
-    p0, v = np.asarray(start, float), np.asarray(velocity, float)
-    return lambda t: p0 + v * t
-
-
-def normalise(e: np.ndarray) -> np.ndarray:
-    cx, cy, a, b, th = e
-    if a < b:
-        a, b, th = b, a, th + np.pi / 2
-    th = (th + np.pi / 2) % np.pi - np.pi / 2
-    if th <= -np.pi / 2:
-        th += np.pi
-    return np.array([cx, cy, a, b, th])
-
-
-def scene(
-    objects: List[Tuple[Trajectory, Tuple[float, float, float]]],
-    seed: int,
-    duration: float = 6.0,
-    clutter_rate: float = 1.0,
-) -> List[Tuple[float, np.ndarray, List[bool]]]:
-    """Frames (t, ellipses (m, 5), detected flag per object), rows shuffled."""
-    rng = np.random.default_rng(seed)
-    frames = []
-    for k in range(round(duration / DT) + 1):
-        t = k * DT
-        rows, seen = [], []
-        for trajectory, (a, b, th) in objects:
-            hit = rng.random() >= 0.1
-            seen.append(hit)
-            if hit:
-                c = trajectory(t) + rng.normal(0.0, 0.02, 2)
-                shape = [max(a + rng.normal(0, 0.02), 0.02), max(b + rng.normal(0, 0.02), 0.02)]
-                rows.append(normalise(np.array([*c, *shape, th + rng.normal(0, 0.05)])))
-        for _ in range(rng.poisson(clutter_rate)):
-            rows.append(normalise(np.array([*rng.uniform(-6, 6, 2), *rng.uniform(0.05, 0.2, 2),
-                                            rng.uniform(-np.pi, np.pi)])))  # fmt: skip
-        order = rng.permutation(len(rows))
-        frames.append((t, np.array(rows).reshape(-1, 5)[order], seen))
-    return frames
 
 
 def nearest_track(tracker: ObstacleTracker, position: np.ndarray, confirmed: bool, radius=0.4):
@@ -170,23 +128,6 @@ def test_running_pedestrians_keep_one_id_each(seed):
     for j in range(len(objects)):
         assert len(history[j]) >= 0.8 * len(frames)
         assert len(set(history[j])) == 1, history[j]
-
-
-def turn_then_stop(t: float) -> np.ndarray:
-    """1.5 m/s east for 2 s, a quarter circle of radius 1 m (2.25 m/s^2), north for 1.5 s, then a
-    stop within 0.5 s (3 m/s^2)."""
-    v, r = 1.5, 1.0
-    t_arc = np.pi / 2 * r / v
-    if t < 2.0:
-        return np.array([-3.0 + v * t, 0.0])
-    if t < 2.0 + t_arc:
-        phi = v * (t - 2.0) / r
-        return np.array([r * np.sin(phi), r * (1 - np.cos(phi))])
-    t3 = t - 2.0 - t_arc
-    if t3 < 1.5:
-        return np.array([r, r + v * t3])
-    t4 = min(t3 - 1.5, 0.5)
-    return np.array([r, r + v * 1.5 + v * t4 - v * t4 * t4])
 
 
 @pytest.mark.parametrize("seed", SEEDS)

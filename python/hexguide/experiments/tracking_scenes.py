@@ -8,74 +8,24 @@ missed detections, Poisson clutter (1 small ellipse per frame over 12 m x 12 m).
 from __future__ import annotations
 
 import argparse
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
 from ..bench._timing import add_output_arguments, emit, markdown_table
+from ..sim.detections import FRAME_PERIOD, line, scene, turn_then_stop
 from ..tracking import ObstacleTracker, TrackerConfig, TrackStatus
 
 NAME = "tracking-scenes"
 HELP = "tracker on synthetic scenes with ground truth, rates of each bound over many seeds"
 
-DT = 0.1
-Trajectory = Callable[[float], np.ndarray]
+DT = FRAME_PERIOD
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seeds", type=int, default=100, help="runs per scene")
     parser.add_argument("--first-seed", type=int, default=1000)
     add_output_arguments(parser)
-
-
-def _line(start: Sequence[float], velocity: Sequence[float]) -> Trajectory:
-    p0, v = np.asarray(start, float), np.asarray(velocity, float)
-    return lambda t: p0 + v * t
-
-
-def _turn_then_stop(t: float) -> np.ndarray:
-    v, r = 1.5, 1.0
-    t_arc = np.pi / 2 * r / v
-    if t < 2.0:
-        return np.array([-3.0 + v * t, 0.0])
-    if t < 2.0 + t_arc:
-        phi = v * (t - 2.0) / r
-        return np.array([r * np.sin(phi), r * (1 - np.cos(phi))])
-    t3 = t - 2.0 - t_arc
-    if t3 < 1.5:
-        return np.array([r, r + v * t3])
-    t4 = min(t3 - 1.5, 0.5)
-    return np.array([r, r + v * 1.5 + v * t4 - v * t4 * t4])
-
-
-def _normalise(e: np.ndarray) -> np.ndarray:
-    cx, cy, a, b, th = e
-    if a < b:
-        a, b, th = b, a, th + np.pi / 2
-    th = (th + np.pi / 2) % np.pi - np.pi / 2
-    return np.array([cx, cy, a, b, th if th > -np.pi / 2 else th + np.pi])
-
-
-def _frames(
-    objects: List[Tuple[Trajectory, Tuple[float, float, float]]], seed: int, duration: float
-) -> List[Tuple[float, np.ndarray, List[bool]]]:
-    rng = np.random.default_rng(seed)
-    out = []
-    for k in range(round(duration / DT) + 1):
-        t = k * DT
-        rows, seen = [], []
-        for trajectory, (a, b, th) in objects:
-            hit = bool(rng.random() >= 0.1)
-            seen.append(hit)
-            if hit:
-                c = trajectory(t) + rng.normal(0.0, 0.02, 2)
-                axes = [max(a + rng.normal(0, 0.02), 0.02), max(b + rng.normal(0, 0.02), 0.02)]
-                rows.append(_normalise(np.array([*c, *axes, th + rng.normal(0, 0.05)])))
-        for _ in range(rng.poisson(1.0)):
-            clutter = [*rng.uniform(-6, 6, 2), *rng.uniform(0.05, 0.2, 2), rng.uniform(-3, 3)]
-            rows.append(_normalise(np.array(clutter)))
-        out.append((t, np.array(rows).reshape(-1, 5)[rng.permutation(len(rows))], seen))
-    return out
 
 
 def _nearest(tracker: ObstacleTracker, p: np.ndarray) -> Optional[Tuple[int, np.ndarray]]:
@@ -102,8 +52,8 @@ def _ids(objects, frames, tracker) -> List[List[int]]:
 
 def _pedestrian(seed: int, config: TrackerConfig) -> Dict[str, float]:
     heading = np.array([1.0, 0.3]) / np.hypot(1.0, 0.3)
-    walk = _line((-4.0, -1.0), 1.5 * heading)
-    frames = _frames([(walk, (0.3, 0.25, 0.2))], seed, 6.0)
+    walk = line((-4.0, -1.0), 1.5 * heading)
+    frames = scene([(walk, (0.3, 0.25, 0.2))], seed, 6.0)
     first = next(k for k, f in enumerate(frames) if f[2][0])
     tracker = ObstacleTracker(config)
     velocity_error, worst = np.inf, 0.0
@@ -123,8 +73,8 @@ def _pedestrian(seed: int, config: TrackerConfig) -> Dict[str, float]:
 
 
 def _static(seed: int, config: TrackerConfig) -> Dict[str, float]:
-    box = _line((2.0, 1.0), (0.0, 0.0))
-    frames = _frames([(box, (0.4, 0.25, 0.5))], seed, 6.0)
+    box = line((2.0, 1.0), (0.0, 0.0))
+    frames = scene([(box, (0.4, 0.25, 0.5))], seed, 6.0)
     first = next(k for k, f in enumerate(frames) if f[2][0])
     tracker = ObstacleTracker(config)
     speed, drift = 0.0, 0.0
@@ -142,7 +92,7 @@ def _static(seed: int, config: TrackerConfig) -> Dict[str, float]:
 
 
 def _switches(objects, seed: int, duration: float, config: TrackerConfig) -> Dict[str, float]:
-    frames = _frames(objects, seed, duration)
+    frames = scene(objects, seed, duration)
     history = _ids(objects, frames, ObstacleTracker(config))
     switches = sum(sum(1 for u, v in zip(h, h[1:]) if u != v) for h in history)
     untracked = 1.0 - min(len(h) for h in history) / len(frames)
@@ -153,9 +103,9 @@ def _crossing(layout: str) -> Callable[[int, TrackerConfig], Dict[str, float]]:
     v = 1.5
     if layout == "perpendicular":
         lag = 0.8 * np.sqrt(2.0) / v
-        a, b = _line((-4.0, 0.0), (v, 0.0)), _line((0.0, -4.0 - v * lag), (0.0, v))
+        a, b = line((-4.0, 0.0), (v, 0.0)), line((0.0, -4.0 - v * lag), (0.0, v))
     else:
-        a, b = _line((-4.0, 0.4), (v, 0.0)), _line((4.0, -0.4), (-v, 0.0))
+        a, b = line((-4.0, 0.4), (v, 0.0)), line((4.0, -0.4), (-v, 0.0))
     objects = [(a, (0.3, 0.22, 0.0)), (b, (0.3, 0.22, np.pi / 2))]
     return lambda seed, config: _switches(objects, seed, 6.0, config)
 
@@ -163,15 +113,15 @@ def _crossing(layout: str) -> Callable[[int, TrackerConfig], Dict[str, float]]:
 def _running(seed: int, config: TrackerConfig) -> Dict[str, float]:
     v = 3.0
     objects = [
-        (_line((-6.0, -2.0), (v, 0.0)), (0.3, 0.25, 0.0)),
-        (_line((-2.0, 5.0), (0.0, -v)), (0.3, 0.22, 1.2)),
-        (_line((5.0, 4.0), (-v / np.sqrt(2), -v / np.sqrt(2))), (0.28, 0.24, -0.4)),
+        (line((-6.0, -2.0), (v, 0.0)), (0.3, 0.25, 0.0)),
+        (line((-2.0, 5.0), (0.0, -v)), (0.3, 0.22, 1.2)),
+        (line((5.0, 4.0), (-v / np.sqrt(2), -v / np.sqrt(2))), (0.28, 0.24, -0.4)),
     ]
     return _switches(objects, seed, 3.5, config)
 
 
 def _turning(seed: int, config: TrackerConfig) -> Dict[str, float]:
-    return _switches([(_turn_then_stop, (0.3, 0.25, 0.0))], seed, 7.0, config)
+    return _switches([(turn_then_stop, (0.3, 0.25, 0.0))], seed, 7.0, config)
 
 
 _ID_BOUNDS = {"id switches": 0.5, "frames without a confirmed track": 0.2}
@@ -197,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     results: Dict[str, Any] = {"experiment": NAME, "seeds": list(seeds), "scenes": {}}
     rows = []
-    for scene, (runner, bounds) in SCENES.items():
+    for name, (runner, bounds) in SCENES.items():
         samples = [runner(seed, config) for seed in seeds]
         failed = [s for s, m in zip(seeds, samples) if any(m[k] >= b for k, b in bounds.items())]
         entry: Dict[str, Any] = {"runs": len(samples), "failed_seeds": failed, "metrics": {}}
@@ -211,9 +161,9 @@ def run(args: argparse.Namespace) -> int:
             }
             entry["metrics"][metric] = stats
             bound = "" if metric not in bounds else f"< {bounds[metric]:g}"
-            rows.append([scene, metric, bound, stats["median"], stats["p95"], stats["max"]])
-        rows.append([scene, "runs failing a bound", "", "", "", f"{len(failed)}/{len(samples)}"])
-        results["scenes"][scene] = entry
+            rows.append([name, metric, bound, stats["median"], stats["p95"], stats["max"]])
+        rows.append([name, "runs failing a bound", "", "", "", f"{len(failed)}/{len(samples)}"])
+        results["scenes"][name] = entry
     table = markdown_table(["scene", "metric", "bound", "median", "p95", "max"], rows)
     emit(results, table, args.json)
     return 0
