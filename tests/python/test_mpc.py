@@ -312,10 +312,8 @@ def test_in_place_updates_match_a_fresh_set_up():
 def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
     """The C++ kernel of the linearised eq. 20 rows against the numpy version of the same rows,
     unused slots included (stale values in the output buffers must be overwritten)."""
-    import hexguide.mpc.barrier as mpc_module
+    from hexguide.mpc.barrier import cbf_rows, cbf_rows_reference
 
-    if mpc_module._core_cbf_rows is None:
-        pytest.skip("extension not built")
     rng = np.random.default_rng(seed)
     cfg = MPCConfig(horizon=z, beta=rng.uniform(0.05, 1.0), cbf_margin=rng.uniform(0, 0.01))
     slots = 4
@@ -331,18 +329,13 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
     width = 3 if user else 2
     phi = rng.uniform(-0.5, 0.5)
     outs = []
-    for kernel in (mpc_module._core_cbf_rows, None):
+    for rows in (cbf_rows, cbf_rows_reference):
         buffers = [
             rng.normal(size=slots * z * width),
             rng.normal(size=slots * (z - 1) * width),
             rng.normal(size=slots * z),
         ]
-        saved = mpc_module._core_cbf_rows
-        mpc_module._core_cbf_rows = kernel
-        try:
-            mpc_module.cbf_rows(x_bar, obs, 0.3, user, cfg, phi, slots, *buffers)
-        finally:
-            mpc_module._core_cbf_rows = saved
+        rows(x_bar, obs, 0.3, user, cfg, phi, slots, *buffers)
         outs.append(buffers)
     for a, b in zip(*outs):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
@@ -376,15 +369,11 @@ def test_rollout_kernel_matches_numpy_and_the_recursion(seed, z):
         y += dt * (math.sin(th) * vx + math.cos(th) * vy)
         th += dt * wz
         expected.append(np.array([x, y, th]))
-    np.testing.assert_allclose(kin._rollout_numpy(state, inputs, dt), expected, atol=1e-12)
+    np.testing.assert_allclose(kin.rollout_reference(state, inputs, dt), expected, atol=1e-12)
     np.testing.assert_allclose(rollout(state, inputs, dt), expected, atol=1e-12)
-    if kin._core_rollout is not None:
-        np.testing.assert_allclose(
-            kin._core_rollout(state, inputs, dt),
-            kin._rollout_numpy(state, inputs, dt),
-            rtol=0,
-            atol=1e-15,
-        )
+    np.testing.assert_allclose(
+        rollout(state, inputs, dt), kin.rollout_reference(state, inputs, dt), rtol=0, atol=1e-15
+    )
 
 
 def test_public_osqp_wrapper_path_gives_the_same_plans():

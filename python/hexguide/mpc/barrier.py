@@ -13,14 +13,9 @@ from .solver import OSQP_INF
 if TYPE_CHECKING:
     from .config import MPCConfig
 
-try:  # the C++ kernels of the barrier evaluation; numpy gives the same numbers, slower
-    from .._core import mpc_cbf as _core_cbf
-    from .._core import mpc_cbf_rows as _core_cbf_rows
-except ImportError:  # pragma: no cover - only without the built extension
-    _core_cbf = None
-    _core_cbf_rows = None
+from .._core import mpc_cbf, mpc_cbf_rows
 
-__all__ = ["barrier", "cbf_rows"]
+__all__ = ["barrier", "cbf_rows", "cbf_rows_reference"]
 
 
 def barrier(
@@ -32,11 +27,7 @@ def barrier(
     phi: float,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """h (m, T) and its gradient (m, T, 3) for states (T, 3) against obstacles (m, T, 5)."""
-    if _core_cbf is not None:
-        return _core_cbf(states, obs, d_safe, user, s, phi)
-    if user:
-        return _user_cbf(states[None], obs, d_safe, s, phi)
-    return _robot_cbf(states[None], obs, d_safe)
+    return mpc_cbf(states, obs, d_safe, user, s, phi)
 
 
 def cbf_rows(
@@ -53,23 +44,37 @@ def cbf_rows(
 ) -> None:
     """Write one agent's linearised eq. 20 rows (coefficients of x_{k+1} and x_k, lower bounds)
     for the first obstacles into flat views of the QP data; unused slots get zeros and -inf."""
-    if _core_cbf_rows is not None:
-        _core_cbf_rows(
-            x_bar,
-            obs,
-            d_safe,
-            user,
-            cfg.s,
-            phi,
-            cfg.beta,
-            cfg.cbf_margin,
-            OSQP_INF,
-            slots,
-            next_out,
-            prev_out,
-            lower_out,
-        )
-        return
+    mpc_cbf_rows(
+        x_bar,
+        obs,
+        d_safe,
+        user,
+        cfg.s,
+        phi,
+        cfg.beta,
+        cfg.cbf_margin,
+        OSQP_INF,
+        slots,
+        next_out,
+        prev_out,
+        lower_out,
+    )
+
+
+def cbf_rows_reference(
+    x_bar: NDArray[np.float64],
+    obs: NDArray[np.float64],
+    d_safe: float,
+    user: bool,
+    cfg: MPCConfig,
+    phi: float,
+    slots: int,
+    next_out: NDArray[np.float64],
+    prev_out: NDArray[np.float64],
+    lower_out: NDArray[np.float64],
+) -> None:
+    """`cbf_rows` written out in numpy on the numpy barrier of hexguide.cbf: the reference the
+    C++ kernel is tested against."""
     z = x_bar.shape[0] - 1
     width = 3 if user else 2
     m_act = obs.shape[0]
@@ -82,7 +87,10 @@ def cbf_rows(
     lo[m_act:] = -OSQP_INF
     if not m_act:
         return
-    h, g = barrier(x_bar, obs, d_safe, user, cfg.s, phi)
+    if user:
+        h, g = _user_cbf(x_bar[None], obs, d_safe, cfg.s, phi)
+    else:
+        h, g = _robot_cbf(x_bar[None], obs, d_safe)
     g = g[..., :width]
     gx = (g * x_bar[:, :width]).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
     nxt[:m_act] = g[:, 1:]

@@ -7,27 +7,22 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
-try:  # the C++ kernel; the numpy version below gives the same numbers
-    from .._core import mpc_rollout as _core_rollout
-except ImportError:  # pragma: no cover - only without the built extension
-    _core_rollout = None
+from .._core import mpc_rollout
 
-__all__ = ["from_frame", "limit_inputs", "rollout", "to_frame", "wrap"]
+__all__ = ["from_frame", "limit_inputs", "rollout", "rollout_reference", "to_frame", "wrap"]
 
 
 def rollout(
     state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float
 ) -> NDArray[np.float64]:
     """States x_0..x_Z of eq. 12 from `state` (3,) under `inputs` (Z, 3); shape (Z+1, 3)."""
-    if _core_rollout is not None:
-        return _core_rollout(state, inputs, dt)
-    return _rollout_numpy(state, inputs, dt)
+    return mpc_rollout(state, inputs, dt)
 
 
-def _rollout_numpy(
+def rollout_reference(
     state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float
 ) -> NDArray[np.float64]:
-    """`rollout` in numpy.
+    """`rollout` in numpy: the reference the C++ kernel is tested against.
 
     The heading does not depend on the position, so the recursion unrolls into cumulative sums:
     theta_k = theta_0 + dt sum(w), p_{k+1} = p_k + dt R(theta_k) (vx, vy)."""
