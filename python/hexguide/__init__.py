@@ -9,24 +9,30 @@ from __future__ import annotations
 
 from ._version import __version__
 
-# Robot-user control barrier functions and the FC-MPC (Sections III.A(2), III.B(1)).
-from .cbf import cbf_robot, cbf_user, ellipse_boundary_distance, user_position
+# User-force interaction (Section III.A(1)).
+from .force import (
+    EstimatorConfig,
+    ForceCompliance,
+    ForceConfig,
+    ForceEstimator,
+    Measurement,
+    RlsEstimator,
+)
 
 # Perception front end: point-cloud input, elevation grid, Sobel and binarisation, clustering,
 # obstacle ellipses, and the stage that chains them (Section III.B(2)).
-from .clustering import GridDbscan, grid_dbscan
-from .elevation import binarize, elevation_grid, sobel_gradient
-from .ellipse import cluster_ellipses, min_bounding_ellipse
+from .perception.clustering import GridDbscan, grid_dbscan
+from .perception.elevation import binarize, elevation_grid, sobel_gradient
+from .perception.ellipse import cluster_ellipses, min_bounding_ellipse
+from .perception.point_cloud import CropResult, crop_points, voxel_downsample
+from .perception.stage import Perception, PerceptionConfig, PerceptionResult
 
-# User-force interaction (Section III.A(1)).
-from .force import ForceCompliance, ForceConfig, RlsEstimator
-from .force_estimation import EstimatorConfig, ForceEstimator, Measurement
-from .mpc import FCMPC, MPCConfig, MPCSolution, rollout
-from .perception import Perception, PerceptionConfig, PerceptionResult
-from .point_cloud import CropResult, crop_points, voxel_downsample
+# Robot-user control barrier functions and the FC-MPC (Sections III.A(2), III.B(1)).
+from .planning.cbf import cbf_robot, cbf_user, ellipse_boundary_distance, user_position
+from .planning.mpc import FCMPC, MPCConfig, MPCSolution, rollout
 
 # The global route the planner follows.
-from .route import Route, RouteConfig, astar, plan_route
+from .planning.route import Route, RouteConfig, astar, plan_route
 
 # Obstacle tracking and prediction (Section III.B(3)).
 from .tracking import (

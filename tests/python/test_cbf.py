@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from hexguide.cbf import cbf_robot, cbf_user, ellipse_boundary_distance, user_position
+from hexguide.planning.cbf import cbf_robot, cbf_user, ellipse_boundary_distance, user_position
 
 
 def _ray_distance(point, ellipse):

@@ -9,7 +9,7 @@ import pytest
 pytest.importorskip("mujoco")
 import mujoco
 
-from hexguide.force_estimation import (
+from hexguide.force.estimation import (
     N_DOF,
     EstimatorConfig,
     ForceEstimator,

@@ -5,15 +5,8 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from hexguide.sim.hexapod import (
-    COXA,
-    FEMUR,
-    MODEL_PATH,
-    TIBIA,
-    GaitConfig,
-    HexapodSim,
-    leg_ik,
-)
+from hexguide.force.robot_model import COXA, FEMUR, MODEL_PATH, TIBIA
+from hexguide.sim.hexapod import GaitConfig, HexapodSim, leg_ik
 
 
 def forward_leg(q):

@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hexguide.cbf import cbf_robot, cbf_user
-from hexguide.mpc import FCMPC, MPCConfig, rollout
+from hexguide.planning.cbf import cbf_robot, cbf_user
+from hexguide.planning.mpc import FCMPC, MPCConfig, rollout
 
 Z = 10
 
@@ -312,7 +312,7 @@ def test_in_place_updates_match_a_fresh_set_up():
 def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
     """The C++ kernel of the linearised eq. 20 rows against the numpy version of the same rows,
     unused slots included (stale values in the output buffers must be overwritten)."""
-    from hexguide.mpc.barrier import cbf_rows, cbf_rows_reference
+    from hexguide.planning.mpc.barrier import cbf_rows, cbf_rows_reference
 
     rng = np.random.default_rng(seed)
     cfg = MPCConfig(horizon=z, beta=rng.uniform(0.05, 1.0), cbf_margin=rng.uniform(0, 0.01))
@@ -356,7 +356,7 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
 @given(st.integers(0, 10_000), st.integers(1, 40))
 def test_rollout_kernel_matches_numpy_and_the_recursion(seed, z):
     """eq. 12 step by step in plain Python, the numpy cumulative sums and the C++ kernel."""
-    import hexguide.mpc.kinematics as kin
+    import hexguide.planning.mpc.kinematics as kin
 
     rng = np.random.default_rng(seed)
     state = rng.uniform(-5, 5, 3)

@@ -13,9 +13,9 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hexguide.bench.mpc_conflict import posts
-from hexguide.cbf import cbf_robot, cbf_user
-from hexguide.mpc import FCMPC, MPCConfig, rollout
-from hexguide.route import Route
+from hexguide.planning.cbf import cbf_robot, cbf_user
+from hexguide.planning.mpc import FCMPC, MPCConfig, rollout
+from hexguide.planning.route import Route
 
 DT = 0.1
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hexguide.bench import mpc_conflict
-from hexguide.mpc import FCMPC, MPCConfig
+from hexguide.planning.mpc import FCMPC, MPCConfig
 
 
 @pytest.mark.parametrize("name", sorted(mpc_conflict.SCENARIOS))

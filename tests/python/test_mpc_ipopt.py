@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hexguide.cbf import cbf_robot, cbf_user
-from hexguide.mpc import FCMPC, MPCConfig, rollout
+from hexguide.planning.cbf import cbf_robot, cbf_user
+from hexguide.planning.mpc import FCMPC, MPCConfig, rollout
 
 pytest.importorskip("casadi")
 from hexguide.bench._mpc_nlp import IpoptMPC

@@ -10,7 +10,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hexguide.route import Route, RouteConfig, astar, inflate, line_of_sight, plan_route, shortcut
+from hexguide.planning.route import (
+    Route,
+    RouteConfig,
+    astar,
+    inflate,
+    line_of_sight,
+    plan_route,
+    shortcut,
+)
 
 
 def _networkx_length(free: np.ndarray, start, goal) -> float:

@@ -12,7 +12,7 @@ from typing import Any, Dict, Optional, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..mpc import MPCConfig
+from ..planning.mpc import MPCConfig
 
 
 def _cbf(ca: Any, px: Any, py: Any, e: Any, d_safe: float) -> Any:
@@ -177,7 +177,7 @@ class IpoptMPC:
         warm: bool = False,
     ) -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, bool]:
         """Returns inputs (Z, 3), states x_1..x_Z (Z, 3), slack (nd,), cost, success."""
-        from ..mpc import rollout
+        from ..planning.mpc import rollout
 
         z = self.z
         p = self.params(x0, v_tgt, reference, obstacles, u_prev, cane_angle)

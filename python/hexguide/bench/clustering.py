@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     from scipy import ndimage
 
-    from ..clustering import GridDbscan
+    from ..perception.clustering import GridDbscan
 
     sizes = [int(s) for s in str(args.sizes).split(",") if s.strip()]
     if not sizes or min(sizes) < 2:

@@ -19,7 +19,7 @@ from typing import Any, Dict, List
 
 import numpy as np
 
-from ..mpc import FCMPC, MPCConfig, rollout
+from ..planning.mpc import FCMPC, MPCConfig, rollout
 from ._timing import add_output_arguments, emit, markdown_table, summarize
 
 NAME = "mpc"

@@ -21,7 +21,7 @@ from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..mpc import FCMPC, MPCConfig, rollout
+from ..planning.mpc import FCMPC, MPCConfig, rollout
 from ._timing import add_output_arguments, emit, markdown_table
 
 NAME = "mpc_conflict"

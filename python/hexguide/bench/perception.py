@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..perception import STAGES, Perception, PerceptionConfig
+from ..perception.stage import STAGES, Perception, PerceptionConfig
 from ..sim.lidar import Lidar
 from ..sim.world import clustering_scene
 from ._timing import add_output_arguments, emit, markdown_table, measure, summarize

@@ -49,7 +49,7 @@ def simulate(
 ) -> Trace:
     """Run one Q1 trial; `mode` is "standing" or "walking"."""
     from ..force import ForceCompliance, ForceConfig
-    from ..force_estimation import EstimatorConfig, ForceEstimator
+    from ..force.estimation import EstimatorConfig, ForceEstimator
     from ..sim.force_sensing import RobotSensors
     from ..sim.hexapod import HexapodSim
 
@@ -214,7 +214,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--formulation",
         default="feet-per-sample",
         choices=("feet-per-sample", "joint"),
-        help="estimator formulation (see hexguide.force_estimation.EstimatorConfig)",
+        help="estimator formulation (see hexguide.force.estimation.EstimatorConfig)",
     )
     parser.add_argument("--json", action="store_true", help="print results as JSON")
 

@@ -17,7 +17,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .._validation import integer_at_least, non_negative, real_array
-from ..force_estimation import (
+from ..force.estimation import (
     N_DOF,
     N_MOTORS,
     EstimatorConfig,

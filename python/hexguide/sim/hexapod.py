@@ -2,37 +2,31 @@
 on inverse-kinematics targets plus gravity compensation) and a tripod gait that follows body
 velocity commands (vx, vy, wz) — the locomotion controller of the robot, for simulation.
 
-The model (`models/hexguide.xml`) has a free base (6 DOF), six coxa-femur-tibia legs (18 motor
-joints) and the guide cane on a spring-loaded yaw hinge at the rear (1 passive DOF): nv = 25.
+The model and the leg geometry are the robot side's (`hexguide.force.robot_model`): a free base
+(6 DOF), six coxa-femur-tibia legs (18 motor joints) and the guide cane on a spring-loaded yaw
+hinge at the rear (1 passive DOF): nv = 25.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Optional, Tuple
 
 import numpy as np
 
 from .._validation import in_interval, positive, real_array
-
-MODEL_PATH = Path(__file__).resolve().parent / "models" / "hexguide.xml"
-LEGS: Tuple[str, ...] = ("LF", "LM", "LR", "RF", "RM", "RR")
-# Hip positions (x, y) in the base frame and the yaw of each leg's outward axis, as in the model.
-HIPS = np.array(
-    [[0.18, 0.10], [0.0, 0.13], [-0.18, 0.10], [0.18, -0.10], [0.0, -0.13], [-0.18, -0.10]]
+from ..force.robot_model import (
+    COXA,
+    FEMUR,
+    FOOT_RADIUS,
+    HIP_YAW,
+    HIPS,
+    LEGS,
+    TIBIA,
+    TRIPODS,
+    load_model,
 )
-HIP_YAW = np.radians([45.0, 90.0, 135.0, -45.0, -90.0, -135.0])
-COXA, FEMUR, TIBIA, FOOT_RADIUS = 0.05, 0.10, 0.15, 0.02
-TRIPODS = ((0, 4, 2), (3, 1, 5))  # (LF, RM, LR) and (RF, LM, RR)
-
-
-def load_model(path: Optional[Any] = None) -> Any:
-    """The hexapod's MjModel (the shipped model unless `path` is given)."""
-    import mujoco
-
-    return mujoco.MjModel.from_xml_path(str(MODEL_PATH if path is None else path))
 
 
 def leg_ik(foot_leg: np.ndarray) -> np.ndarray:

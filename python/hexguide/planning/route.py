@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from . import _validation as v
+from .. import _validation as v
 
 __all__ = ["Route", "RouteConfig", "astar", "inflate", "line_of_sight", "plan_route", "shortcut"]
 

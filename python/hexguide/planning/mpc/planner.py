@@ -14,7 +14,7 @@ from typing import Any, Optional, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _validation as v
+from ... import _validation as v
 from .barrier import barrier
 from .config import MPCConfig
 from .fallback import fallback_plan

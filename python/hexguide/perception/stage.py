@@ -21,8 +21,8 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core
-from ._validation import finite, integer_at_least, non_negative, positive, real
+from .. import _core
+from .._validation import finite, integer_at_least, non_negative, positive, real
 from .clustering import GridDbscan
 from .point_cloud import as_cloud, as_pose
 

@@ -7,7 +7,7 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from .._core import mpc_rollout
+from ..._core import mpc_rollout
 
 __all__ = ["from_frame", "limit_inputs", "rollout", "rollout_reference", "to_frame", "wrap"]
 

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core
-from ._validation import integer_at_least
+from .. import _core
+from .._validation import integer_at_least
 
 # Reaches beyond any grid's side behave alike; the cap keeps the value a C int.
 _MAX_PARAMETER = 2**31 - 1

@@ -1,10 +1,7 @@
-"""User-force interaction (paper Section III.A(1)): the RLS wrench estimator and the
-impulse-adaptive force-compliance velocity.
+"""The impulse-adaptive force-compliance velocity (paper eqs. 10-11).
 
-`RlsEstimator` estimates the generalised external force Lambda from samples
-tau_obs = J^T Lambda + e (eqs. 1-9); its first six entries are the user's wrench on the base.
-`ForceCompliance` turns the stream of estimated (Fx, Fy, Mz) into the force-compliance velocity
-v_tgt (eqs. 10-11) that the FC-MPC tracks.
+`ForceCompliance` turns the stream of estimated user wrenches (Fx, Fy, Mz) into the
+force-compliance velocity v_tgt that the FC-MPC tracks.
 """
 
 from __future__ import annotations
@@ -15,44 +12,9 @@ from typing import Any, Deque, Optional, Tuple
 
 import numpy as np
 
-from . import _core
-from ._validation import in_interval, integer_at_least, non_negative, positive, real_array
+from .._validation import in_interval, integer_at_least, non_negative, positive, real_array
 
-__all__ = ["ForceCompliance", "ForceConfig", "RlsEstimator"]
-
-
-class RlsEstimator(_core.RlsEstimator):
-    """Recursive least squares with exponential forgetting ``alpha`` and weight ``D``.
-
-    After samples (H_n, y_n) the estimate minimises
-    ``sum_n alpha^(N-n) ||y_n - H_n x||^2_D + alpha^N ||x - x_0||^2_(P_0^-1)``
-    (DESIGN.md's mended eqs. 5-8). See ``docs/force.md``.
-
-    Parameters
-    ----------
-    dim : int
-        Number of unknowns n.
-    forgetting : float
-        alpha in (0, 1].
-    weight : (m, m) array, optional
-        D, symmetric positive definite; None means the identity for samples of any size.
-    initial : (n,) array, optional
-        Lambda_0 (default zeros).
-    initial_covariance : (n, n) array, optional
-        P_0, symmetric positive definite (default the identity).
-    """
-
-    def __init__(
-        self,
-        dim: int,
-        forgetting: float,
-        weight: Optional[Any] = None,
-        initial: Optional[Any] = None,
-        initial_covariance: Optional[Any] = None,
-    ) -> None:
-        dim = integer_at_least(dim, "dim", 1)
-        forgetting = in_interval(forgetting, "forgetting", 0.0, 1.0, True, False)
-        super().__init__(dim, forgetting, weight, initial, initial_covariance)
+__all__ = ["ForceCompliance", "ForceConfig"]
 
 
 @dataclass(frozen=True)

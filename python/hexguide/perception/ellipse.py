@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core
-from ._validation import finite_tuple, positive, real_array
+from .. import _core
+from .._validation import finite_tuple, positive, real_array
 
 
 def min_bounding_ellipse(points: Any) -> tuple[float, float, float, float, float]:

@@ -13,7 +13,7 @@ from .solver import OSQP_INF
 if TYPE_CHECKING:
     from .config import MPCConfig
 
-from .._core import mpc_cbf, mpc_cbf_rows
+from ..._core import mpc_cbf, mpc_cbf_rows
 
 __all__ = ["barrier", "cbf_rows", "cbf_rows_reference"]
 
@@ -73,8 +73,8 @@ def cbf_rows_reference(
     prev_out: NDArray[np.float64],
     lower_out: NDArray[np.float64],
 ) -> None:
-    """`cbf_rows` written out in numpy on the numpy barrier of hexguide.cbf: the reference the
-    C++ kernel is tested against."""
+    """`cbf_rows` written out in numpy on the numpy barrier of hexguide.planning.cbf: the
+    reference the C++ kernel is tested against."""
     z = x_bar.shape[0] - 1
     width = 3 if user else 2
     m_act = obs.shape[0]

@@ -8,7 +8,7 @@ from typing import Any, Dict, Optional, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _validation as v
+from ... import _validation as v
 
 __all__ = ["CBF_CONSTRAINTS", "CBF_MODES", "MPCConfig"]
 

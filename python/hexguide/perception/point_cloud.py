@@ -14,8 +14,8 @@ from typing import Any, Sequence, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core
-from ._validation import finite_tuple, positive, real
+from .. import _core
+from .._validation import finite_tuple, positive, real
 
 Pose = Tuple[float, float, float]
 

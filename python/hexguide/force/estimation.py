@@ -24,8 +24,9 @@ from typing import Any, Optional
 
 import numpy as np
 
-from ._validation import in_interval, positive, real_array
-from .force import RlsEstimator
+from .._validation import in_interval, positive, real_array
+from .rls import RlsEstimator
+from .robot_model import FOOT_RADIUS, LEGS, load_model
 
 N_DOF = 24
 N_MOTORS = 18
@@ -163,8 +164,6 @@ class Measurement:
 
 def estimation_model(path: Optional[Any] = None) -> Any:
     """The robot's model (the shipped hexapod unless `path` is given), 25 DOF with the cane."""
-    from .sim.hexapod import load_model
-
     return load_model(path)
 
 
@@ -178,8 +177,6 @@ class GeneralisedJacobian:
 
     def __init__(self, model: Optional[Any] = None) -> None:
         import mujoco
-
-        from .sim.hexapod import FOOT_RADIUS, LEGS
 
         self._mj = mujoco
         self.model = estimation_model() if model is None else model

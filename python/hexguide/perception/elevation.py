@@ -15,8 +15,8 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core
-from ._validation import finite, finite_tuple, grid_shape, positive
+from .. import _core
+from .._validation import finite, finite_tuple, grid_shape, positive
 from .point_cloud import as_cloud
 
 

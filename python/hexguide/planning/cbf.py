@@ -22,7 +22,7 @@ from typing import Any, Optional, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import finite, non_negative, positive, real_array
+from .._validation import finite, non_negative, positive, real_array
 
 __all__ = ["cbf_robot", "cbf_user", "ellipse_boundary_distance", "user_position"]
 
