@@ -263,6 +263,18 @@ py::array_t<float> voxel(const py::handle& points_obj, float leaf_size) {
 #endif
 
 void bind_perception(py::module_& m) {
+  // Read by hexguide.PerceptionConfig for its defaults of window_size, z_min and z_max.
+  py::class_<CropBox>(m, "CropBox", "The local map's window and height band (m).")
+      .def(py::init<>())
+      .def_readwrite("center_x", &CropBox::center_x)
+      .def_readwrite("center_y", &CropBox::center_y)
+      .def_readwrite("size", &CropBox::size)
+      .def_readwrite("z_min", &CropBox::z_min)
+      .def_readwrite("z_max", &CropBox::z_max)
+      .def(
+          "validate", [](const CropBox& box) { validate(box); },
+          "Raise ValueError naming a bad field.");
+
   m.def("crop_to_world", &crop, py::arg("points"), py::arg("pose"), py::arg("center"),
         py::arg("size"), py::arg("z_min"), py::arg("z_max"), py::arg("out") = py::none(),
         R"doc(Move body-frame points into the world frame and crop them to the local map.

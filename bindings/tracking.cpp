@@ -82,6 +82,7 @@ void bind_tracking(py::module_& m) {
       .value("CONSTANT_VELOCITY", MotionModel::kConstantVelocity)
       .value("CONSTANT_ACCELERATION", MotionModel::kConstantAcceleration);
 
+  // The defaults of these two structs are hexguide.TrackerConfig's (it reads them from here).
   py::class_<ObstacleFilterConfig>(m, "ObstacleFilterConfig",
                                    "Noise and model-switching parameters of the obstacle filter.")
       .def(py::init<>())
@@ -240,8 +241,9 @@ void bind_tracking(py::module_& m) {
           },
           "(ids (n,), status (n,), hits (n,), last_hit (n,), states (n, 9), "
           "probabilities (n, 3)) of every track.")
-      .def("predict", &predict_tracks, py::arg("steps"), py::arg("dt"),
-           py::arg("inflate_sigmas") = 0.0, py::arg("include_tentative") = false,
+      // No defaults for inflate_sigmas and include_tentative: hexguide.TrackerConfig holds them.
+      .def("predict", &predict_tracks, py::arg("steps"), py::arg("dt"), py::arg("inflate_sigmas"),
+           py::arg("include_tentative"),
            "(ids (m,), ellipses (m, steps + 1, 5), velocities (m, 2), status (m,)) of the "
            "reported tracks.");
 }

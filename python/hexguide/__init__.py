@@ -1,6 +1,7 @@
 """hexguide: on-board local planning for a hexapod guide robot.
 
-The loop: LiDAR cloud -> perception (elevation grid, Sobel, binary grid, grid DBSCAN, minimum
+`GuideController` is the loop a robot's main loop calls once per control tick. The stages:
+LiDAR cloud -> perception (elevation grid, Sobel, binary grid, grid DBSCAN, minimum
 bounding ellipses) -> tracking (Hungarian matching, Kalman prediction) -> FC-MPC with robot-user
 control barrier functions; joint torques -> RLS wrench estimate -> force-compliance velocity.
 """
@@ -8,6 +9,18 @@ control barrier functions; joint torques -> RLS wrench estimate -> force-complia
 from __future__ import annotations
 
 from ._version import __version__
+
+# The guide loop on top of the stages: configuration tree, controller, status.
+from .controller import (
+    ConfigError,
+    Drop,
+    GuideConfig,
+    GuideController,
+    GuideStatus,
+    RobotConfig,
+    Watchdog,
+    WatchdogConfig,
+)
 
 # User-force interaction (Section III.A(1)).
 from .force import (
@@ -21,6 +34,7 @@ from .force import (
 
 # Perception front end: point-cloud input, elevation grid, Sobel and binarisation, clustering,
 # obstacle ellipses, and the stage that chains them (Section III.B(2)).
+from .perception.body_filter import BodyFilter, BodyFilterConfig, BodyFilterResult
 from .perception.clustering import GridDbscan, grid_dbscan
 from .perception.elevation import binarize, elevation_grid, sobel_gradient
 from .perception.ellipse import cluster_ellipses, min_bounding_ellipse
@@ -46,12 +60,20 @@ from .tracking import (
 
 __all__ = [
     "FCMPC",
+    "BodyFilter",
+    "BodyFilterConfig",
+    "BodyFilterResult",
+    "ConfigError",
     "CropResult",
+    "Drop",
     "EstimatorConfig",
     "ForceCompliance",
     "ForceConfig",
     "ForceEstimator",
     "GridDbscan",
+    "GuideConfig",
+    "GuideController",
+    "GuideStatus",
     "MPCConfig",
     "MPCSolution",
     "Measurement",
@@ -61,12 +83,15 @@ __all__ = [
     "PerceptionResult",
     "Prediction",
     "RlsEstimator",
+    "RobotConfig",
     "Route",
     "RouteConfig",
     "TrackStatus",
     "TrackerConfig",
     "TrackerStatus",
     "Tracks",
+    "Watchdog",
+    "WatchdogConfig",
     "__version__",
     "astar",
     "binarize",

@@ -1,4 +1,5 @@
 # Type stubs of the private C++ extension; the public API is the hexguide package.
+# Defaults are written in the C++ code only (`= ...` here), never repeated in these stubs.
 from typing import List, Tuple
 
 import numpy as np
@@ -101,7 +102,7 @@ class ObstacleFilter:
     @property
     def centre_sigma(self) -> float: ...
     def predict_horizon(
-        self, steps: int, dt: float, inflate_sigmas: float = 0.0
+        self, steps: int, dt: float, inflate_sigmas: float = ...
     ) -> NDArray[np.float64]: ...
 
 class ObstacleTrackSet:
@@ -137,7 +138,7 @@ class ObstacleTrackSet:
         NDArray[np.float64],
     ]: ...
     def predict(
-        self, steps: int, dt: float, inflate_sigmas: float = 0.0, include_tentative: bool = False
+        self, steps: int, dt: float, inflate_sigmas: float, include_tentative: bool
     ) -> Tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int8]]: ...
 
 def mpc_cbf(
@@ -152,14 +153,14 @@ def mpc_cbf(
 # grid_dbscan.cpp
 def grid_dbscan(
     occupancy: NDArray[np.bool_] | NDArray[np.uint8],
-    k: int = 1,
-    min_pts: int = 3,
+    k: int = ...,
+    min_pts: int = ...,
     out: NDArray[np.int32] | None = None,
     core: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.int32]: ...
 
 class GridDbscan:
-    def __init__(self, k: int = 1, min_pts: int = 3) -> None: ...
+    def __init__(self, k: int = ..., min_pts: int = ...) -> None: ...
     @property
     def k(self) -> int: ...
     @property
@@ -180,6 +181,15 @@ def cluster_ellipses(
 ) -> NDArray[np.float64]: ...
 
 # perception.cpp
+class CropBox:
+    center_x: float
+    center_y: float
+    size: float
+    z_min: float
+    z_max: float
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
 def crop_to_world(
     points: NDArray[np.float32] | NDArray[np.float64],
     pose: tuple[float, float, float],

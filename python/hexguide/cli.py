@@ -1,4 +1,4 @@
-"""The `hexguide` command line: run experiments, benchmarks and the demo.
+"""The `hexguide` command line: experiments, benchmarks, the demo and the robot's configuration.
 
 Subcommands under `bench` and `run` are discovered from the modules of the `hexguide.bench`
 and `hexguide.experiments` packages: each module defines `NAME`, `HELP`,
@@ -52,7 +52,45 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="out/demo", help="directory for the figures and logs")
     demo.add_argument("--seed", type=int, default=0, help="seed of the simulated scene")
     demo.set_defaults(handler=_run_demo)
+    _add_config(subparsers)
     return parser
+
+
+def _add_config(subparsers: argparse._SubParsersAction) -> None:
+    group = subparsers.add_parser("config", help="print or check the robot's configuration")
+    commands = group.add_subparsers(dest="command", metavar="NAME", required=True)
+    dump = commands.add_parser(
+        "dump",
+        help="print the configuration tree as YAML",
+        description="Print the whole configuration tree as YAML: the defaults, or with --from "
+        "the file's tree with every key it leaves out filled in.",
+    )
+    dump.add_argument("--from", dest="source", metavar="FILE", help="a configuration file to load")
+    dump.set_defaults(handler=_config_dump)
+    check = commands.add_parser(
+        "check",
+        help="load a configuration file and report the first error",
+        description="Load a configuration file: print ok, or the error naming the key's path "
+        "(exit status 2).",
+    )
+    check.add_argument("file", metavar="FILE", help="the configuration file")
+    check.set_defaults(handler=_config_check)
+
+
+def _config_dump(args: argparse.Namespace) -> int:
+    from .controller.config import GuideConfig
+
+    config = GuideConfig() if args.source is None else GuideConfig.from_yaml(args.source)
+    sys.stdout.write(config.to_yaml())
+    return 0
+
+
+def _config_check(args: argparse.Namespace) -> int:
+    from .controller.config import GuideConfig
+
+    GuideConfig.from_yaml(args.file)
+    print("ok")
+    return 0
 
 
 def _run_demo(args: argparse.Namespace) -> int:

@@ -56,11 +56,25 @@ class TrackStatus(enum.IntEnum):
     COASTING = 2
 
 
+def _triple(value: Any, name: str) -> Tuple[float, float, float]:
+    array = real_array(value, name, shape=(3,), allow_nonfinite=False)
+    return (float(array[0]), float(array[1]), float(array[2]))
+
+
+# The C++ structs hold the defaults of the filter and lifecycle fields; TrackerConfig reads them
+# from there so that each is written once (cpp/include/hexguide/obstacle_filter.hpp).
+_FILTER_DEFAULTS = _core.ObstacleFilterConfig()
+_LIFECYCLE_DEFAULTS = _core.TrackLifecycleConfig()
+
+
 @dataclass(frozen=True)
 class TrackerConfig:
     """Association, lifecycle and noise parameters of :class:`ObstacleTracker`.
 
-    Distances in m, times in s; see docs/tracking.md for how the defaults were chosen.
+    Distances in m, times in s. The filter and lifecycle fields default to the C++ structs
+    ``ObstacleFilterConfig`` and ``TrackLifecycleConfig`` (cpp/include/hexguide/
+    obstacle_filter.hpp, where each is explained); the association and reporting fields are
+    Python-only. See docs/tracking.md for how the defaults were chosen.
     """
 
     d_max: float = 1.0
@@ -70,31 +84,33 @@ class TrackerConfig:
     """The gate of each track is tightened to this many standard deviations of its predicted
     centre (measurement noise included), so a confident track ignores clutter that a fresh one
     could still need to accept; ``inf`` keeps the fixed ``d_max``."""
-    confirm_hits: int = 3
+    confirm_hits: int = _LIFECYCLE_DEFAULTS.confirm_hits
     """Hits after which a tentative track is confirmed (and reported)."""
-    tentative_timeout: float = 0.25
+    tentative_timeout: float = _LIFECYCLE_DEFAULTS.tentative_timeout
     """A tentative track without a hit for longer than this is deleted."""
-    coast_timeout: float = 1.0
+    coast_timeout: float = _LIFECYCLE_DEFAULTS.coast_timeout
     """A confirmed track coasts (is predicted) without hits for at most this long."""
     inflate_sigmas: float = 0.0
     """Default number of position standard deviations added to predicted semi-axes."""
     include_tentative: bool = False
     """Default of :meth:`ObstacleTracker.predict`: report tentative tracks too."""
-    sigma_position: float = 0.05
-    sigma_axis: float = 0.05
-    sigma_theta: float = 0.15
-    q_static: float = 1e-4
-    q_velocity: float = 0.05
-    q_jerk: float = 1.0
-    q_axis: float = 1e-3
-    q_theta: float = 2.5e-2
-    sigma_velocity0: float = 1.5
-    sigma_acceleration0: float = 1.0
-    initial_probability: Tuple[float, float, float] = (0.45, 0.45, 0.10)
+    sigma_position: float = _FILTER_DEFAULTS.sigma_position
+    sigma_axis: float = _FILTER_DEFAULTS.sigma_axis
+    sigma_theta: float = _FILTER_DEFAULTS.sigma_theta
+    q_static: float = _FILTER_DEFAULTS.q_static
+    q_velocity: float = _FILTER_DEFAULTS.q_velocity
+    q_jerk: float = _FILTER_DEFAULTS.q_jerk
+    q_axis: float = _FILTER_DEFAULTS.q_axis
+    q_theta: float = _FILTER_DEFAULTS.q_theta
+    sigma_velocity0: float = _FILTER_DEFAULTS.sigma_velocity0
+    sigma_acceleration0: float = _FILTER_DEFAULTS.sigma_acceleration0
+    initial_probability: Tuple[float, float, float] = _triple(
+        _FILTER_DEFAULTS.initial_probability, "initial_probability"
+    )
     """Prior of a new track over (static, constant velocity, constant acceleration)."""
-    leave_rate: Tuple[float, float, float] = (0.5, 0.1, 0.5)
+    leave_rate: Tuple[float, float, float] = _triple(_FILTER_DEFAULTS.leave_rate, "leave_rate")
     """Rate (1/s) of leaving each motion model."""
-    min_axis: float = 1e-3
+    min_axis: float = _FILTER_DEFAULTS.min_axis
 
     def __post_init__(self) -> None:
         positive(self.d_max, "d_max")
@@ -134,11 +150,6 @@ class TrackerConfig:
         config.tentative_timeout = float(self.tentative_timeout)
         config.coast_timeout = float(self.coast_timeout)
         return config
-
-
-def _triple(value: Any, name: str) -> Tuple[float, float, float]:
-    array = real_array(value, name, shape=(3,), allow_nonfinite=False)
-    return (float(array[0]), float(array[1]), float(array[2]))
 
 
 @dataclass(frozen=True)

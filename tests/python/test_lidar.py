@@ -42,7 +42,7 @@ def test_ground_plane_ranges():
     np.testing.assert_allclose(cloud[finite, 2], 0.0, atol=1e-5)
     reach = np.hypot(cloud[finite, 0], cloud[finite, 1])
     np.testing.assert_allclose(reach, h / np.tan(-el[finite]), rtol=1e-5)
-    # The lowest beam meets the ground ~1.74 m out, as DESIGN.md says.
+    # The lowest beam meets the ground ~1.74 m out, as docs/perception.md says.
     assert reach.min() == pytest.approx(0.5 / math.tan(math.radians(16)), rel=1e-5)
 
 

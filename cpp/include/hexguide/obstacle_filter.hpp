@@ -26,7 +26,8 @@ enum class MotionModel : int { kStatic = 0, kConstantVelocity = 1, kConstantAcce
 
 // Noise and model-switching parameters. Defaults suit pedestrians (0.5-3 m/s) and static
 // obstacles seen at 10 Hz through minimum bounding ellipses of a 5 cm grid; docs/tracking.md
-// explains each value.
+// explains each value. This is the only place they are written: hexguide.TrackerConfig reads
+// its defaults of these fields through the bindings.
 struct ObstacleFilterConfig {
   // Measurement standard deviations.
   double sigma_position = 0.05;  // m, ellipse centre
@@ -127,7 +128,7 @@ enum class TrackStatus : int { kTentative = 0, kConfirmed = 1, kCoasting = 2 };
 
 // Track lifecycle. A track is born tentative, confirmed after `confirm_hits` hits, coasts
 // (predicted only) through misses and is deleted once no detection has matched it for longer
-// than its timeout.
+// than its timeout. As for ObstacleFilterConfig, hexguide.TrackerConfig reads these defaults.
 struct TrackLifecycleConfig {
   int confirm_hits = 3;
   double tentative_timeout = 0.25;  // s without a hit before a tentative track is dropped

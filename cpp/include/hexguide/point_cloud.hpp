@@ -18,12 +18,16 @@ struct Pose2D {
 
 // The local map: a square of side `size` centred on (center_x, center_y), axes parallel to the
 // world axes, and the band z_min <= z <= z_max of world heights (the ground is z = 0).
+// This struct is the only place the defaults of the window and the band are written:
+// hexguide.PerceptionConfig reads them (window_size, z_min, z_max) through the bindings.
 struct CropBox {
   double center_x = 0.0;
   double center_y = 0.0;
-  double size = 15.0;
-  double z_min = -0.5;
-  double z_max = 2.0;
+  double size = 15.0;  // m, side of the local map
+  // m; low enough that the floor beyond a drop-off (stairs down, a platform edge) is still seen,
+  // so the slope at its edge can mark it.
+  double z_min = -1.0;
+  double z_max = 2.0;  // m; cuts ceilings but stays above the user's head
 };
 
 // Throws std::invalid_argument (naming the field) unless the box is finite, size > 0 and

@@ -1,5 +1,5 @@
 // Recursive least squares with exponential forgetting and a measurement weight, the wrench
-// estimator of the guide robot (paper eqs. 5-9, as mended in DESIGN.md).
+// estimator of the guide robot (paper eqs. 5-9, as mended in docs/design.md).
 //
 // After samples (H_1, y_1) .. (H_N, y_N) the estimate minimises
 //   sum_n alpha^(N-n) ||y_n - H_n x||^2_D + alpha^N ||x - x_0||^2_(P_0^-1),

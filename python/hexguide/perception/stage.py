@@ -29,6 +29,10 @@ from .point_cloud import as_cloud, as_pose
 #: Grids larger than this a side are refused (900 x 900 is the paper's finest).
 MAX_GRID_CELLS = 4096
 
+# The window and height band default to the C++ crop box's, so each is written once
+# (cpp/include/hexguide/point_cloud.hpp).
+_CROP_DEFAULTS = _core.CropBox()
+
 
 @dataclass(frozen=True)
 class PerceptionConfig:
@@ -48,10 +52,10 @@ class PerceptionConfig:
         math.inf keeps whole scans, which densifies everything but smears moving obstacles.
     """
 
-    window_size: float = 15.0
+    window_size: float = _CROP_DEFAULTS.size
     resolution: float = 0.05
-    z_min: float = -1.0
-    z_max: float = 2.0
+    z_min: float = _CROP_DEFAULTS.z_min
+    z_max: float = _CROP_DEFAULTS.z_max
     q_th: float = 0.15
     s_th: float = 1.0
     k: int = 1

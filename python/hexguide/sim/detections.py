@@ -38,7 +38,7 @@ def turn_then_stop(t: float) -> NDArray[np.float64]:
 
 
 def normalise(ellipse: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The ellipse contract of DESIGN.md: a >= b, theta in (-pi/2, pi/2]."""
+    """The ellipse contract of docs/design.md: a >= b, theta in (-pi/2, pi/2]."""
     cx, cy, a, b, th = ellipse
     if a < b:
         a, b, th = b, a, th + np.pi / 2

@@ -49,6 +49,16 @@ class Box:
         v = c * dy - s * dx
         return (np.abs(u) <= 0.5 * self.size[0]) & (np.abs(v) <= 0.5 * self.size[1])
 
+    def distance(self, x: float, y: float) -> float:
+        """Signed distance (m) from the point (x, y) to the footprint: > 0 outside, < 0 inside."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        dx, dy = x - self.center[0], y - self.center[1]
+        u = abs(c * dx + s * dy) - 0.5 * self.size[0]
+        v = abs(c * dy - s * dx) - 0.5 * self.size[1]
+        if u <= 0.0 and v <= 0.0:
+            return max(u, v)
+        return math.hypot(max(u, 0.0), max(v, 0.0))
+
     def footprint_bounds(self) -> tuple[float, float, float, float]:
         """Axis-aligned bounds (xmin, ymin, xmax, ymax) of the footprint."""
         c, s = abs(math.cos(self.yaw)), abs(math.sin(self.yaw))
@@ -75,6 +85,10 @@ class Cylinder:
         dx = np.asarray(x, dtype=np.float64) - self.center[0]
         dy = np.asarray(y, dtype=np.float64) - self.center[1]
         return dx * dx + dy * dy <= self.radius * self.radius
+
+    def distance(self, x: float, y: float) -> float:
+        """Signed distance (m) from the point (x, y) to the footprint: > 0 outside, < 0 inside."""
+        return math.hypot(x - self.center[0], y - self.center[1]) - self.radius
 
     def footprint_bounds(self) -> tuple[float, float, float, float]:
         """Axis-aligned bounds (xmin, ymin, xmax, ymax) of the footprint."""

@@ -1,0 +1,93 @@
+"""The simulated user on the cane: a trailer behind the robot, and the shapes the LiDAR sees.
+
+The cane is rigid and pivots at its hinge on the robot's rear; the user walks at its far end and
+is pulled along it, like a trailer: each step the user moves towards the hinge's new position
+until the cane's length is restored. The user therefore cuts corners, which the planner's user
+barrier only approximates (it places the user on the cane at the measured angle, held over the
+horizon). The cane angle phi, measured at the hinge, is reported as the robot's encoder would.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Tuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validation import finite_tuple, positive
+from .world import Box, Cylinder
+
+__all__ = ["CaneUser", "CaneUserConfig"]
+
+
+@dataclass(frozen=True)
+class CaneUserConfig:
+    """hinge_offset: robot centre to hinge (m); cane_length: hinge to the user's centre (m);
+    radius, height: the user's footprint and height (m); cane_width, cane_height: the cane as
+    the LiDAR sees it (m)."""
+
+    hinge_offset: float = 0.3
+    cane_length: float = 0.6
+    radius: float = 0.25
+    height: float = 1.7
+    cane_width: float = 0.04
+    cane_height: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("cane_length", "radius", "height", "cane_width", "cane_height"):
+            positive(getattr(self, name), name)
+        if self.hinge_offset < 0:
+            raise ValueError(f"hinge_offset must be >= 0, got {self.hinge_offset}")
+
+
+class CaneUser:
+    """The user's world position behind a robot at `robot_pose`, starting on a straight cane."""
+
+    def __init__(self, robot_pose: Any, config: CaneUserConfig | None = None) -> None:
+        self.config = config if config is not None else CaneUserConfig()
+        x, y, theta = finite_tuple(robot_pose, "robot_pose", ("x", "y", "theta"))
+        back = self.config.hinge_offset + self.config.cane_length
+        self.position = np.array([x - back * math.cos(theta), y - back * math.sin(theta)])
+        self._theta = theta
+
+    def hinge(self, robot_pose: Any) -> NDArray[np.float64]:
+        x, y, theta = robot_pose
+        off = self.config.hinge_offset
+        return np.array([x - off * math.cos(theta), y - off * math.sin(theta)])
+
+    def follow(self, robot_pose: Any) -> NDArray[np.float64]:
+        """Move behind the robot's new pose; returns the user's position."""
+        hinge = self.hinge(robot_pose)
+        away = self.position - hinge
+        norm = float(np.hypot(*away))
+        if norm < 1e-9:
+            theta = robot_pose[2]
+            away, norm = np.array([-math.cos(theta), -math.sin(theta)]), 1.0
+        self.position = hinge + self.config.cane_length * away / norm
+        self._theta = float(robot_pose[2])
+        return self.position.copy()
+
+    def cane_angle(self, robot_pose: Any) -> float:
+        """phi: the cane's angle from straight behind, positive when the user is to the robot's
+        right of the straight line (the direction (cos(theta+phi), sin(theta+phi)) points from
+        the user to the hinge)."""
+        to_hinge = self.hinge(robot_pose) - self.position
+        return math.remainder(math.atan2(to_hinge[1], to_hinge[0]) - robot_pose[2], 2 * math.pi)
+
+    def shapes(self, robot_pose: Any) -> Tuple[Cylinder, Box]:
+        """The user and the cane as world shapes for the LiDAR."""
+        cfg = self.config
+        hinge = self.hinge(robot_pose)
+        mid = 0.5 * (hinge + self.position)
+        direction = hinge - self.position
+        yaw = math.atan2(direction[1], direction[0])
+        user = Cylinder((float(self.position[0]), float(self.position[1])), cfg.radius, cfg.height)
+        cane = Box(
+            (float(mid[0]), float(mid[1])),
+            (cfg.cane_length, cfg.cane_width),
+            yaw,
+            cfg.cane_height,
+        )
+        return user, cane
