@@ -21,3 +21,10 @@ if(HEXGUIDE_INPLACE)
 else()
   install(TARGETS _core LIBRARY DESTINATION hexguide)
 endif()
+
+# The built-in scenario files travel with the package (hexguide/scenarios/); in place they are
+# read from the repository's scenarios/.
+if(NOT HEXGUIDE_INPLACE)
+  install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/ DESTINATION hexguide/scenarios
+          FILES_MATCHING PATTERN "*.yaml")
+endif()

@@ -53,7 +53,33 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0, help="seed of the simulated scene")
     demo.set_defaults(handler=_run_demo)
     _add_config(subparsers)
+    _add_table(subparsers)
     return parser
+
+
+def _add_table(subparsers: argparse._SubParsersAction) -> None:
+    table = subparsers.add_parser(
+        "table",
+        help="seeded trials of a scenario under the four CBF variants (Tables III and IV)",
+        description="Run the same seeded trials of SCENARIO under each CBF variant and print "
+        "the success table, on local worker processes or a Dask cluster (--scheduler).",
+    )
+    table.add_argument("scenario", help="built-in name (q1..q5, crowd) or a scenario file")
+    table.add_argument("--trials", type=int, default=24, help="trials per variant")
+    table.add_argument("--first-seed", type=int, default=0, help="seed of the first trial")
+    table.add_argument("--workers", type=int, default=1, help="local worker processes")
+    table.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler to run on")
+    table.add_argument(
+        "--cbf", action="append", help="only this variant (repeatable; default: all four)"
+    )
+    table.add_argument("--json", action="store_true", help="print every trial as JSON")
+    table.set_defaults(handler=_run_table)
+
+
+def _run_table(args: argparse.Namespace) -> int:
+    from .experiments.table import run
+
+    return run(args)
 
 
 def _add_config(subparsers: argparse._SubParsersAction) -> None:
@@ -99,9 +125,18 @@ def _run_demo(args: argparse.Namespace) -> int:
     return demo.run(args)
 
 
+def _scenario_shorthand(argv: List[str]) -> List[str]:
+    """`run SCENARIO ...` is `run scenario SCENARIO ...` unless SCENARIO names an experiment."""
+    if len(argv) >= 2 and argv[0] == "run" and not argv[1].startswith("-"):
+        names = {m.NAME for m in _commands("hexguide.experiments")}
+        if argv[1] not in names:
+            return ["run", "scenario", *argv[1:]]
+    return argv
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_scenario_shorthand(list(sys.argv[1:] if argv is None else argv)))
     try:
         return int(args.handler(args) or 0)
     except (ValueError, TypeError) as error:

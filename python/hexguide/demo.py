@@ -1,10 +1,13 @@
-"""`hexguide demo`: the perception front end on a simulated scene.
+"""`hexguide demo`: the main job, the paper's Q4 end to end, and the perception front end.
 
-The robot walks at 0.6 m/s through a 15 m scene of walls, box piles, poles, clutter and
-pedestrians while a 32-line LiDAR scans it at 10 Hz; the perception stage turns the last scan
-(with the ground remembered from the previous ones) into elevation, slope and binary grids,
-clusters and obstacle ellipses. Writes `perception.png` into the output directory and prints a
-summary.
+First the closed loop: scenario q4 (a pedestrian at 1.5 m/s heading for the user while the
+robot guides them along a route, then the user pulls the robot to slow down) runs through the
+whole GuideController — simulated LiDAR points, perception, tracking, FC-MPC with robot-user
+CBFs; the user's forces through joint torques and the RLS — and its metrics are printed; the
+figures are the trajectory with predicted ellipses and arrows, commands against forces, and
+the clearances over time for three safe distances. Then the perception front end on the
+clustering scene: the last scan's elevation, slope and binary grids, clusters and ellipses.
+Everything is written into the output directory.
 """
 
 from __future__ import annotations
@@ -112,10 +115,67 @@ def _plot(result: PerceptionResult, world: World, t: float, pose: Any, path: str
     plt.close(fig)
 
 
+def _closed_loop(out: str, seed: int) -> bool:
+    import time
+
+    from .experiments.scenario import metrics_table
+    from .sim import plots
+    from .sim.scenario import load_scenario
+    from .sim.trial import run_trial
+
+    scenario = load_scenario("q4", seed=None)
+    started = time.perf_counter()
+    result = run_trial(scenario, seed, keep_records=True)
+    wall = time.perf_counter() - started
+    assert result.records is not None
+    metrics = result.metrics.to_dict()
+    metrics["real_time_factor"] = result.metrics.duration / wall
+    title = f"q4, {result.cbf}, seed {seed}: {result.metrics.cause}"
+    print(title)
+    print(metrics_table(metrics))
+    paths = [
+        plots.trajectory_figure(
+            result.records,
+            result.statics,
+            result.route,
+            os.path.join(out, "q4_trajectory.png"),
+            title,
+        ),
+        plots.forces_figure(result.records, os.path.join(out, "q4_forces.png"), title),
+    ]
+    runs = {}
+    for d_safe in (0.35, 0.5, 0.65):
+        raw = dict(scenario.raw)
+        config = dict(raw.get("config") or {})
+        config["mpc"] = {
+            **dict(config.get("mpc") or {}),
+            "d_safe_robot": d_safe,
+            "d_safe_user": d_safe,
+        }
+        raw["config"] = config
+        variant = scenario_from_raw(raw, scenario.source)
+        runs[f"d_safe {d_safe:.2f} m"] = run_trial(variant, seed, keep_records=True).records
+    paths.append(
+        plots.distance_figure(
+            runs, os.path.join(out, "q4_clearance.png"), "q4: clearance for three safe distances"
+        )
+    )
+    for path in paths:
+        print(f"wrote {path}")
+    return result.metrics.success
+
+
+def scenario_from_raw(raw: Any, source: str) -> Any:
+    from .sim.scenario import scenario_from_mapping
+
+    return scenario_from_mapping(raw, source, seed=None)
+
+
 def run(args: argparse.Namespace) -> int:
     out = str(args.out)
     seed = int(args.seed)
     os.makedirs(out, exist_ok=True)
+    success = _closed_loop(out, seed)
     world = clustering_scene(seed)
     lidar = Lidar(seed=seed)
     perception = Perception(PerceptionConfig())
@@ -145,4 +205,4 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"stage times: {stages}")
     print(f"wrote {path}")
-    return 0
+    return 0 if success else 1

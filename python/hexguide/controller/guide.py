@@ -155,6 +155,21 @@ class GuideController:
         self.route = route
         self._s_hint = None
 
+    def zero_force(self) -> None:
+        """Tare the wrench estimator: take its current estimate as the no-user offset (the
+        motor-torque biases seen through the standing pose). Call while nobody holds the cane,
+        after a second or so of joint samples."""
+        if self._estimator is not None:
+            self._estimator.zero()
+        self.compliance.reset()
+        self._v_tgt = np.zeros(3)
+        self._wrench = np.zeros(6)
+
+    @property
+    def plan(self) -> Optional[MPCSolution]:
+        """The planner's solution in use (None before the first solve or after a reset)."""
+        return self._plan
+
     @property
     def command(self) -> NDArray[np.float64]:
         """(3,) the last command returned."""
@@ -524,7 +539,9 @@ class GuideController:
         h_robot = h_user = math.inf
         n_obstacles = n_dropped = iterations = 0
         mpc_status = solver_status = reason = ""
+        max_slack = 0.0
         if plan is not None:
+            max_slack = float(plan.slack.max()) if plan.slack.size else 0.0
             if plan.h_robot.size:
                 h_robot = float(plan.h_robot[:, 0].min())
             if plan.h_user.size:
@@ -552,6 +569,7 @@ class GuideController:
             solver_status=solver_status,
             iterations=iterations,
             fallback_reason=reason,
+            max_slack=max_slack,
             h_robot_min=h_robot,
             h_user_min=h_user,
             n_obstacles=n_obstacles,

@@ -93,6 +93,7 @@ class GuideStatus:
     solver_status: str
     iterations: int
     fallback_reason: str
+    max_slack: float
     h_robot_min: float
     h_user_min: float
     n_obstacles: int

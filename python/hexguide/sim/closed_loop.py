@@ -11,16 +11,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..controller import GuideController, GuideStatus
 from .lidar import Lidar
-from .robot import SimRobot
-from .user import CaneUser
-from .world import World
+from .pedestrians import Crowd
+from .robot import SimRobot, SimRobotConfig
+from .user import CaneUser, CaneUserConfig
+from .world import Shape, World
 
 __all__ = ["ClosedLoop", "CloudFaults", "TickRecord"]
 
@@ -43,7 +44,9 @@ class CloudFaults:
 
 @dataclass
 class TickRecord:
-    """One tick of a closed-loop run."""
+    """One tick of a closed-loop run. Clearances are surface to surface (m): `robot_clearance`
+    and `user_clearance` to anything, the `_static` and `_moving` ones to the static shapes and
+    to the agents."""
 
     t: float
     pose: NDArray[np.float64]
@@ -53,6 +56,15 @@ class TickRecord:
     status: GuideStatus
     robot_clearance: float
     user_clearance: float
+    robot_clearance_static: float = math.inf
+    user_clearance_static: float = math.inf
+    robot_clearance_moving: float = math.inf
+    user_clearance_moving: float = math.inf
+    wrench: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))
+    agents: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    predicted: Optional[NDArray[np.float64]] = None
+    plan: Optional[NDArray[np.float64]] = None
 
 
 @dataclass
@@ -67,7 +79,10 @@ class ClosedLoop:
     """Runs `controller` against `world` at `tick` s per command and `scan_period` s per scan.
 
     `robot_radius` and the user's radius (from `user`) define contact: a clearance below zero
-    is a collision. `injected` counts the faults by kind.
+    is a collision. `injected` counts the faults by kind. `crowd` holds agents that move (and
+    may react); `wrench` gives the user's true wrench (6,) on the robot at (t, pose, user
+    velocity), which `force_sensing` (a `StandingMeasurements`) turns into joint samples at
+    `force_period` s for the controller's estimator.
     """
 
     world: World
@@ -80,13 +95,23 @@ class ClosedLoop:
     robot_radius: float = 0.3
     lidar: Optional[Lidar] = None
     measure_cane: bool = True
+    crowd: Optional[Crowd] = None
+    wrench: Optional[Callable[[float, Any, NDArray[np.float64]], NDArray[np.float64]]] = None
+    force_sensing: Any = None
+    force_period: float = 0.01
+    robot_config: Optional[SimRobotConfig] = None
+    user_config: Optional[CaneUserConfig] = None
+    keep_plans: bool = False
 
     def __post_init__(self) -> None:
         self.rng = np.random.default_rng(self.seed)
         if self.lidar is None:
             self.lidar = Lidar(seed=self.seed)
-        self.robot = SimRobot(self.start)
-        self.user = CaneUser(self.start)
+        self.robot = SimRobot(self.start, self.robot_config)
+        self.robot_radius = self.robot.config.radius if self.robot_config else self.robot_radius
+        self.user = CaneUser(self.start, self.user_config)
+        self._user_velocity = np.zeros(2)
+        self._next_force = 0.0
         self.t = 0.0
         self.records: List[TickRecord] = []
         self.injected: Dict[str, int] = {"drop": 0, "delay": 0, "nan": 0, "blank": 0, "late": 0}
@@ -98,9 +123,7 @@ class ClosedLoop:
         """Take the scan due now and schedule its delivery."""
         assert self.lidar is not None
         pose = tuple(self.robot.pose)
-        visible = World(
-            statics=tuple(self.world.shapes_at(self.t)) + self.user.shapes(pose),
-        )
+        visible = World(statics=tuple(self.shapes()) + self.user.shapes(pose))
         points = self.lidar.scan(visible, pose)
         index = self._scans
         self._scans += 1
@@ -142,35 +165,88 @@ class ClosedLoop:
         if len(arrived) > 1:
             self._pending.extend(arrived[1:])
         cloud = arrived[0] if arrived else None
+        wrench = np.zeros(6)
+        joints = None
+        if self.wrench is not None:
+            wrench = self.wrench(self.t, pose, self._user_velocity)
+            if self.force_sensing is not None:
+                joints = []
+                while self._next_force <= self.t + 1e-9:
+                    joints.append(self.force_sensing.measurement(wrench))
+                    self._next_force += self.force_period
         command, status = self.controller.step(
             self.t,
             pose,
             cloud=None if cloud is None else cloud.points,
             cloud_stamp=None if cloud is None else cloud.stamp,
+            joints=joints,
             cane_angle=phi if self.measure_cane else None,
         )
+        statics = list(self.world.statics)
+        moving = self.moving_shapes()
+        robot_xy, user_xy = np.array(pose[:2]), self.user.position
         record = TickRecord(
             t=self.t,
             pose=np.array(pose),
-            user=self.user.position.copy(),
+            user=user_xy.copy(),
             cane_angle=phi,
             command=command,
             status=status,
-            robot_clearance=self.clearance(np.array(pose[:2])) - self.robot_radius,
-            user_clearance=self.clearance(self.user.position) - self.user.config.radius,
+            robot_clearance=_clearance(statics, robot_xy) - self.robot_radius,
+            user_clearance=_clearance(statics, user_xy) - self.user.config.radius,
+            robot_clearance_moving=_clearance(moving, robot_xy) - self.robot_radius,
+            user_clearance_moving=_clearance(moving, user_xy) - self.user.config.radius,
+            wrench=wrench,
+            agents=np.array([[s.center[0], s.center[1], s.radius] for s in moving]).reshape(-1, 3),
+            velocity=self.robot.velocity.copy(),
         )
+        if self.keep_plans and status.mpc_ran:
+            record.predicted = self.controller.obstacles_at(self.t)
+            plan = self.controller.plan
+            record.plan = None if plan is None else plan.states.copy()
+        record.robot_clearance_static = record.robot_clearance
+        record.user_clearance_static = record.user_clearance
+        record.robot_clearance = min(record.robot_clearance, record.robot_clearance_moving)
+        record.user_clearance = min(record.user_clearance, record.user_clearance_moving)
         self.records.append(record)
         self.robot.step(command, self.tick)
+        before = self.user.position.copy()
         self.user.follow(tuple(self.robot.pose))
+        self._user_velocity = (self.user.position - before) / self.tick
+        if self.crowd is not None:
+            theta = self.robot.pose[2]
+            v = self.robot.velocity
+            robot_v = np.array(
+                [
+                    math.cos(theta) * v[0] - math.sin(theta) * v[1],
+                    math.sin(theta) * v[0] + math.cos(theta) * v[1],
+                ]
+            )
+            self.crowd.step(
+                self.t,
+                self.tick,
+                [
+                    (self.robot.pose[:2].copy(), self.robot_radius, robot_v),
+                    (self.user.position.copy(), self.user.config.radius, self._user_velocity),
+                ],
+            )
         self.t += self.tick
         return record
 
+    def moving_shapes(self) -> List[Shape]:
+        """The pedestrians and vehicles now: the world's scripted ones and the crowd's."""
+        shapes: List[Shape] = [p.at(self.t) for p in self.world.pedestrians]
+        if self.crowd is not None:
+            shapes.extend(self.crowd.shapes())
+        return shapes
+
+    def shapes(self) -> List[Shape]:
+        """Every shape of the world now."""
+        return list(self.world.statics) + self.moving_shapes()
+
     def clearance(self, point: NDArray[np.float64]) -> float:
         """The distance from `point` to the nearest shape of the world now (inf if none)."""
-        shapes = self.world.shapes_at(self.t)
-        if not shapes:
-            return math.inf
-        return min(shape.distance(float(point[0]), float(point[1])) for shape in shapes)
+        return _clearance(self.shapes(), point)
 
     def run(self, seconds: float) -> List[TickRecord]:
         for _ in range(round(seconds / self.tick)):
@@ -184,3 +260,9 @@ class ClosedLoop:
             "min_user_clearance": min(r.user_clearance for r in self.records),
             "final_pose": self.records[-1].pose,
         }
+
+
+def _clearance(shapes: List[Shape], point: NDArray[np.float64]) -> float:
+    if not shapes:
+        return math.inf
+    return min(shape.distance(float(point[0]), float(point[1])) for shape in shapes)

@@ -185,4 +185,53 @@ class StandingForceSensing:
         return np.array([self.step(row) for row in w])
 
 
-__all__ = ["RobotSensors", "SensorNoise", "StandingForceSensing"]
+class StandingMeasurements(StandingForceSensing):
+    """The standing force path as the robot's sensors report it: for the true user wrench, the
+    `Measurement` a standing robot would give (motor torques that hold it against gravity and
+    the user, with bias and noise; the IMU at rest with noise), for the controller's own
+    estimator (`hexguide.force.ForceEstimator`) to turn back into a wrench. This is how the
+    closed-loop simulator's user forces reach the planner: only through joint torques and the
+    RLS, as on the robot."""
+
+    def __init__(
+        self,
+        config: Optional[EstimatorConfig] = None,
+        noise: Optional[SensorNoise] = None,
+        seed: int = 0,
+    ) -> None:
+        super().__init__(config, noise, seed)
+        from .hexapod import HexapodSim
+
+        sim = HexapodSim()
+        self._quat = sim.data.qpos[3:7].copy()
+        self._q = sim.data.qpos[sim.joint_qpos].copy()
+        w, x, y, z = self._quat / np.linalg.norm(self._quat)
+        # the accelerometer's specific force at rest, in the base frame: R^T (0, 0, g)
+        rot = np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+            ]
+        )
+        self._specific_force = rot.T @ np.array([0.0, 0.0, 9.81])
+
+    def measurement(self, wrench: Any) -> Measurement:
+        """One sample under the true base wrench (6,)."""
+        w = real_array(wrench, "wrench", shape=(6,), allow_nonfinite=False)
+        n, rng = self.noise, self.rng
+        lam = np.concatenate([w, self.foot_forces(w)])
+        # tau_obs = tau_dyn - tau at rest, so the motors hold tau = G - J^T lambda (motor rows)
+        torque = (self.gravity - self.H @ lam)[self._joint_rows]
+        return Measurement(
+            base_quat=self._quat.copy(),
+            base_velocity=rng.normal(size=3) * n.velocity_sigma,
+            gyro=rng.normal(size=3) * n.gyro_sigma,
+            accel=self._specific_force + rng.normal(size=3) * n.accel_sigma,
+            joint_pos=self._q + rng.normal(size=N_MOTORS) * n.encoder_sigma,
+            joint_vel=rng.normal(size=N_MOTORS) * n.joint_vel_sigma,
+            motor_torque=torque + self.torque_bias + rng.normal(size=N_MOTORS) * n.torque_sigma,
+        )
+
+
+__all__ = ["RobotSensors", "SensorNoise", "StandingForceSensing", "StandingMeasurements"]

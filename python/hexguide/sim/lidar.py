@@ -26,7 +26,7 @@ from .._validation import (
     non_negative,
     positive,
 )
-from .world import Box, Cylinder, World
+from .world import Box, Cylinder, Prism, World
 
 Pose = Tuple[float, float, float]
 
@@ -140,6 +140,8 @@ class Lidar:
                 continue
             if isinstance(shape, Box):
                 hit = _box_hits(shape, x, y, h, dx[rays], dy[rays], dz[rays])
+            elif isinstance(shape, Prism):
+                hit = _prism_hits(shape, x, y, h, dx[rays], dy[rays], dz[rays])
             else:
                 hit = _cylinder_hits(shape, x, y, h, dx[rays], dy[rays], dz[rays])
             if isinstance(rays, slice):
@@ -181,7 +183,7 @@ class Lidar:
         return points.astype(np.float32)
 
     def _candidate_rays(
-        self, shape: Box | Cylinder, x: float, y: float, theta: float
+        self, shape: Box | Cylinder | Prism, x: float, y: float, theta: float
     ) -> slice | NDArray[np.intp] | None:
         """The rays whose azimuth can meet the shape's bounding circle (None if none can)."""
         xmin, ymin, xmax, ymax = shape.footprint_bounds()
@@ -275,3 +277,43 @@ def _cylinder_hits(
             top = (dz < 0.0) & (px * px + py * py <= r2)
         result = np.where(top & (t_top < result), t_top, result)
     return result
+
+
+def _prism_hits(
+    prism: Prism,
+    x: float,
+    y: float,
+    h: float,
+    dx: NDArray[np.float64],
+    dy: NDArray[np.float64],
+    dz: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Entry distance of rays from (x, y, h) into an upright convex prism (Cyrus-Beck clipping
+    against each edge's half-plane and the height slab); inf if missed or if the sensor is
+    inside the prism."""
+    a = np.array(prism.vertices)
+    e = np.roll(a, -1, axis=0) - a
+    t_near = np.full(dx.shape, -np.inf)
+    t_far = np.full(dx.shape, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for (ax, ay), (ex, ey) in zip(a, e):
+            # inside where the outward normal (ey, -ex) . (p - a) <= 0
+            n0 = ey * (x - ax) - ex * (y - ay)
+            nd = ey * dx - ex * dy
+            t = -n0 / nd
+            entering = nd < 0.0
+            parallel = nd == 0.0
+            t_near = np.where(entering, np.maximum(t_near, t), t_near)
+            t_far = np.where(~entering & ~parallel, np.minimum(t_far, t), t_far)
+            if n0 > 0.0:
+                t_far = np.where(parallel, -np.inf, t_far)
+        t1 = (0.0 - h) / dz
+        t2 = (prism.height - h) / dz
+        flat = dz == 0.0
+        inside_z = 0.0 <= h <= prism.height
+        lo = np.where(flat, -np.inf if inside_z else np.inf, np.minimum(t1, t2))
+        hi = np.where(flat, np.inf if inside_z else -np.inf, np.maximum(t1, t2))
+    t_near = np.maximum(t_near, lo)
+    t_far = np.minimum(t_far, hi)
+    hit = (t_near <= t_far) & (t_near > 0.0)
+    return np.where(hit, t_near, np.inf)

@@ -91,3 +91,70 @@ class CaneUser:
             cfg.cane_height,
         )
         return user, cane
+
+
+@dataclass(frozen=True)
+class Push:
+    """A scripted wrench on the robot through the cane, in the robot's base frame: (Fx, Fy) N
+    and the twist Mz N m, held from t0 to t1 s with 0.3 s ramps at both ends."""
+
+    t0: float
+    t1: float
+    force: Tuple[float, float] = (0.0, 0.0)
+    twist: float = 0.0
+    ramp: float = 0.3
+
+    def scale(self, t: float) -> float:
+        if t <= self.t0 or t >= self.t1:
+            return 0.0
+        rise = min(1.0, (t - self.t0) / self.ramp) if self.ramp > 0 else 1.0
+        fall = min(1.0, (self.t1 - t) / self.ramp) if self.ramp > 0 else 1.0
+        return min(rise, fall)
+
+
+@dataclass(frozen=True)
+class Intent:
+    """The user wants to walk along the world direction `heading` (rad) at `speed` (m/s) from
+    t0 to t1, and pushes the cane in proportion to the mismatch between that and how the user
+    actually moves (`gain` N per m/s), saturating at `max_force` N; the twist follows the
+    heading error (`twist_gain` N m per rad, at most `max_twist`)."""
+
+    heading: float
+    speed: float
+    t0: float = 0.0
+    t1: float = math.inf
+    gain: float = 60.0
+    max_force: float = 30.0
+    twist_gain: float = 4.0
+    max_twist: float = 3.0
+
+
+def user_wrench(
+    t: float,
+    robot_pose: Any,
+    user_velocity: NDArray[np.float64],
+    pushes: Tuple[Push, ...] = (),
+    intents: Tuple[Intent, ...] = (),
+) -> NDArray[np.float64]:
+    """The true wrench (6,) the user puts on the robot's base at time t (base frame)."""
+    theta = float(robot_pose[2])
+    c, s = math.cos(theta), math.sin(theta)
+    fx = fy = mz = 0.0
+    for push in pushes:
+        k = push.scale(t)
+        fx += k * push.force[0]
+        fy += k * push.force[1]
+        mz += k * push.twist
+    for intent in intents:
+        if not intent.t0 <= t < intent.t1:
+            continue
+        want = intent.speed * np.array([math.cos(intent.heading), math.sin(intent.heading)])
+        world = intent.gain * (want - np.asarray(user_velocity, dtype=float))
+        norm = float(np.hypot(*world))
+        if norm > intent.max_force:
+            world *= intent.max_force / norm
+        fx += c * world[0] + s * world[1]
+        fy += -s * world[0] + c * world[1]
+        error = math.remainder(intent.heading - theta, 2.0 * math.pi)
+        mz += float(np.clip(intent.twist_gain * error, -intent.max_twist, intent.max_twist))
+    return np.array([fx, fy, 0.0, 0.0, 0.0, mz])

@@ -1,7 +1,8 @@
 """Worlds of static shapes and moving pedestrians, in the world frame (SI, z up, ground z = 0).
 
-Two primitives only, so that ray casting by the LiDAR simulator stays simple: an upright box
-(walls, cardboard boxes, tables, clutter) and an upright cylinder (pedestrians, poles, bins).
+Three primitives only, so that ray casting by the LiDAR simulator stays simple: an upright box
+(walls, curbs, cardboard boxes, tables, clutter), an upright cylinder (pedestrians, poles, bins)
+and an upright prism over a convex polygon (any simple polygon is a set of them).
 A pedestrian is a cylinder moving at constant velocity.
 """
 
@@ -96,7 +97,114 @@ class Cylinder:
         return (self.center[0] - r, self.center[1] - r, self.center[0] + r, self.center[1] + r)
 
 
-Shape = Union[Box, Cylinder]
+@dataclass(frozen=True)
+class Prism:
+    """An upright prism over a convex polygon (vertices counter-clockwise), top at height.
+    Polygons that are not convex are made of several (`polygon_prisms`)."""
+
+    vertices: tuple[tuple[float, float], ...]
+    height: float
+
+    def __post_init__(self) -> None:
+        pts = tuple(_pair(v, f"vertices[{i}]") for i, v in enumerate(self.vertices))
+        if len(pts) < 3:
+            raise ValueError(f"vertices must hold at least 3 points, got {len(pts)}")
+        a = np.array(pts)
+        edges = np.roll(a, -1, axis=0) - a
+        cross = (
+            edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1]
+            - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+        )
+        if np.any(cross <= 0.0):
+            raise ValueError("vertices must form a convex polygon, counter-clockwise")
+        object.__setattr__(self, "vertices", pts)
+        object.__setattr__(self, "height", positive(self.height, "height"))
+
+    def _edges(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        a = np.array(self.vertices)
+        return a, np.roll(a, -1, axis=0) - a
+
+    def contains(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Whether the points (x, y) (broadcast together) lie in the footprint, edges included."""
+        a, e = self._edges()
+        px = np.asarray(x, dtype=np.float64)[..., None]
+        py = np.asarray(y, dtype=np.float64)[..., None]
+        side = e[:, 0] * (py - a[:, 1]) - e[:, 1] * (px - a[:, 0])
+        return np.all(side >= 0.0, axis=-1)
+
+    def distance(self, x: float, y: float) -> float:
+        """Signed distance (m) from the point (x, y) to the footprint: > 0 outside, < 0 inside."""
+        a, e = self._edges()
+        p = np.array([x, y])
+        t = np.clip(((p - a) * e).sum(axis=1) / (e * e).sum(axis=1), 0.0, 1.0)
+        nearest = a + t[:, None] * e
+        d = float(np.min(np.hypot(*(nearest - p).T)))
+        return -d if bool(self.contains(np.array(x), np.array(y))) else d
+
+    @property
+    def center(self) -> tuple[float, float]:
+        a = np.array(self.vertices)
+        return (float(a[:, 0].mean()), float(a[:, 1].mean()))
+
+    def footprint_bounds(self) -> tuple[float, float, float, float]:
+        """Axis-aligned bounds (xmin, ymin, xmax, ymax) of the footprint."""
+        a = np.array(self.vertices)
+        return (
+            float(a[:, 0].min()),
+            float(a[:, 1].min()),
+            float(a[:, 0].max()),
+            float(a[:, 1].max()),
+        )
+
+
+def polygon_prisms(points: object, height: float) -> tuple[Prism, ...]:
+    """A simple polygon (either orientation, not self-intersecting) extruded to `height`, as the
+    triangles of its ear-clipping decomposition."""
+    pts = [_pair(p, f"points[{i}]") for i, p in enumerate(points)]  # type: ignore[arg-type]
+    if len(pts) < 3:
+        raise ValueError("a polygon needs at least 3 points")
+    area = 0.5 * sum(
+        pts[i][0] * pts[(i + 1) % len(pts)][1] - pts[(i + 1) % len(pts)][0] * pts[i][1]
+        for i in range(len(pts))
+    )
+    if abs(area) < 1e-12:
+        raise ValueError("the polygon has no area")
+    if area < 0:
+        pts = pts[::-1]
+    remaining = list(range(len(pts)))
+    triangles = []
+
+    def cross(o: tuple, a: tuple, b: tuple) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    guard = 0
+    while len(remaining) > 3:
+        guard += 1
+        if guard > 10 * len(pts) ** 2:
+            raise ValueError("the polygon intersects itself")
+        for k in range(len(remaining)):
+            i0, i1, i2 = remaining[k - 1], remaining[k], remaining[(k + 1) % len(remaining)]
+            a, b, c = pts[i0], pts[i1], pts[i2]
+            if cross(a, b, c) <= 1e-12:
+                continue  # reflex or flat corner: not an ear
+            inside = any(
+                cross(a, b, pts[j]) >= 0 and cross(b, c, pts[j]) >= 0 and cross(c, a, pts[j]) >= 0
+                for j in remaining
+                if j not in (i0, i1, i2)
+            )
+            if not inside:
+                triangles.append((a, b, c))
+                del remaining[k]
+                break
+        else:
+            raise ValueError("the polygon intersects itself")
+    a, b, c = (pts[i] for i in remaining)
+    if cross(a, b, c) > 1e-12:
+        triangles.append((a, b, c))
+    return tuple(Prism(tri, height) for tri in triangles)
+
+
+Shape = Union[Box, Cylinder, Prism]
 
 
 @dataclass(frozen=True)
@@ -134,9 +242,9 @@ class World:
     def __post_init__(self) -> None:
         statics = tuple(self.statics)
         for i, shape in enumerate(statics):
-            if not isinstance(shape, (Box, Cylinder)):
+            if not isinstance(shape, (Box, Cylinder, Prism)):
                 raise TypeError(
-                    f"statics[{i}] must be a Box or Cylinder, got {type(shape).__name__}"
+                    f"statics[{i}] must be a Box, Cylinder or Prism, got {type(shape).__name__}"
                 )
         pedestrians = tuple(self.pedestrians)
         for i, person in enumerate(pedestrians):
