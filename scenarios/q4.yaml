@@ -4,7 +4,7 @@ description: >
   guides the user along a straight route; a pedestrian at 1.5 m/s walks straight at the point
   where the user will be, ignoring them; after the encounter the user pulls the robot to slow
   down.
-duration: 45.0
+duration: 60.0
 start: [0.0, 0.0, 0.0]
 goal: [14.0, 0.0]
 goal_tolerance: 0.4
@@ -22,4 +22,6 @@ randomise:
   - {key: agents.0.toward, offset: [[-0.5, 0.5], [-0.2, 0.2]]}
   - {key: agents.0.start_time, offset: [-1.5, 1.5]}
 config:
-  mpc: {d_safe_robot: 0.5, d_safe_user: 0.5}
+  # a heavier smoothness weight on the yaw rate: turning on the spot swings the planner's
+  # rigid-cane user aside faster than the real, trailing user moves (docs/simulation.md)
+  mpc: {d_safe_robot: 0.5, d_safe_user: 0.5, S: [0.2, 0.2, 2.0]}

@@ -21,7 +21,7 @@ statics:
   - cylinder: {center: [30.8, 12.0], radius: 0.5, height: 0.7}
   - cylinder: {center: [29.0, 18.0], radius: 0.12, height: 1.2}
   - box: {center: [45.0, 26.3], size: [1.8, 0.5], yaw: 0.0, height: 0.5}
-  - polygon: {points: [[55.0, 23.3], [58.0, 23.3], [58.0, 24.0], [56.0, 24.0], [56.0, 26.0], [55.0, 26.0]], height: 0.8}
+  - polygon: {points: [[55.0, 26.0], [58.0, 26.0], [58.0, 26.7], [56.0, 26.7], [56.0, 28.7], [55.0, 28.7]], height: 0.8}
   # the path: a curb along its right side
   - curb: {from: [76.3, 27.0], to: [76.3, 60.0], width: 0.3, height: 0.2}
   - cylinder: {center: [74.0, 40.0], radius: 0.15, height: 1.0}
