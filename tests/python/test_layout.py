@@ -41,8 +41,8 @@ def test_no_robot_side_module_imports_the_simulator():
     for path in _robot_side_modules():
         for name in _imported_names(path):
             if any(name == f or name.startswith(f + ".") for f in FORBIDDEN):
-                if name == "mujoco" and path.name in ("robot_model.py", "estimation.py"):
-                    continue  # today's wrench estimator's dynamics library, imported on use
+                if name == "mujoco" and path.name in ("robot_model.py", "dynamics_mujoco.py"):
+                    continue  # the reference dynamics and the simulator's loader, on use
                 offenders.append(f"{path.relative_to(PACKAGE)}: {name}")
     assert not offenders, offenders
 

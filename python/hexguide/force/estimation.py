@@ -3,9 +3,10 @@
 From what the robot measures — joint positions and velocities (encoders), motor torques (from
 currents), base orientation, angular rate and linear acceleration (IMU) and base velocity (state
 estimator) — it evaluates the model's inverse dynamics tau_dyn = M(q) qdd + C(q, qd) + G(q)
-(eq. 4), the generalised Jacobian of eq. 3 from the foot Jacobians, forms
-tau_obs = tau_dyn - tau and runs the RLS estimator; the first six entries of the estimate are
-the user's wrench on the base (eq. 9), in the base frame about the base origin.
+(eq. 4) and the generalised Jacobian of eq. 3 from the foot Jacobians (with Pinocchio on the
+robot, `dynamics.PinocchioDynamics`; MuJoCo's `dynamics_mujoco.MujocoDynamics` is the
+reference), forms tau_obs = tau_dyn - tau and runs the RLS estimator; the first six entries of
+the estimate are the user's wrench on the base (eq. 9), in the base frame about the base origin.
 
 The robot's model is the full hexapod with the cane: the cane is a passive, spring-loaded yaw
 hinge with an encoder, so the model has 25 DOF. Its dynamics are evaluated with the measured
@@ -25,12 +26,14 @@ from typing import Any, Optional
 import numpy as np
 
 from .._validation import in_interval, positive, real_array
+from .dynamics import PinocchioDynamics
+from .dynamics_mujoco import MujocoDynamics
 from .rls import RlsEstimator
-from .robot_model import FOOT_RADIUS, LEGS, load_model
 
 N_DOF = 24
 N_MOTORS = 18
 FORMULATIONS = ("feet-per-sample", "joint")
+DYNAMICS = ("pinocchio", "mujoco")
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,9 @@ class EstimatorConfig:
         at every sample — each sample is projected onto the part of tau_obs the feet cannot
         explain, and the RLS runs on the 6 wrench unknowns. While walking the foot forces move
         between tripods every half cycle, faster than the memory, and the joint form is biased.
+    dynamics : str
+        The rigid-body dynamics library that evaluates tau_dyn and J^T: "pinocchio" (default,
+        the robot's) or "mujoco" (the simulator's; the two agree to 1e-9, tested).
     """
 
     dt: float = 0.002
@@ -69,10 +75,13 @@ class EstimatorConfig:
     prior_sigma: float = 100.0
     accel_filter: float = 0.004
     formulation: str = "feet-per-sample"
+    dynamics: str = "pinocchio"
 
     def __post_init__(self) -> None:
         if self.formulation not in FORMULATIONS:
             raise ValueError(f"formulation must be one of {FORMULATIONS}, got {self.formulation!r}")
+        if self.dynamics not in DYNAMICS:
+            raise ValueError(f"dynamics must be one of {DYNAMICS}, got {self.dynamics!r}")
         positive(self.dt, "dt")
         in_interval(self.forgetting, "forgetting", 0.0, 1.0, True, False)
         positive(self.base_sigma, "base_sigma")
@@ -162,87 +171,18 @@ class Measurement:
     cane_rate: float = 0.0
 
 
-def estimation_model(path: Optional[Any] = None) -> Any:
-    """The robot's model (the shipped hexapod unless `path` is given), 25 DOF with the cane."""
-    return load_model(path)
+def make_dynamics(name: str = "pinocchio") -> Any:
+    """The robot's dynamics from the named library: "pinocchio" (the robot's) or "mujoco" (the
+    simulator's, the reference)."""
+    if name == "pinocchio":
+        return PinocchioDynamics()
+    if name == "mujoco":
+        return MujocoDynamics()
+    raise ValueError(f"dynamics must be one of {DYNAMICS}, got {name!r}")
 
 
-class GeneralisedJacobian:
-    """tau_dyn and H = J^T (eq. 3) of the robot's model at a given state, on the 24 rows of
-    the base (6) and the motors (18); the cane's row is dropped (see the module docstring).
-
-    Columns of H: the base wrench (Fx, Fy, Fz, Mx, My, Mz) in the base frame about the base
-    origin, then the world-frame forces at the six foot contact points (bottom of each sphere).
-    """
-
-    def __init__(self, model: Optional[Any] = None) -> None:
-        import mujoco
-
-        self._mj = mujoco
-        self.model = estimation_model() if model is None else model
-        if self.model.nv != N_DOF + 1:
-            raise ValueError(f"model must have {N_DOF + 1} DOF, got {self.model.nv}")
-        self.data = mujoco.MjData(self.model)
-        m = self.model
-        self.base_body = m.body("base").id
-        self.foot_sites = [m.site(f"{leg}_foot").id for leg in LEGS]
-        self.foot_bodies = [int(m.site_bodyid[s]) for s in self.foot_sites]
-        self.foot_radius = FOOT_RADIUS
-        names = [f"{leg}_{j}" for leg in LEGS for j in ("coxa", "femur", "tibia")]
-        self.joint_qpos = np.array([m.joint(n).qposadr[0] for n in names])
-        self.joint_dof = np.array([m.joint(n).dofadr[0] for n in names])
-        self.cane_qpos = int(m.joint("cane_yaw").qposadr[0])
-        self.cane_dof = int(m.joint("cane_yaw").dofadr[0])
-        # Rows kept: base then motors, in the model's DOF order; motor k sits at motor_rows[k].
-        self.rows = np.array([i for i in range(m.nv) if i != self.cane_dof])
-        self.motor_rows = np.searchsorted(self.rows, self.joint_dof)
-        self._jacp = np.zeros((3, m.nv))
-        self._jacr = np.zeros((3, m.nv))
-        self._mq = np.zeros(m.nv)
-
-    def set_state(
-        self,
-        quat: np.ndarray,
-        base_vel: np.ndarray,
-        gyro: np.ndarray,
-        q: np.ndarray,
-        qd: np.ndarray,
-        cane: float = 0.0,
-        cane_rate: float = 0.0,
-    ) -> None:
-        """Base orientation (w, x, y, z), world linear velocity, body angular rate, motor
-        angles and rates (18,), cane angle and rate."""
-        d = self.data
-        d.qpos[self.cane_qpos] = cane
-        d.qvel[self.cane_dof] = cane_rate
-        d.qpos[:3] = (0.0, 0.0, 0.14)  # the dynamics do not depend on the base position
-        d.qpos[3:7] = quat / np.linalg.norm(quat)
-        d.qpos[self.joint_qpos] = q
-        d.qvel[:3] = base_vel
-        d.qvel[3:6] = gyro  # a free joint's angular velocity is in the body frame
-        d.qvel[self.joint_dof] = qd
-        self._mj.mj_fwdPosition(self.model, d)
-        self._mj.mj_fwdVelocity(self.model, d)
-
-    def tau_dyn(self, qacc: np.ndarray) -> np.ndarray:
-        """(24,) rows of M(q) qacc + C(q, qd) + G(q) at the state last set, for the model's
-        (25,) `qacc`."""
-        self._mj.mj_mulM(self.model, self.data, self._mq, qacc)
-        return (self._mq + self.data.qfrc_bias)[self.rows]
-
-    def regressor(self) -> np.ndarray:
-        """(24, 24) H = J^T at the state last set."""
-        mj, m, d = self._mj, self.model, self.data
-        h = np.empty((m.nv, N_DOF))
-        rot = d.xmat[self.base_body].reshape(3, 3)
-        mj.mj_jac(m, d, self._jacp, self._jacr, d.xpos[self.base_body], self.base_body)
-        h[:, 0:3] = self._jacp.T @ rot
-        h[:, 3:6] = self._jacr.T @ rot
-        for i, (site, body) in enumerate(zip(self.foot_sites, self.foot_bodies)):
-            point = d.site_xpos[site] - np.array([0.0, 0.0, self.foot_radius])
-            mj.mj_jac(m, d, self._jacp, None, point, body)
-            h[:, 6 + 3 * i : 9 + 3 * i] = self._jacp.T
-        return h[self.rows]
+# The MuJoCo path under the name the simulator's force sensing knows it by.
+GeneralisedJacobian = MujocoDynamics
 
 
 class ForceEstimator:
@@ -254,14 +194,22 @@ class ForceEstimator:
     """
 
     def __init__(
-        self, config: Optional[EstimatorConfig] = None, model: Optional[Any] = None
+        self, config: Optional[EstimatorConfig] = None, dynamics: Optional[Any] = None
     ) -> None:
         if config is None:
             config = EstimatorConfig()
         if not isinstance(config, EstimatorConfig):
             raise TypeError(f"config must be an EstimatorConfig, got {type(config).__name__}")
         self.config = config
-        self.jacobian = GeneralisedJacobian(model)
+        # `dynamics`: a ready PinocchioDynamics or MujocoDynamics; else the one config names.
+        if dynamics is None:
+            dynamics = make_dynamics(config.dynamics)
+        elif not isinstance(dynamics, (PinocchioDynamics, MujocoDynamics)):
+            raise TypeError(
+                "dynamics must be a PinocchioDynamics or MujocoDynamics, "
+                f"got {type(dynamics).__name__}"
+            )
+        self.jacobian = dynamics
         self.rls = WrenchRls(self.config)
         self._gravity = np.array([0.0, 0.0, -9.81])
         self.reset()
@@ -305,7 +253,7 @@ class ForceEstimator:
             self.rejected += 1
             return self.wrench
         jac.set_state(quat, vel, gyro, q, qd, cane[0], cane[1])
-        rot = jac.data.xmat[jac.base_body].reshape(3, 3)
+        rot = jac.base_rotation
         # Accelerations in this order: base linear (IMU), base angular, motors, cane.
         rates = np.concatenate([gyro, qd, cane[1:]])
         raw = np.empty(N_DOF + 1)

@@ -38,10 +38,9 @@ TRIPODS = ((0, 4, 2), (3, 1, 5))  # (LF, RM, LR) and (RF, LM, RR)
 
 
 def load_model(path: Optional[Any] = None) -> Any:
-    """The hexapod's MjModel (the shipped model unless `path` is given).
-
-    MuJoCo is the dynamics library of today's estimator; it is imported here, on use, so that
-    the rest of the robot side imports without it.
+    """The hexapod's MjModel (the shipped model unless `path` is given), for the simulator and
+    the MuJoCo reference dynamics. MuJoCo is imported here, on use: the robot side runs on
+    Pinocchio (`dynamics`) and imports without it.
     """
     import mujoco
 
