@@ -31,6 +31,7 @@ from ..force import ForceCompliance, Measurement
 from ..perception import BodyFilter, Perception
 from ..planning import FCMPC, MPCSolution, Route
 from ..planning.mpc.kinematics import rollout
+from ..recording.session import active_recorder
 from ..tracking import ObstacleTracker
 from .config import GuideConfig
 from .status import Drop, GuideStatus, Watchdog
@@ -97,11 +98,18 @@ class GuideController:
     config : GuideConfig (defaults if None).
     route : the global route to follow (a `Route`), or None: the robot then goes where the
         user's forces ask (the reference is the compliance velocity rolled out).
+    recorder : handed every tick's inputs, command and status (`recording.GuideRecorder`);
+        None: the active `recording.recording_session`'s, if any.
 
     Not thread-safe: one controller per loop. `step` is the only call a main loop needs.
     """
 
-    def __init__(self, config: Optional[GuideConfig] = None, route: Optional[Route] = None) -> None:
+    def __init__(
+        self,
+        config: Optional[GuideConfig] = None,
+        route: Optional[Route] = None,
+        recorder: Optional[Any] = None,
+    ) -> None:
         if config is None:
             config = GuideConfig()
         if not isinstance(config, GuideConfig):
@@ -117,6 +125,7 @@ class GuideController:
         self._v_limit = np.array([limits.v_max, limits.v_max, limits.w_max])
         self._a_limit = np.array([limits.a_max, limits.a_max, limits.alpha_max])
         self.set_route(route)
+        self.recorder = recorder if recorder is not None else active_recorder()
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -223,9 +232,14 @@ class GuideController:
         clock.total()
         for drop in drops:
             self._counts[drop.key] += 1
-        return command.copy(), self._status(
+        status = self._status(
             now, command, clock, drops, watchdogs, scale, cloud_age, mpc_ran, removed, non_finite
         )
+        if self.recorder is not None:
+            self.recorder.record(
+                self, t, pose, cloud, cloud_stamp, joints, cane_angle, command, status
+            )
+        return command.copy(), status
 
     # ------------------------------------------------------------------ inputs
     def _accept_time(self, t: Any, drops: List[Drop], watchdogs: List[str]) -> float:

@@ -1,0 +1,31 @@
+"""A process-wide recording: every `GuideController` made inside `recording_session(path)`
+without a recorder of its own records into that file. Kept free of the MCAP libraries so the
+controller can ask for the active recorder without loading them."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from typing import Any, Iterator, List, Optional
+
+_active: List[Any] = []
+
+
+def active_recorder() -> Optional[Any]:
+    """The recorder of the innermost open `recording_session`, or None."""
+    return _active[-1] if _active else None
+
+
+@contextmanager
+def recording_session(path: Any, **options: Any) -> Iterator[Any]:
+    """Open a `GuideRecorder` on `path` (options as its constructor's) for the duration of the
+    block, as the default recorder of controllers made inside it; closed (and the file
+    finished) on exit."""
+    from .recorder import GuideRecorder
+
+    recorder = GuideRecorder(path, **options)
+    _active.append(recorder)
+    try:
+        yield recorder
+    finally:
+        _active.remove(recorder)
+        recorder.close()
