@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 from types import ModuleType
@@ -30,7 +31,11 @@ def _commands(package_name: str) -> List[ModuleType]:
 
 
 def _add_group(
-    subparsers: argparse._SubParsersAction, name: str, help_text: str, package: str
+    subparsers: argparse._SubParsersAction,
+    name: str,
+    help_text: str,
+    package: str,
+    record: bool = False,
 ) -> None:
     group = subparsers.add_parser(name, help=help_text)
     commands = group.add_subparsers(dest="command", metavar="NAME", required=True)
@@ -38,6 +43,17 @@ def _add_group(
         parser = commands.add_parser(module.NAME, help=module.HELP, description=module.HELP)
         module.add_arguments(parser)
         parser.set_defaults(handler=module.run)
+        if record:
+            _add_record(parser)
+
+
+def _add_record(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--record",
+        metavar="FILE.mcap",
+        default=None,
+        help="record every guide controller the command runs into an MCAP file (Foxglove)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,13 +63,64 @@ def build_parser() -> argparse.ArgumentParser:
     _add_group(
         subparsers, "bench", "measure speed against reference implementations", "hexguide.bench"
     )
-    _add_group(subparsers, "run", "run an experiment or scenario", "hexguide.experiments")
+    _add_group(
+        subparsers, "run", "run an experiment or scenario", "hexguide.experiments", record=True
+    )
     demo = subparsers.add_parser("demo", help="the main job: a simulated scene end to end")
     demo.add_argument("--out", default="out/demo", help="directory for the figures and logs")
     demo.add_argument("--seed", type=int, default=0, help="seed of the simulated scene")
+    _add_record(demo)
     demo.set_defaults(handler=_run_demo)
     _add_config(subparsers)
+    _add_replay(subparsers)
     return parser
+
+
+def _add_replay(subparsers: argparse._SubParsersAction) -> None:
+    replay = subparsers.add_parser(
+        "replay",
+        help="run a recorded ROS 2 bag or MCAP file through the guide loop",
+        description="Run a recorded robot run (a ROS 2 bag directory with sqlite3 or MCAP "
+        "storage, or a .db3/.mcap file) through the guide loop offline; writes the same "
+        "metrics and figures as a simulated run. Topics: the configuration's replay section.",
+    )
+    replay.add_argument("file", metavar="FILE", help="the bag directory or file")
+    replay.add_argument("--config", metavar="FILE", default=None, help="a YAML configuration")
+    replay.add_argument("--out", default="out/replay", help="directory for metrics and figures")
+    replay.add_argument(
+        "--route",
+        metavar="X,Y",
+        nargs="+",
+        default=None,
+        help="waypoints of the route to follow until the bag brings one",
+    )
+    _add_record(replay)
+    replay.set_defaults(handler=_replay)
+
+
+def _replay(args: argparse.Namespace) -> int:
+    import json
+
+    from .controller.config import GuideConfig
+    from .planning import Route
+    from .replay import replay, write_run_report
+
+    config = GuideConfig() if args.config is None else GuideConfig.from_yaml(args.config)
+    route = None
+    if args.route is not None:
+        try:
+            points = [[float(v) for v in p.split(",")] for p in args.route]
+        except ValueError:
+            raise ValueError(f"--route takes X,Y waypoints, got {args.route}") from None
+        route = Route(points)
+    result = replay(args.file, config, route)
+    if not result.records:
+        raise ValueError(f"{args.file}: no message on the pose topic {config.replay.pose!r}")
+    metrics = write_run_report(
+        result.records, args.out, result.route, title=f"replay of {args.file}"
+    )
+    print(json.dumps(metrics, indent=2))
+    return 0
 
 
 def _add_config(subparsers: argparse._SubParsersAction) -> None:
@@ -96,14 +163,44 @@ def _config_check(args: argparse.Namespace) -> int:
 def _run_demo(args: argparse.Namespace) -> int:
     from . import demo  # imported on use: it pulls in the simulator and matplotlib
 
-    return demo.run(args)
+    code = demo.run(args)
+    if args.record is not None:
+        from .recording import active_recorder
+
+        recorder = active_recorder()
+        if recorder is not None and recorder.ticks == 0:
+            # The perception demo drives no controller: record the guide loop on the
+            # simulator's corridor as well, and report it beside the demo's figures.
+            from .experiments import guide_loop
+            from .planning import Route
+            from .replay import write_run_report
+
+            records = guide_loop.simulate(20.0, args.seed)
+            write_run_report(records, os.path.join(args.out, "guide-loop"), Route(guide_loop.ROUTE))
+    return code
+
+
+def _handle(args: argparse.Namespace) -> int:
+    """Run the command; with `--record FILE.mcap`, inside a recording session."""
+    path = getattr(args, "record", None)
+    if path is None:
+        return int(args.handler(args) or 0)
+    from .recording import recording_session
+
+    with recording_session(path) as recorder:
+        code = int(args.handler(args) or 0)
+    if recorder.ticks == 0:
+        print(f"hexguide: {path}: the command ran no guide controller; nothing recorded")
+    else:
+        print(f"hexguide: recorded {recorder.ticks} ticks into {path} ({recorder.dropped} dropped)")
+    return code
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.handler(args) or 0)
+        return _handle(args)
     except (ValueError, TypeError) as error:
         print(f"hexguide: error: {error}", file=sys.stderr)
         return 2

@@ -11,8 +11,9 @@ from pathlib import Path
 import hexguide
 
 PACKAGE = Path(hexguide.__file__).resolve().parent
-# What sits beside the robot side and may use the simulator.
-BESIDE = {"sim", "bench", "experiments", "demo.py", "cli.py"}
+# What sits beside the robot side and may use the simulator (replay runs offline, on a
+# workstation, and writes the simulator's figures).
+BESIDE = {"sim", "bench", "experiments", "demo.py", "cli.py", "replay.py"}
 FORBIDDEN = ("hexguide.sim", "mujoco", "matplotlib")
 
 

@@ -18,6 +18,7 @@ from .._validation import non_negative, positive
 from ..force import EstimatorConfig, ForceConfig
 from ..perception import BodyFilterConfig, PerceptionConfig
 from ..planning import MPCConfig, RouteConfig
+from ..replay import ReplayConfig
 from ..tracking import TrackerConfig
 from .config_tree import ConfigError, dump_yaml, from_mapping, load_yaml, to_mapping
 
@@ -97,6 +98,7 @@ class GuideConfig:
     mpc: MPCConfig = field(default_factory=MPCConfig)
     route: RouteConfig = field(default_factory=RouteConfig)
     watchdog: WatchdogConfig = field(default_factory=WatchdogConfig)
+    replay: ReplayConfig = field(default_factory=ReplayConfig)
 
     #: Keys of a section that another section sets, with the path of the one that does.
     derived_fields: ClassVar[Dict[str, Dict[str, str]]] = {
@@ -121,6 +123,7 @@ class GuideConfig:
             "mpc": MPCConfig,
             "route": RouteConfig,
             "watchdog": WatchdogConfig,
+            "replay": ReplayConfig,
         }
         for name, cls in expected.items():
             value = getattr(self, name)

@@ -237,7 +237,16 @@ class GuideController:
         )
         if self.recorder is not None:
             self.recorder.record(
-                self, t, pose, cloud, cloud_stamp, joints, cane_angle, command, status
+                self,
+                command,
+                status,
+                t=t,
+                pose=pose,
+                pose_stamp=pose_stamp,
+                cloud=cloud,
+                cloud_stamp=cloud_stamp,
+                joints=joints,
+                cane_angle=cane_angle,
             )
         return command.copy(), status
 

@@ -10,10 +10,10 @@ schemas: `TOPICS`; see docs/deployment.md.
 
 from __future__ import annotations
 
-from .session import active_recorder, recording_session
+from .session import RecorderTee, active_recorder, recording_session
 from .topics import TOPICS
 
-__all__ = ["TOPICS", "GuideRecorder", "active_recorder", "recording_session"]
+__all__ = ["TOPICS", "GuideRecorder", "RecorderTee", "active_recorder", "recording_session"]
 
 
 def __getattr__(name: str) -> object:

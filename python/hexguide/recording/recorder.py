@@ -187,18 +187,20 @@ class GuideRecorder:
     def record(
         self,
         controller: Any,
-        t: Any,
-        pose: Any,
-        cloud: Any,
-        cloud_stamp: Any,
-        joints: Any,
-        cane_angle: Any,
         command: np.ndarray,
         status: GuideStatus,
+        *,
+        t: Any = None,
+        pose: Any = None,
+        pose_stamp: Any = None,
+        cloud: Any = None,
+        cloud_stamp: Any = None,
+        joints: Any = None,
+        cane_angle: Any = None,
     ) -> None:
         """One tick, as `GuideController.step` received and answered it (called by the
         controller). Never raises."""
-        del joints  # the force path reaches the recording through status.wrench
+        del t, pose_stamp, joints  # status.t is the tick's time; the force path is in status
         try:
             if self._closed:
                 return

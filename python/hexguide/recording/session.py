@@ -29,3 +29,14 @@ def recording_session(path: Any, **options: Any) -> Iterator[Any]:
     finally:
         _active.remove(recorder)
         recorder.close()
+
+
+class RecorderTee:
+    """Hands each tick to several recorders, in order (e.g. a ROS 2 bag and an MCAP file)."""
+
+    def __init__(self, *recorders: Any) -> None:
+        self.recorders = tuple(r for r in recorders if r is not None)
+
+    def record(self, controller: Any, command: Any, status: Any, **inputs: Any) -> None:
+        for recorder in self.recorders:
+            recorder.record(controller, command, status, **inputs)
