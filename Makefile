@@ -6,7 +6,7 @@ JOBS ?= 2
 BUILD := build
 CMAKE ?= cmake
 
-.PHONY: all setup install demo test test-cpp test-python cpp inplace format lint clean
+.PHONY: all setup install demo test test-cpp test-python cross-test cpp inplace format lint clean
 
 all: install
 
@@ -32,7 +32,13 @@ test-cpp: cpp
 test-python: install
 	$(PYTHON) -m pytest -q
 
-test: test-cpp test-python
+# The robot's build under emulation: the core, its tests, the extension and a wheel for aarch64,
+# the C++ tests (long property tests in their short mode) and the Python smoke suite under
+# qemu-aarch64 against this machine's results (docs/deployment.md).
+cross-test: install
+	PYTHON=$(PYTHON) ./scripts/deploy --short
+
+test: test-cpp test-python cross-test
 
 # Development loop: the extension written into python/hexguide, used with PYTHONPATH=python.
 inplace:

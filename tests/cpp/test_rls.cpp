@@ -4,10 +4,12 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <cmath>
+#include <cstdlib>
 #include <iostream>
 #include <limits>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "hexguide/rls.hpp"
@@ -97,9 +99,21 @@ TEST(Rls, ScalarMeasurementsMatchBatch) {
   EXPECT_LT(rel(rls.estimate(), A.ldlt().solve(b)), 1e-8);
 }
 
+// The long run's length: 10^6 updates natively; 2 * 10^4 with HEXGUIDE_TEST_SHORT set (the
+// cross-test under qemu, where 10^6 take minutes). alpha^k forgets the prior within a few hundred
+// updates, so the short run checks the same steady state.
+int long_run_updates() {
+  const char* short_mode = std::getenv("HEXGUIDE_TEST_SHORT");
+  return short_mode != nullptr && std::string(short_mode) != "" && std::string(short_mode) != "0"
+             ? 20000
+             : 1000000;
+}
+
 // 10^6 hexapod-sized updates: P must stay symmetric positive definite and track the batch
 // steady state.
 TEST(Rls, CovarianceStaysSpdOverAMillionUpdates) {
+  const int updates = long_run_updates();
+  const int check_every = updates / 10;
   std::mt19937 rng(11);
   std::normal_distribution<double> normal;
   const int n = 24;
@@ -113,12 +127,12 @@ TEST(Rls, CovarianceStaysSpdOverAMillionUpdates) {
   for (int i = 0; i < n; ++i) truth(i) = 20.0 * normal(rng);
   VectorXd y(n);
   double min_eig = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < 1000000; ++k) {
+  for (int k = 0; k < updates; ++k) {
     const MatrixXd& H = pool[static_cast<std::size_t>(k) % pool.size()];
     y = H * truth;
     for (int i = 0; i < n; ++i) y(i) += 0.05 * normal(rng);
     ASSERT_TRUE(rls.update(H, y));
-    if (k % 100000 == 99999) {
+    if (k % check_every == check_every - 1) {
       const MatrixXd& P = rls.covariance();
       ASSERT_EQ((P - P.transpose()).cwiseAbs().maxCoeff(), 0.0);
       Eigen::SelfAdjointEigenSolver<MatrixXd> eig(P);
@@ -132,13 +146,13 @@ TEST(Rls, CovarianceStaysSpdOverAMillionUpdates) {
   const int m = static_cast<int>(pool.size());
   for (int j = 0; j < m; ++j) {
     // Regressor used j samples ago, weighted alpha^j / (1 - alpha^m) for the whole cycle.
-    const int idx = ((1000000 - 1 - j) % m + m) % m;
+    const int idx = ((updates - 1 - j) % m + m) % m;
     info += std::pow(alpha, j) / (1.0 - std::pow(alpha, m)) * pool[idx].transpose() * D * pool[idx];
   }
   const MatrixXd P_ss = info.inverse();
   EXPECT_LT((rls.covariance() - P_ss).norm() / P_ss.norm(), 1e-6);
   EXPECT_LT(rel(rls.estimate(), truth), 1e-3);
-  EXPECT_EQ(rls.accepted(), 1000000);
+  EXPECT_EQ(rls.accepted(), updates);
   EXPECT_EQ(rls.covariance_repairs(), 0);
   EXPECT_GT(min_eig, 0.0);
 }

@@ -39,6 +39,12 @@ STAGES = ("body_filter", "perception", "tracking", "prediction", "route", "mpc")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=12.0, help="simulated time per phase")
     parser.add_argument("--seed", type=int, default=0, help="seed of the scene")
+    parser.add_argument(
+        "--record",
+        metavar="FILE.mcap",
+        default=None,
+        help="also run the loop recording into FILE and report the recorder's cost per tick",
+    )
     add_output_arguments(parser)
 
 
@@ -57,13 +63,13 @@ def _scans(seed: int, count: int) -> Tuple[List[np.ndarray], Tuple[float, float,
 
 
 def _run_loop(
-    scans: List[np.ndarray], pose: Any, cloud_phase: int
+    scans: List[np.ndarray], pose: Any, cloud_phase: int, recorder: Any = None
 ) -> Tuple[Dict[str, List[float]], Dict[str, List[Dict[str, float]]], List[Any], int]:
     """Drive a controller; the clouds arrive on ticks `cloud_phase`, +5, ... and the MPC's
     period starts on tick 0. Returns wall times and stage timings by kind of tick, the MPC's
     inputs, and the largest number of obstacles given to the planner."""
     config = GuideConfig()
-    controller = GuideController(config, route=Route([[0.0, 0.0], [30.0, 0.0]]))
+    controller = GuideController(config, route=Route([[0.0, 0.0], [30.0, 0.0]]), recorder=recorder)
     recorded: List[Any] = []
     solve = controller.planner.solve
 
@@ -195,5 +201,73 @@ def run(args: argparse.Namespace) -> int:
     table += (
         f"\n\nobstacles tracked and given to the planner: {n_obstacles} (m_max {config.mpc.m_max})"
     )
+    if args.record is not None:
+        recorded, table_rows = _recording_cost(scans, pose, args.record, walls_a)
+        results["recording"] = recorded
+        table += "\n\n" + markdown_table(
+            [
+                "tick (clouds with the MPC)",
+                "median ms",
+                "p99 ms",
+                "median with recorder ms",
+                "p99 with recorder ms",
+                "recorder's cost ms",
+            ],
+            table_rows,
+        )
+        table += (
+            f"\n\nrecorder: {recorded['ticks_recorded']} ticks into {args.record}, "
+            f"{recorded['ticks_dropped']} dropped, at most {recorded['max_pending']} waiting; "
+            f"{recorded['file_mb']:.1f} MB; closing (writing the rest) took "
+            f"{recorded['close_seconds'] * 1e3:.0f} ms"
+        )
     emit(results, table, args.json)
     return 0
+
+
+def _recording_cost(
+    scans: List[np.ndarray], pose: Any, path: str, plain: Dict[str, List[float]]
+) -> Tuple[Dict[str, Any], List[List[Any]]]:
+    """The same loop as the first phase, recording into `path`: the tick's wall time with the
+    recorder beside the one without, from the same run."""
+    import os
+
+    from ..recording import GuideRecorder
+
+    recorder = GuideRecorder(path)
+    pending = []
+    record = recorder.record
+
+    def watched(*args: Any, **kwargs: Any) -> None:
+        record(*args, **kwargs)
+        pending.append(recorder.pending)
+
+    recorder.record = watched  # type: ignore[method-assign]
+    walls, _, _, _ = _run_loop(scans, pose, cloud_phase=0, recorder=recorder)
+    t0 = time.perf_counter()
+    recorder.close()
+    close_seconds = time.perf_counter() - t0
+    rows: List[List[Any]] = []
+    out: Dict[str, Any] = {}
+    for kind in ("cloud", "hold"):
+        without, with_recorder = summarize(plain[kind]), summarize(walls[kind])
+        rows.append(
+            [
+                kind,
+                without.median * 1e3,
+                without.p99 * 1e3,
+                with_recorder.median * 1e3,
+                with_recorder.p99 * 1e3,
+                (with_recorder.median - without.median) * 1e3,
+            ]
+        )
+        out[f"tick_{kind}"] = {"without": without.to_dict(), "with": with_recorder.to_dict()}
+    out.update(
+        ticks_recorded=recorder.ticks,
+        ticks_dropped=recorder.dropped,
+        errors=recorder.errors,
+        max_pending=max(pending or [0]),
+        close_seconds=close_seconds,
+        file_mb=os.path.getsize(path) / 1e6,
+    )
+    return out, rows

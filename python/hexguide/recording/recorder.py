@@ -155,7 +155,7 @@ class GuideRecorder:
             self._channels[topic] = self._writer.register_channel(
                 topic=topic, message_encoding=encoding, schema_id=schema_ids[schema]
             )
-        self._queue: queue.Queue[Any] = queue.Queue(maxsize=queue_size)
+        self._queue: queue.Queue = queue.Queue(maxsize=queue_size)
         self.ticks = 0
         self.dropped = 0
         self.errors = 0
