@@ -68,8 +68,8 @@ def run() -> Dict[str, Any]:
     status = tracker.update(0.2, result.ellipses)
     ids, predicted = tracker.predict(steps=config.mpc.horizon, dt=config.mpc.dt)
     out["tracking"] = {
-        "n_tracks": int(len(tracker)),
-        "reported": int(len(ids)),
+        "n_tracks": len(tracker),
+        "reported": len(ids),
         "confirmed": int(status.tracks_confirmed),
         "born": int(status.tracks_born),
         "predicted": _floats(predicted),
