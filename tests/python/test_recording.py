@@ -245,3 +245,21 @@ def test_recorder_arguments_are_checked(tmp_path, monkeypatch, kwargs, error, ma
     monkeypatch.chdir(tmp_path)
     with pytest.raises(error, match=match):
         GuideRecorder(**kwargs)
+
+
+def test_the_command_line_records_a_run(tmp_path, capsys):
+    from hexguide import cli
+
+    path = tmp_path / "cli.mcap"
+    out = tmp_path / "out"
+    assert (
+        cli.main(["run", "guide-loop", "--seconds", "1", "--out", str(out), "--record", str(path)])
+        == 0
+    )
+    assert "recorded 50 ticks" in capsys.readouterr().out
+    summary, _ = _read(path)
+    counts = {
+        summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()
+    }
+    assert counts["/hexguide/status"] == 50 and counts["/hexguide/route"] == 1
+    assert (out / "metrics.json").exists()

@@ -4,10 +4,12 @@ stated tolerance of their stage.
 
     python tests/smoke/compare.py x86.json aarch64.json
 
-Tolerances (absolute, in the value's unit): perception and tracking 1e-9 (the same arithmetic
-on another instruction set: only summation order and libm differ); the FC-MPC and the
-controller's tick 1e-6 (OSQP stops at a residual tolerance, so last-bit differences in its
-inputs move its answer within that tolerance, far below it); the wrench 1e-6 N.
+Ellipses are compared as shapes (centre and R diag(a^2, b^2) R^T), so that a circle's arbitrary
+orientation does not count. Tolerances (absolute, in the value's unit): perception and tracking
+1e-9 (the same arithmetic on another instruction set: only summation order and libm differ);
+the FC-MPC and the controller's tick 1e-6 (OSQP stops at a residual tolerance, so last-bit
+differences in its inputs move its answer within that tolerance, far below it); the wrench
+1e-6 N.
 """
 
 from __future__ import annotations
@@ -19,6 +21,28 @@ from pathlib import Path
 from typing import Any, List
 
 TOLERANCE = {"perception": 1e-9, "tracking": 1e-9, "mpc": 1e-6, "controller": 1e-6}
+#: Values that are ellipses (cx, cy, a, b, theta) in their last dimension.
+ELLIPSES = ("ellipses", "predicted")
+
+
+def _as_shapes(value: Any) -> Any:
+    """Ellipses as (cx, cy, Sxx, Sxy, Syy), S = R diag(a^2, b^2) R^T: the same ellipse gives the
+    same numbers whatever its labelling (a near-circle's theta is arbitrary, docs/design.md)."""
+    if isinstance(value, list) and len(value) == 5 and all(isinstance(v, float) for v in value):
+        cx, cy, a, b, theta = value
+        c, s = math.cos(theta), math.sin(theta)
+        return [
+            cx,
+            cy,
+            a * a * c * c + b * b * s * s,
+            (a * a - b * b) * c * s,
+            a * a * s * s + b * b * c * c,
+        ]
+    if isinstance(value, list):
+        return [_as_shapes(v) for v in value]
+    return value
+
+
 IGNORED = {"machine", "python", "numpy", "seconds"}
 
 
@@ -50,7 +74,10 @@ def _diff(path: str, a: Any, b: Any, tol: float, out: List[str]) -> float:
         if set(a) != set(b):
             out.append(f"{path}: keys {sorted(a)} != {sorted(b)}")
             return 0.0
-        return max([_diff(f"{path}.{k}", a[k], b[k], tol, out) for k in a] or [0.0])
+        shaped = {
+            k: (_as_shapes(a[k]), _as_shapes(b[k])) if k in ELLIPSES else (a[k], b[k]) for k in a
+        }
+        return max([_diff(f"{path}.{k}", x, y, tol, out) for k, (x, y) in shaped.items()] or [0.0])
     out.append(f"{path}: {type(a).__name__} != {type(b).__name__}")
     return 0.0
 
