@@ -272,3 +272,13 @@ def test_bad_arguments_are_named(tmp_path):
         ReplayConfig(pose="")
     with pytest.raises(TypeError, match="cloud"):
         ReplayConfig(cloud=3)
+
+
+def test_a_bag_without_poses_is_refused_by_the_command_line(tmp_path, capsys):
+    bag = tmp_path / "empty"
+    with Rosbag2Recorder(bag, CONFIG.replay) as recorder:
+        controller = GuideController(CONFIG, recorder=recorder)
+        controller.step(0.0, "nowhere", cane_angle=0.1)
+    assert recorder.counts == {"/cane_angle": 1}
+    assert cli.main(["replay", str(bag), "--out", str(tmp_path / "out")]) == 2
+    assert "no message on the pose topic '/odom'" in capsys.readouterr().err
