@@ -6,35 +6,53 @@ Obstacles are inflated by the larger of the robot's and the user's clearance: th
 the route behind the robot (the cane trails along the heading), so the corridor must fit both.
 A* moves to the 8 neighbours (cost `res`, diagonals `sqrt(2) res`) and never cuts a corner: a
 diagonal step needs both orthogonal cells free. The octile heuristic is consistent, so the path is
-a shortest one on that graph.
+a shortest one on that graph. The search runs in C++ (`cpp/src/route_astar.cpp`) without the GIL.
+
+World coordinates are refused beyond `MAX_COORDINATE` metres: that is larger than any map frame
+on Earth (UTM northings stay below 1e7 m), and beyond it arc lengths and squared segment
+lengths lose the precision, and eventually the range, the reference needs.
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass
-from typing import Any, List, Optional, Tuple
+from typing import Any, Optional, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from .. import _core
 from .. import _validation as v
 
-__all__ = ["Route", "RouteConfig", "astar", "inflate", "line_of_sight", "plan_route", "shortcut"]
+__all__ = [
+    "MAX_COORDINATE",
+    "MAX_GRID_CELLS",
+    "Route",
+    "RouteConfig",
+    "astar",
+    "inflate",
+    "line_of_sight",
+    "plan_route",
+    "shortcut",
+]
 
-_SQRT2 = math.sqrt(2.0)
-_MOVES = (
-    (-1, 0, 1.0),
-    (1, 0, 1.0),
-    (0, -1, 1.0),
-    (0, 1, 1.0),
-    (-1, -1, _SQRT2),
-    (-1, 1, _SQRT2),
-    (1, -1, _SQRT2),
-    (1, 1, _SQRT2),
-)
+#: The largest |x| or |y| (m) a route, a map origin or a query point may have.
+MAX_COORDINATE = 1e9
+#: The largest grid `astar` searches: it keeps 13 bytes per cell.
+MAX_GRID_CELLS = 1 << 28
+
+
+def _coordinates(value: Any, name: str, shape: Tuple[Optional[int], ...]) -> NDArray[np.float64]:
+    """Finite world coordinates within +-MAX_COORDINATE, as float64."""
+    points = v.real_array(value, name, shape=shape, allow_nonfinite=False)
+    if points.size and float(np.max(np.abs(points))) > MAX_COORDINATE:
+        raise ValueError(
+            f"{name} must lie within +-{MAX_COORDINATE:g} m of the map frame's origin, got "
+            f"{float(np.max(np.abs(points))):g}"
+        )
+    return points
 
 
 def _grid(occupancy: Any, name: str = "occupancy") -> NDArray[np.bool_]:
@@ -48,6 +66,15 @@ def _grid(occupancy: Any, name: str = "occupancy") -> NDArray[np.bool_]:
             raise TypeError(f"{name} must be boolean, got dtype {grid.dtype}")
         grid = grid != 0
     return np.ascontiguousarray(grid)
+
+
+def _searchable(grid: NDArray[np.bool_], name: str) -> NDArray[np.bool_]:
+    if grid.size > MAX_GRID_CELLS:
+        raise ValueError(
+            f"{name} must have at most {MAX_GRID_CELLS} cells (the search keeps 13 bytes per "
+            f"cell), got shape {grid.shape}"
+        )
+    return grid
 
 
 def inflate(occupancy: Any, resolution: float, radius: float) -> NDArray[np.bool_]:
@@ -72,62 +99,24 @@ def astar(
     cells : (n, 2) int array of `(iy, ix)` from start to goal, or None when unreachable.
     cost : path length in cells (straight 1, diagonal sqrt(2)); inf when unreachable.
     """
-    grid = _grid(free, "free")
+    grid = _searchable(_grid(free, "free"), "free")
     ny, nx = grid.shape
+    cells = []
     for name, cell in (("start", start), ("goal", goal)):
-        if len(cell) != 2 or not all(isinstance(c, (int, np.integer)) for c in cell):
+        if isinstance(cell, (str, bytes)) or not hasattr(cell, "__len__"):
             raise TypeError(f"{name} must be a pair of integer cell indices (iy, ix)")
-        if not (0 <= cell[0] < ny and 0 <= cell[1] < nx):
-            raise ValueError(f"{name} {tuple(cell)} is outside the grid {grid.shape}")
-        if not grid[cell[0], cell[1]]:
-            raise ValueError(f"{name} {tuple(cell)} is not a free cell")
-    sy, sx = int(start[0]), int(start[1])
-    gy, gx = int(goal[0]), int(goal[1])
-    flat_free = grid.ravel()
-    g_cost = np.full(ny * nx, np.inf)
-    parent = np.full(ny * nx, -1, dtype=np.int64)
-    closed = np.zeros(ny * nx, dtype=bool)
-    start_i = sy * nx + sx
-    goal_i = gy * nx + gx
-    g_cost[start_i] = 0.0
-
-    def heuristic(iy: int, ix: int) -> float:
-        dy = abs(iy - gy)
-        dx = abs(ix - gx)
-        return (dx + dy) + (_SQRT2 - 2.0) * min(dx, dy)
-
-    heap: List[Tuple[float, float, int]] = [(heuristic(sy, sx), 0.0, start_i)]
-    while heap:
-        _, g_here, index = heapq.heappop(heap)
-        if closed[index]:
-            continue
-        closed[index] = True
-        if index == goal_i:
-            break
-        iy, ix = divmod(index, nx)
-        for dy, dx, step in _MOVES:
-            jy = iy + dy
-            jx = ix + dx
-            if jy < 0 or jy >= ny or jx < 0 or jx >= nx:
-                continue
-            j = jy * nx + jx
-            if closed[j] or not flat_free[j]:
-                continue
-            if dy and dx and not (flat_free[iy * nx + jx] and flat_free[jy * nx + ix]):
-                continue
-            candidate = g_here + step
-            if candidate < g_cost[j]:
-                g_cost[j] = candidate
-                parent[j] = index
-                heapq.heappush(heap, (candidate + heuristic(jy, jx), candidate, j))
-    if not closed[goal_i]:
-        return None, math.inf
-    path = [goal_i]
-    while path[-1] != start_i:
-        path.append(int(parent[path[-1]]))
-    path.reverse()
-    cells = np.array([divmod(i, nx) for i in path], dtype=np.int64)
-    return cells, float(g_cost[goal_i])
+        if len(cell) != 2 or not all(
+            isinstance(c, (int, np.integer)) and not isinstance(c, bool) for c in cell
+        ):
+            raise TypeError(f"{name} must be a pair of integer cell indices (iy, ix)")
+        iy, ix = int(cell[0]), int(cell[1])
+        if not (0 <= iy < ny and 0 <= ix < nx):
+            raise ValueError(f"{name} {(iy, ix)} is outside the grid {grid.shape}")
+        if not grid[iy, ix]:
+            raise ValueError(f"{name} {(iy, ix)} is not a free cell")
+        cells.append((iy, ix))
+    path, cost, _ = _core.route_astar(grid, cells[0], cells[1])
+    return path, float(cost)
 
 
 def line_of_sight(free: Any, a: Tuple[float, float], b: Tuple[float, float]) -> bool:
@@ -183,7 +172,7 @@ class Route:
     """
 
     def __init__(self, waypoints: Any) -> None:
-        pts = v.real_array(waypoints, "waypoints", shape=(None, 2), allow_nonfinite=False)
+        pts = _coordinates(waypoints, "waypoints", (None, 2))
         if pts.shape[0] == 0:
             raise ValueError("waypoints must hold at least one point")
         keep = np.ones(pts.shape[0], dtype=bool)
@@ -202,7 +191,7 @@ class Route:
     def closest(self, position: Any, s_hint: Optional[float] = None, window: float = 2.0) -> float:
         """Arc length of the route point closest to `position` (2,); with `s_hint`, only the
         part within `[s_hint - window/4, s_hint + window]` is searched (no jumps across loops)."""
-        p = v.real_array(position, "position", shape=(2,), allow_nonfinite=False)
+        p = _coordinates(position, "position", (2,))
         if self._seg.shape[0] == 0:
             return 0.0
         t = np.einsum("ij,ij->i", p[None] - self.waypoints[:-1], self._seg) / self._seg_len**2
@@ -219,8 +208,12 @@ class Route:
         return float(s[int(np.argmin(dist))])
 
     def point(self, s: Any) -> NDArray[np.float64]:
-        """Poses `(x, y, heading)` at arc lengths `s` (clamped to the route), shape (..., 3)."""
-        s_arr = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        """Poses `(x, y, heading)` at arc lengths `s` (clamped to the route, so +-inf are its
+        ends), shape (..., 3). NaN is refused."""
+        s_arr = v.real_array(s, "s")
+        if np.isnan(s_arr).any():
+            raise ValueError("s must not be NaN")
+        s_arr = np.clip(s_arr, 0.0, self.length)
         if self._seg.shape[0] == 0:
             out = np.zeros((*s_arr.shape, 3))
             out[..., :2] = self.waypoints[0]
@@ -289,20 +282,28 @@ def plan_route(
 
     Raises ValueError when start or goal is blocked after inflation or no route exists.
     """
-    cfg = config or RouteConfig()
-    grid = _grid(occupancy)
-    x0 = v.real_array(origin, "origin", shape=(2,), allow_nonfinite=False)
+    cfg = RouteConfig() if config is None else config
+    grid = _searchable(_grid(occupancy), "occupancy")
+    if not isinstance(cfg, RouteConfig):
+        raise TypeError(f"config must be a RouteConfig or None, got {type(cfg).__name__}")
+    x0 = _coordinates(origin, "origin", (2,))
     res = v.positive(resolution, "resolution")
-    p0 = v.real_array(start, "start", shape=(2,), allow_nonfinite=False)
-    p1 = v.real_array(goal, "goal", shape=(2,), allow_nonfinite=False)
+    p0 = _coordinates(start, "start", (2,))
+    p1 = _coordinates(goal, "goal", (2,))
     blocked = inflate(grid, res, max(cfg.robot_clearance, cfg.user_clearance))
     free = ~blocked
 
     def cell(p: NDArray[np.float64], name: str) -> Tuple[int, int]:
-        ix = math.floor((p[0] - x0[0]) / res)
-        iy = math.floor((p[1] - x0[1]) / res)
-        if not (0 <= iy < grid.shape[0] and 0 <= ix < grid.shape[1]):
+        # in float64 first: a tiny resolution can take the cell index beyond any int's range
+        with np.errstate(over="ignore"):
+            index = np.floor((p - x0) / res)
+        if not (
+            np.isfinite(index).all()
+            and 0 <= index[1] < grid.shape[0]
+            and 0 <= index[0] < grid.shape[1]
+        ):
             raise ValueError(f"{name} {tuple(p)} is outside the map")
+        ix, iy = int(index[0]), int(index[1])
         if not free[iy, ix]:
             raise ValueError(f"{name} {tuple(p)} is within the clearance of an obstacle")
         return iy, ix
