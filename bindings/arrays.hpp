@@ -68,6 +68,17 @@ void require_shape(const Array& arr, const char* name, std::initializer_list<py:
   }
 }
 
+// True when `arr` holds T in native byte order. Compared by value (kind, size, byte order),
+// never by identity: an array that went through pickle carries an equal but distinct dtype.
+template <typename T>
+bool has_dtype(const py::array& arr) {
+  const py::dtype expected = py::dtype::of<T>();
+  const py::dtype got = arr.dtype();
+  const char order = got.byteorder();
+  const bool native = order == '=' || order == '|' || order == expected.byteorder();
+  return got.kind() == expected.kind() && got.itemsize() == expected.itemsize() && native;
+}
+
 // A caller-provided output buffer, written in place: exactly dtype T, shape (rows, cols) (a
 // negative size accepts any), C-contiguous and writeable. None gives a new (rows, cols) array.
 template <typename T>
@@ -80,7 +91,7 @@ py::array_t<T, py::array::c_style> output_array(const py::object& out, const cha
     throw py::type_error(std::string(name) + " must be a numpy array");
   }
   auto arr = py::reinterpret_borrow<py::array>(out);
-  if (!arr.dtype().is(py::dtype::of<T>())) {
+  if (!has_dtype<T>(arr)) {
     throw py::type_error(std::string(name) + " must have dtype " +
                          std::string(py::str(py::dtype::of<T>())) + ", got " +
                          std::string(py::str(arr.dtype())));

@@ -35,13 +35,20 @@ std::string shape(const Eigen::Ref<const Eigen::MatrixXd>& m) {
 RlsEstimator::RlsEstimator(int dim, double forgetting, const Matrix& weight, const Vector& initial,
                            const Matrix& initial_covariance)
     : dim_(dim), alpha_(forgetting), has_weight_(weight.size() > 0) {
-  if (dim < 1) {
-    throw std::invalid_argument("dim must be >= 1, got " + std::to_string(dim));
+  if (dim < 1 || dim > kMaxDim) {
+    throw std::invalid_argument("dim must be in [1, " + std::to_string(kMaxDim) + "], got " +
+                                std::to_string(dim) +
+                                " (the filter keeps dim x dim matrices and costs O(dim^3) per "
+                                "update)");
   }
   if (!(forgetting > 0.0 && forgetting <= 1.0)) {
     throw std::invalid_argument("forgetting must be in (0, 1], got " + std::to_string(forgetting));
   }
   if (has_weight_) {
+    if (weight.rows() > kMaxDim || weight.cols() > kMaxDim) {
+      throw std::invalid_argument("weight must be at most " + std::to_string(kMaxDim) + " x " +
+                                  std::to_string(kMaxDim) + ", got shape " + shape(weight));
+    }
     if (weight.rows() != weight.cols()) {
       throw std::invalid_argument("weight must be square, got shape " + shape(weight));
     }
@@ -83,6 +90,10 @@ void RlsEstimator::reset() {
 
 bool RlsEstimator::update(const Eigen::Ref<const Matrix>& H, const Eigen::Ref<const Vector>& y) {
   const Eigen::Index m = H.rows();
+  if (m > kMaxDim) {
+    throw std::invalid_argument("H must have at most " + std::to_string(kMaxDim) +
+                                " rows (the innovation matrix is m x m), got shape " + shape(H));
+  }
   if (H.cols() != dim_ || m < 1 || (has_weight_ && m != weight_inv_.rows())) {
     const std::string rows = has_weight_ ? std::to_string(weight_inv_.rows()) : std::string("m");
     throw std::invalid_argument("H must have shape (" + rows + ", " + std::to_string(dim_) +

@@ -25,9 +25,7 @@ def real_array(
     `shape` entries of None accept any size along that axis. Raises TypeError for non-numeric
     input and ValueError for a wrong shape or, unless `allow_nonfinite`, NaN/inf entries.
     """
-    if isinstance(value, (str, bytes)) or value is None:
-        raise TypeError(f"{name} must be an array of real numbers, got {type(value).__name__}")
-    array = np.asarray(value)
+    array = as_numeric_array(value, name)
     if array.dtype == object or array.dtype.kind not in "fiub":
         raise TypeError(f"{name} must hold real numbers, got dtype {array.dtype}")
     if shape is not None:
@@ -40,6 +38,22 @@ def real_array(
     if not allow_nonfinite and not np.all(np.isfinite(array)):
         raise ValueError(f"{name} must be finite (no NaN or inf)")
     return array
+
+
+def as_numeric_array(value: Any, name: str) -> NDArray[Any]:
+    """`np.asarray(value)` with errors that name the argument: TypeError for strings, None and
+    objects numpy cannot take, ValueError for ragged nested sequences."""
+    if isinstance(value, (str, bytes)) or value is None:
+        raise TypeError(f"{name} must be an array of real numbers, got {type(value).__name__}")
+    try:
+        return np.asarray(value)
+    except ValueError as error:
+        # numpy >= 1.24 refuses ragged nesting ("inhomogeneous shape ...")
+        raise ValueError(
+            f"{name} must be a rectangular array of real numbers (rows of equal length): {error}"
+        ) from None
+    except (TypeError, OverflowError) as error:
+        raise TypeError(f"{name} must be an array of real numbers: {error}") from None
 
 
 def positive(value: Any, name: str) -> float:

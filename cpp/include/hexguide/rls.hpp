@@ -20,17 +20,24 @@ class RlsEstimator {
   using Matrix = Eigen::MatrixXd;
   using Vector = Eigen::VectorXd;
 
+  // The largest number of unknowns, and of measurements per sample. The filter keeps several
+  // dim x dim matrices (P_0, P, the downdate) and an m x m innovation matrix, and each update
+  // costs O(dim^2 m + m^3): at the limit that is some 100 MB and seconds per update, far beyond
+  // the hexapod's 24. Larger sizes are refused before anything is allocated.
+  static constexpr int kMaxDim = 2000;
+
   // `dim` unknowns; `forgetting` alpha in (0, 1]. `weight` D (m x m, symmetric positive
   // definite) fixes the measurement size m; an empty matrix means D = I for whatever m each
   // sample has. `initial` x_0 (empty: zeros); `initial_covariance` P_0 (dim x dim SPD; empty:
-  // the identity). Throws std::invalid_argument on any invalid argument.
+  // the identity). Throws std::invalid_argument on any invalid argument, among them dim or m
+  // above kMaxDim.
   RlsEstimator(int dim, double forgetting, const Matrix& weight = Matrix(),
                const Vector& initial = Vector(), const Matrix& initial_covariance = Matrix());
 
   // One sample: H (m x dim), y (m). A sample with NaN/inf in H or y, or one whose innovation
   // matrix is numerically not positive definite, is rejected: the state is left unchanged, the
   // matching counter is increased and false is returned. Throws std::invalid_argument on a
-  // shape mismatch.
+  // shape mismatch or more than kMaxDim rows.
   bool update(const Eigen::Ref<const Matrix>& H, const Eigen::Ref<const Vector>& y);
 
   // Back to x_0, P_0 and zero counters.

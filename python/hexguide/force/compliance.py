@@ -2,19 +2,28 @@
 
 `ForceCompliance` turns the stream of estimated user wrenches (Fx, Fy, Mz) into the
 force-compliance velocity v_tgt that the FC-MPC tracks.
+
+The configuration refuses values outside physical ranges (`ForceConfig.RANGES`): a virtual mass
+of 5e-324 kg is not a robot, and its inverse overflows. Within those ranges, and with wrench
+components saturated at `MAX_WRENCH`, every intermediate value is finite, so v_tgt always is.
 """
 
 from __future__ import annotations
 
+import threading
 from collections import deque
 from dataclasses import dataclass
-from typing import Any, Deque, Optional, Tuple
+from typing import Any, ClassVar, Deque, Dict, Optional, Tuple
 
 import numpy as np
 
-from .._validation import in_interval, integer_at_least, non_negative, positive, real_array
+from .._validation import in_interval, integer_at_least, real_array
 
-__all__ = ["ForceCompliance", "ForceConfig"]
+__all__ = ["MAX_WRENCH", "ForceCompliance", "ForceConfig"]
+
+#: |Fx|, |Fy|, |Mz| (N, N m) beyond this are saturated: no person pushes a cane that hard, and
+#: the bound keeps the impulse finite over any window the configuration allows.
+MAX_WRENCH = 1e6
 
 
 @dataclass(frozen=True)
@@ -48,6 +57,18 @@ class ForceConfig:
         force).
     """
 
+    #: Closed physical ranges (low, high) of the scalar fields and of each limit's entries.
+    RANGES: ClassVar[Dict[str, Tuple[float, float]]] = {
+        "dt": (1e-5, 1.0),
+        "window": (1, 10_000),
+        "mass": (0.1, 1e4),
+        "yaw_inertia": (1e-3, 1e4),
+        "force_deadband": (0.0, 1e4),
+        "moment_deadband": (0.0, 1e4),
+        "max_velocity": (1e-6, 1e3),
+        "max_acceleration": (1e-6, 1e5),
+    }
+
     dt: float = 0.005
     window: int = 40
     gamma: float = 0.98
@@ -60,18 +81,19 @@ class ForceConfig:
     initial_velocity: str = "history"
 
     def __post_init__(self) -> None:
-        positive(self.dt, "dt")
-        integer_at_least(self.window, "window", 1)
+        ranges = self.RANGES
+        for name in ("dt", "mass", "yaw_inertia", "force_deadband", "moment_deadband"):
+            low, high = ranges[name]
+            in_interval(getattr(self, name), name, low, high, False, False)
+        window = integer_at_least(self.window, "window", 1)
+        if window > ranges["window"][1]:
+            raise ValueError(f"window must be in [1, {ranges['window'][1]}], got {window}")
         in_interval(self.gamma, "gamma", 0.0, 1.0, True, False)
-        positive(self.mass, "mass")
-        positive(self.yaw_inertia, "yaw_inertia")
-        non_negative(self.force_deadband, "force_deadband")
-        non_negative(self.moment_deadband, "moment_deadband")
         object.__setattr__(
-            self, "max_velocity", _positive_triple(self.max_velocity, "max_velocity")
+            self, "max_velocity", _limit_triple(self.max_velocity, "max_velocity", ranges)
         )
         if self.max_acceleration is not None:
-            limits = _positive_triple(self.max_acceleration, "max_acceleration")
+            limits = _limit_triple(self.max_acceleration, "max_acceleration", ranges)
             object.__setattr__(self, "max_acceleration", limits)
         if self.initial_velocity not in ("history", "zero"):
             raise ValueError(
@@ -79,10 +101,13 @@ class ForceConfig:
             )
 
 
-def _positive_triple(value: Any, name: str) -> Tuple[float, float, float]:
+def _limit_triple(
+    value: Any, name: str, ranges: Dict[str, Tuple[float, float]]
+) -> Tuple[float, float, float]:
     limits = real_array(value, name, shape=(3,), allow_nonfinite=False)
-    if np.any(limits <= 0):
-        raise ValueError(f"{name} must be > 0, got {tuple(limits)}")
+    low, high = ranges[name]
+    if np.any(limits < low) or np.any(limits > high):
+        raise ValueError(f"{name} entries must be in [{low:g}, {high:g}], got {tuple(limits)}")
     return (float(limits[0]), float(limits[1]), float(limits[2]))
 
 
@@ -93,6 +118,8 @@ class ForceCompliance:
     ``v_tgt = v_tgt0 + W^-1 L_N`` with ``L_N = sum_{n=N-N_r+1}^{N} gamma^(N-n) [Fx, Fy, Mz]_n dt``
     (only samples since the last `reset` count). A component whose force (moment) is inside the
     dead-band is zero; the result is clipped to the velocity limits and, if set, rate-limited.
+
+    One object may be shared between threads: its calls are serialised by a lock.
     """
 
     def __init__(self, config: Optional[ForceConfig] = None) -> None:
@@ -112,10 +139,15 @@ class ForceCompliance:
             [config.force_deadband, config.force_deadband, config.moment_deadband]
         )
         self._weights = config.gamma ** np.arange(config.window, dtype=float)
+        self._lock = threading.Lock()
         self.reset()
 
     def reset(self) -> None:
         """Forget every sample and set v_tgt to zero."""
+        with self._lock:
+            self._reset()
+
+    def _reset(self) -> None:
         n = self.config.window
         self._wrenches: Deque[np.ndarray] = deque(maxlen=n)
         # Velocities of the last N_r steps: the oldest is v_tgt0, the velocity just before the
@@ -159,6 +191,11 @@ class ForceCompliance:
         measured = None
         if velocity is not None:
             measured = real_array(velocity, "velocity", shape=(3,), allow_nonfinite=False)
+        w = np.clip(w, -MAX_WRENCH, MAX_WRENCH)
+        with self._lock:
+            return self._update(w, measured)
+
+    def _update(self, w: np.ndarray, measured: Optional[np.ndarray]) -> np.ndarray:
         cfg = self.config
         self._wrenches.append(w.copy())
         samples = np.array(self._wrenches)[::-1]  # newest first, weight gamma^(N-n)
@@ -167,11 +204,14 @@ class ForceCompliance:
             v0 = self._velocities[0]
         else:
             v0 = np.zeros(3)
-        target = v0 + self._inv_w * self._impulse
+        with np.errstate(over="ignore"):  # an overflow to inf is clipped to the limit below
+            target = v0 + self._inv_w * self._impulse
         target = np.where(np.abs(w) < self._deadband, 0.0, target)
         target = np.clip(target, -self._limits, self._limits)
         if self._step_limit is not None:
             target = self._v + np.clip(target - self._v, -self._step_limit, self._step_limit)
+        if not np.isfinite(target).all():  # cannot happen within the ranges; never emitted
+            target = np.zeros(3)
         self._v = target
         self._velocities.append(target.copy() if measured is None else measured.copy())
         return self._v.copy()

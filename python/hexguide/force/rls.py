@@ -11,7 +11,12 @@ from typing import Any, Optional
 from .. import _core
 from .._validation import in_interval, integer_at_least
 
-__all__ = ["RlsEstimator"]
+__all__ = ["MAX_DIM", "RlsEstimator"]
+
+#: The most unknowns (and measurements per sample) the filter takes: it keeps several
+#: dim x dim matrices and each update costs O(dim^3), so beyond this an estimator would take
+#: hundreds of megabytes and seconds per sample; the hexapod needs 24.
+MAX_DIM: int = _core.RlsEstimator.max_dim
 
 
 class RlsEstimator(_core.RlsEstimator):
@@ -33,6 +38,9 @@ class RlsEstimator(_core.RlsEstimator):
         Lambda_0 (default zeros).
     initial_covariance : (n, n) array, optional
         P_0, symmetric positive definite (default the identity).
+
+    `dim` and the measurement size are at most `MAX_DIM`. One estimator may be shared between
+    threads: it serialises its own calls, and large updates run without the GIL.
     """
 
     def __init__(
@@ -44,5 +52,10 @@ class RlsEstimator(_core.RlsEstimator):
         initial_covariance: Optional[Any] = None,
     ) -> None:
         dim = integer_at_least(dim, "dim", 1)
+        if dim > MAX_DIM:
+            raise ValueError(
+                f"dim must be <= {MAX_DIM}, got {dim}: the filter keeps dim x dim matrices "
+                f"(8 dim^2 bytes each) and costs O(dim^3) per update"
+            )
         forgetting = in_interval(forgetting, "forgetting", 0.0, 1.0, True, False)
         super().__init__(dim, forgetting, weight, initial, initial_covariance)

@@ -58,7 +58,7 @@ def _coordinates(value: Any, name: str, shape: Tuple[Optional[int], ...]) -> NDA
 def _grid(occupancy: Any, name: str = "occupancy") -> NDArray[np.bool_]:
     if isinstance(occupancy, (str, bytes)) or occupancy is None:
         raise TypeError(f"{name} must be a 2-D boolean array")
-    grid = np.asarray(occupancy)
+    grid = v.as_numeric_array(occupancy, name)
     if grid.ndim != 2 or grid.shape[0] == 0 or grid.shape[1] == 0:
         raise ValueError(f"{name} must be a non-empty 2-D array [iy, ix], got shape {grid.shape}")
     if grid.dtype != np.bool_:
@@ -124,13 +124,16 @@ def line_of_sight(free: Any, a: Tuple[float, float], b: Tuple[float, float]) -> 
     integers) crosses free cells only; sampled every 1/8 cell, plus every cell the samples'
     corner-neighbours share on a diagonal crossing."""
     grid = _grid(free, "free")
-    a_arr = np.asarray(a, dtype=float)
-    b_arr = np.asarray(b, dtype=float)
+    a_arr = v.real_array(a, "a", shape=(2,), allow_nonfinite=False)
+    b_arr = v.real_array(b, "b", shape=(2,), allow_nonfinite=False)
+    ny, nx = grid.shape
+    upper = np.array([ny - 0.5, nx - 0.5])
+    if np.any(np.minimum(a_arr, b_arr) < -0.5) or np.any(np.maximum(a_arr, b_arr) >= upper):
+        return False  # an end off the grid (checked first: it also bounds the sample count)
     n = max(2, math.ceil(np.max(np.abs(b_arr - a_arr)) * 8.0) + 1)
     t = np.linspace(0.0, 1.0, n)[:, None]
     points = a_arr + t * (b_arr - a_arr)
     cells = np.floor(points + 0.5).astype(np.int64)
-    ny, nx = grid.shape
     if np.any(cells < 0) or np.any(cells[:, 0] >= ny) or np.any(cells[:, 1] >= nx):
         return False
     if not np.all(grid[cells[:, 0], cells[:, 1]]):
@@ -147,7 +150,10 @@ def line_of_sight(free: Any, a: Tuple[float, float], b: Tuple[float, float]) -> 
 def shortcut(cells: Any, free: Any) -> NDArray[np.int64]:
     """Greedy shortcutting: from each kept cell jump to the farthest later cell in line of sight.
     Returns the kept cells (k, 2), first and last included."""
-    path = np.asarray(cells, dtype=np.int64)
+    path = v.as_numeric_array(cells, "cells")
+    if path.dtype.kind not in "iu":
+        raise TypeError(f"cells must hold integer cell indices, got dtype {path.dtype}")
+    path = path.astype(np.int64)
     if path.ndim != 2 or path.shape[1] != 2 or path.shape[0] == 0:
         raise ValueError(f"cells must have shape (n, 2), got {path.shape}")
     grid = _grid(free, "free")
