@@ -142,6 +142,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (ValueError, TypeError) as error:
         print(f"hexguide: error: {error}", file=sys.stderr)
         return 2
+    except OSError as error:  # an output directory that cannot be written, a missing file
+        print(f"hexguide: error: {error}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("hexguide: error: out of memory (a size argument too large?)", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -49,8 +49,12 @@ class NumpyRls:
 def run(args: argparse.Namespace) -> int:
     from ..force import RlsEstimator
 
-    rng = np.random.default_rng(args.seed)
+    from ..force.rls import MAX_DIM
+
     n = int(args.dim)
+    if not 1 <= n <= MAX_DIM:
+        raise ValueError(f"--dim must be in [1, {MAX_DIM}], got {n}")
+    rng = np.random.default_rng(args.seed)
     pool = [rng.normal(size=(n, n)) for _ in range(64)]
     truth = rng.normal(size=n) * 10.0
     ys = [h @ truth + rng.normal(size=n) * 0.1 for h in pool]
