@@ -48,7 +48,6 @@ class NumpyRls:
 
 def run(args: argparse.Namespace) -> int:
     from ..force import RlsEstimator
-
     from ..force.rls import MAX_DIM
 
     n = int(args.dim)

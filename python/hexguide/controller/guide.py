@@ -140,6 +140,7 @@ class GuideController:
         self._force_stamp = -math.inf
         self._force_seen = False
         self._force_ok = False
+        self._last_joints: Optional[Measurement] = None
         self._wrench = np.zeros(6)
         self._v_tgt = np.zeros(3)
         self._plan: Optional[MPCSolution] = None
@@ -339,6 +340,14 @@ class GuideController:
                 )
                 self._force_ok = False
                 continue
+            if self._is_repeat(sample):
+                # A driver that lost its sensors repeats its last sample; real torques are never
+                # bit-identical twice. A repeat is not fed on and does not count as fresh, so
+                # the force watchdog trips after force_timeout of nothing but repeats.
+                frozen_for = (self._t or 0.0) - self._force_stamp
+                if frozen_for > self.config.watchdog.force_timeout:
+                    drops.append(Drop("joints", "frozen", f"unchanged for {frozen_for:.3f} s"))
+                continue
             if self._estimator is None:
                 from ..force import ForceEstimator
 
@@ -359,6 +368,15 @@ class GuideController:
             self._force_stamp = self._t if self._t is not None else 0.0
             self._wrench = np.asarray(wrench, dtype=np.float64).copy()
             self._v_tgt = self.compliance.update(self._wrench, self._command)
+
+    def _is_repeat(self, sample: Measurement) -> bool:
+        last, self._last_joints = self._last_joints, sample
+        if last is None:
+            return False
+        return all(
+            np.array_equal(getattr(sample, name), getattr(last, name))
+            for name in ("motor_torque", "joint_pos", "joint_vel")
+        )
 
     def _update_force(self, now: float, watchdogs: List[str]) -> None:
         if not self._force_seen:
