@@ -4,6 +4,9 @@ project(hexguide LANGUAGES CXX)
 # Built by scikit-build-core (pip install .); HEXGUIDE_INPLACE puts the module next to the
 # Python sources for a development loop with PYTHONPATH=python.
 option(HEXGUIDE_INPLACE "Write hexguide/_core into python/hexguide" OFF)
+# Where the module goes instead of python/hexguide, for builds that must not replace the
+# development module (`make sanitize` writes its instrumented one into a copy of the package).
+set(HEXGUIDE_MODULE_DIR "" CACHE PATH "Write hexguide/_core here (a package directory)")
 
 add_subdirectory(cpp)
 
@@ -15,7 +18,9 @@ pybind11_add_module(_core ${HEXGUIDE_BINDING_SOURCES})
 target_link_libraries(_core PRIVATE hexguide::core)
 target_compile_options(_core PRIVATE -Wall -Wextra)
 
-if(HEXGUIDE_INPLACE)
+if(HEXGUIDE_MODULE_DIR)
+  set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${HEXGUIDE_MODULE_DIR})
+elseif(HEXGUIDE_INPLACE)
   set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY
                                          ${CMAKE_CURRENT_SOURCE_DIR}/python/hexguide)
 else()

@@ -5,6 +5,23 @@ project(hexguide_core LANGUAGES CXX)
 option(HEXGUIDE_BUILD_TESTS "Build the GoogleTest suite in tests/cpp" OFF)
 option(HEXGUIDE_WITH_PCL "Build the pcl::PointCloud adapter" ON)
 option(HEXGUIDE_WERROR "Treat compiler warnings as errors" OFF)
+# "address" (AddressSanitizer + UndefinedBehaviorSanitizer, LeakSanitizer included) or "thread"
+# (ThreadSanitizer); empty for none. `make sanitize` builds and runs both suites with them.
+set(HEXGUIDE_SANITIZE "" CACHE STRING "Sanitizers: address, thread or empty")
+if(HEXGUIDE_SANITIZE STREQUAL "address")
+  set(HEXGUIDE_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined
+                              -fno-omit-frame-pointer)
+elseif(HEXGUIDE_SANITIZE STREQUAL "thread")
+  set(HEXGUIDE_SANITIZE_FLAGS -fsanitize=thread -fno-omit-frame-pointer)
+elseif(NOT HEXGUIDE_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "HEXGUIDE_SANITIZE must be address, thread or empty, got ${HEXGUIDE_SANITIZE}")
+endif()
+# Carried by hexguide::core to everything that links it (the tests, the extension).
+add_library(hexguide_sanitize INTERFACE)
+if(HEXGUIDE_SANITIZE_FLAGS)
+  target_compile_options(hexguide_sanitize INTERFACE ${HEXGUIDE_SANITIZE_FLAGS})
+  target_link_options(hexguide_sanitize INTERFACE ${HEXGUIDE_SANITIZE_FLAGS})
+endif()
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -21,7 +38,7 @@ add_library(hexguide::core ALIAS hexguide_core)
 target_include_directories(hexguide_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(hexguide_core PUBLIC Eigen3::Eigen)
+target_link_libraries(hexguide_core PUBLIC Eigen3::Eigen hexguide_sanitize)
 target_compile_options(hexguide_core PRIVATE -Wall -Wextra -Wpedantic)
 if(HEXGUIDE_WERROR)
   target_compile_options(hexguide_core PRIVATE -Werror)
