@@ -38,14 +38,19 @@ void bind_route(py::module_& m) {
   m.def(
       "route_astar",
       [](const py::handle& free, const std::pair<std::int64_t, std::int64_t>& start,
-         const std::pair<std::int64_t, std::int64_t>& goal) -> py::tuple {
+         const std::pair<std::int64_t, std::int64_t>& goal,
+         const std::string& method) -> py::tuple {
+        if (method != "jps" && method != "astar") {
+          throw py::value_error("method must be 'jps' or 'astar', got '" + method + "'");
+        }
         const py::array grid = free_grid(free);
         const auto* cells = static_cast<const std::uint8_t*>(grid.data());
         AstarResult result;
         {
           // Up to tens of milliseconds on a large map.
           py::gil_scoped_release release;
-          result = astar_grid(cells, grid.shape(0), grid.shape(1), cell(start), cell(goal));
+          const auto search = method == "jps" ? jump_point_search : astar_grid;
+          result = search(cells, grid.shape(0), grid.shape(1), cell(start), cell(goal));
         }
         if (!result.found) {
           return py::make_tuple(py::none(), std::numeric_limits<double>::infinity(),
@@ -60,9 +65,10 @@ void bind_route(py::module_& m) {
         }
         return py::make_tuple(path, result.cost, result.expanded);
       },
-      py::arg("free"), py::arg("start"), py::arg("goal"),
+      py::arg("free"), py::arg("start"), py::arg("goal"), py::arg("method") = "jps",
       R"doc(Shortest 8-connected path without corner cutting on free[iy, ix] (bool, C order).
 
+method: "jps" (jump point search, the default) or "astar" (plain A*, every cell expanded).
 Returns (cells (n, 2) int64 from start to goal or None, cost in cells or inf, expanded cells).
 Releases the GIL during the search.)doc");
   m.def(

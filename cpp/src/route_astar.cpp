@@ -211,4 +211,198 @@ AstarResult astar_grid(const std::uint8_t* free_cells, std::int64_t rows, std::i
   return result;
 }
 
+namespace {
+
+// Jump point search on the padded grid (1 = free, 0 = blocked, the border blocked): A* over
+// the cells where an optimal path may turn, found by scanning along straight and diagonal
+// lines. The rules are those of 8-connected moves without corner cutting: a diagonal step
+// needs both orthogonal cells free, so only straight scans have forced neighbours, and a
+// diagonal scan stops where one of its two straight scans finds a jump point.
+class JumpPointSearch {
+ public:
+  JumpPointSearch(const std::uint8_t* walk, std::int32_t stride, std::int32_t goal)
+      : walk_(walk), stride_(stride), goal_(goal) {}
+
+  // The next jump point from `i` in direction (dx, dy), or -1.
+  std::int32_t jump(std::int32_t i, int dx, int dy) const {
+    if (dx != 0 && dy != 0) return jump_diagonal(i, dx, dy);
+    return dx != 0 ? jump_straight(i, dx, stride_) : jump_straight(i, dy * stride_, 1);
+  }
+
+ private:
+  bool free(std::int32_t i) const { return walk_[i] != 0; }
+
+  // Along `step` (+-1 or +-stride); `side` is the perpendicular offset (stride or 1).
+  std::int32_t jump_straight(std::int32_t i, std::int32_t step, std::int32_t side) const {
+    while (true) {
+      i += step;
+      if (!free(i)) return -1;
+      if (i == goal_) return i;
+      // a free cell beside us whose way in from behind is blocked: only through here
+      if ((free(i + side) && !free(i - step + side)) ||
+          (free(i - side) && !free(i - step - side))) {
+        return i;
+      }
+    }
+  }
+
+  std::int32_t jump_diagonal(std::int32_t i, int dx, int dy) const {
+    const std::int32_t step_y = dy * stride_;
+    while (true) {
+      i += step_y + dx;
+      if (!free(i)) return -1;
+      if (i == goal_) return i;
+      if (jump_straight(i, dx, stride_) != -1 || jump_straight(i, step_y, 1) != -1) return i;
+      if (!(free(i + dx) && free(i + step_y))) return -1;  // the next step would cut a corner
+    }
+  }
+
+  const std::uint8_t* walk_;
+  std::int32_t stride_;
+  std::int32_t goal_;
+};
+
+int sign(std::int32_t v) { return (v > 0) - (v < 0); }
+
+}  // namespace
+
+AstarResult jump_point_search(const std::uint8_t* free_cells, std::int64_t rows, std::int64_t cols,
+                              GridCell start, GridCell goal) {
+  AstarResult result;
+  if (!grid_connected(free_cells, rows, cols, start, goal)) return result;
+  const std::int64_t pc = cols + 2;
+  const auto n = static_cast<std::size_t>((rows + 2) * pc);
+  std::vector<std::uint8_t> walk(n, 0);
+  for (std::int64_t iy = 0; iy < rows; ++iy) {
+    const std::uint8_t* row = free_cells + iy * cols;
+    std::uint8_t* out = walk.data() + (iy + 1) * pc + 1;
+    for (std::int64_t ix = 0; ix < cols; ++ix) out[ix] = row[ix] != 0 ? 1 : 0;
+  }
+  const auto stride = static_cast<std::int32_t>(pc);
+  const auto index = [pc](std::int64_t iy, std::int64_t ix) {
+    return static_cast<std::int32_t>((iy + 1) * pc + ix + 1);
+  };
+  const std::int32_t s = index(start.iy, start.ix);
+  const std::int32_t g = index(goal.iy, goal.ix);
+  const JumpPointSearch jps(walk.data(), stride, g);
+  // Only jump points are ever touched: state says which entries of cost and parent are set.
+  std::vector<std::uint8_t> state(n, kUnseen);
+  std::unique_ptr<double[]> cost(new double[n]);
+  std::unique_ptr<std::int32_t[]> parent(new std::int32_t[n]);
+  const auto gy = static_cast<std::int32_t>(goal.iy + 1);
+  const auto gx = static_cast<std::int32_t>(goal.ix + 1);
+  const auto octile = [](std::int32_t dy, std::int32_t dx) {
+    const double ady = std::abs(dy);
+    const double adx = std::abs(dx);
+    return (adx + ady) + (kSqrt2 - 2.0) * std::min(adx, ady);
+  };
+  const auto heuristic = [&](std::int32_t i) { return octile(i / stride - gy, i % stride - gx); };
+  const auto free = [&](std::int32_t i) { return walk[static_cast<std::size_t>(i)] != 0; };
+  cost[static_cast<std::size_t>(s)] = 0.0;
+  parent[static_cast<std::size_t>(s)] = -1;
+  state[static_cast<std::size_t>(s)] = kOpen;
+  std::vector<Entry> open;
+  open.reserve(1024);
+  const double h0 = heuristic(s);
+  open.push_back({h0, static_cast<float>(h0), s});
+  int dirs[8][2];
+  while (!open.empty()) {
+    std::pop_heap(open.begin(), open.end(), later);
+    const Entry top = open.back();
+    open.pop_back();
+    const auto here = static_cast<std::size_t>(top.index);
+    if (state[here] == kClosed) continue;
+    state[here] = kClosed;
+    ++result.expanded;
+    if (top.index == g) break;
+    const std::int32_t i = top.index;
+    const std::int32_t iy = i / stride;
+    const std::int32_t ix = i % stride;
+    // The directions worth scanning from i: all moves at the start, else those the arrival
+    // direction leaves open (a superset of the pruned set, which keeps the search exact).
+    int count = 0;
+    const std::int32_t p = parent[here];
+    if (p < 0) {
+      for (const Move& m : kMoves) {
+        if (m.dx != 0 && m.dy != 0 && !(free(i + m.dx) && free(i + m.dy * stride))) continue;
+        dirs[count][0] = m.dx;
+        dirs[count][1] = m.dy;
+        ++count;
+      }
+    } else {
+      const int dx = sign(ix - p % stride);
+      const int dy = sign(iy - p / stride);
+      const auto add = [&](int ddx, int ddy) {
+        dirs[count][0] = ddx;
+        dirs[count][1] = ddy;
+        ++count;
+      };
+      if (dx != 0 && dy != 0) {
+        const bool along_x = free(i + dx);
+        const bool along_y = free(i + dy * stride);
+        if (along_x) add(dx, 0);
+        if (along_y) add(0, dy);
+        if (along_x && along_y) add(dx, dy);
+      } else if (dx != 0) {
+        const bool ahead = free(i + dx);
+        if (ahead) add(dx, 0);
+        for (int side : {1, -1}) {
+          if (!free(i + side * stride)) continue;
+          add(0, side);
+          if (ahead) add(dx, side);
+        }
+      } else {
+        const bool ahead = free(i + dy * stride);
+        if (ahead) add(0, dy);
+        for (int side : {1, -1}) {
+          if (!free(i + side)) continue;
+          add(side, 0);
+          if (ahead) add(side, dy);
+        }
+      }
+    }
+    const double g_here = cost[here];
+    for (int k = 0; k < count; ++k) {
+      const std::int32_t j = jps.jump(i, dirs[k][0], dirs[k][1]);
+      if (j < 0) continue;
+      const auto jj = static_cast<std::size_t>(j);
+      if (state[jj] == kClosed) continue;
+      // along one direction: k straight steps, or k diagonal ones
+      const std::int32_t steps = std::max(std::abs(j / stride - iy), std::abs(j % stride - ix));
+      const double candidate = g_here + steps * (dirs[k][0] != 0 && dirs[k][1] != 0 ? kSqrt2 : 1.0);
+      if (state[jj] == kUnseen || candidate < cost[jj]) {
+        cost[jj] = candidate;
+        parent[jj] = i;
+        state[jj] = kOpen;
+        const double h = heuristic(j);
+        open.push_back({candidate + h, static_cast<float>(h), j});
+        std::push_heap(open.begin(), open.end(), later);
+      }
+    }
+  }
+  const auto goal_index = static_cast<std::size_t>(g);
+  if (state[goal_index] != kClosed) return result;
+  result.found = true;
+  result.cost = cost[goal_index];
+  // Jump points back to the start, each segment filled in cell by cell.
+  std::vector<std::int32_t> points;
+  for (std::int32_t i = g; i != -1; i = parent[static_cast<std::size_t>(i)]) points.push_back(i);
+  std::reverse(points.begin(), points.end());
+  result.cells.push_back({points[0] / stride - 1, points[0] % stride - 1});
+  for (std::size_t k = 1; k < points.size(); ++k) {
+    std::int32_t y = points[k - 1] / stride;
+    std::int32_t x = points[k - 1] % stride;
+    const std::int32_t ty = points[k] / stride;
+    const std::int32_t tx = points[k] % stride;
+    const int dy = sign(ty - y);
+    const int dx = sign(tx - x);
+    while (y != ty || x != tx) {
+      y += dy;
+      x += dx;
+      result.cells.push_back({y - 1, x - 1});
+    }
+  }
+  return result;
+}
+
 }  // namespace hexguide

@@ -67,6 +67,48 @@ def test_astar_cost_equals_networkx(seed, density):
     assert np.sum(np.hypot(steps[:, 0], steps[:, 1])) == pytest.approx(cost)
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(0, 10_000),
+    st.floats(0.0, 0.5),
+    st.integers(1, 40),
+    st.integers(1, 40),
+    st.booleans(),
+)
+def test_jump_point_search_and_plain_astar_equal_scipy_dijkstra(seed, density, ny, nx, boxes):
+    """Both searches against scipy's Dijkstra on grids of random size, random clutter or
+    random rectangles (walls and rooms, where jump point search prunes the most)."""
+    from hexguide.bench.route import _scipy_peer
+
+    rng = np.random.default_rng(seed)
+    if boxes:
+        free = np.ones((ny, nx), dtype=bool)
+        for _ in range(int(rng.integers(0, 8))):
+            y, x = rng.integers(0, ny), rng.integers(0, nx)
+            h, w = rng.integers(1, 10, 2)
+            free[y : y + h, x : x + w] = False
+    else:
+        free = rng.random((ny, nx)) >= density
+    cells = np.argwhere(free)
+    if len(cells) == 0:
+        return
+    start, goal = (tuple(int(c) for c in cells[i]) for i in rng.choice(len(cells), 2))
+    reference, _ = _scipy_peer(free, start, goal)
+    for method in ("jps", "astar"):
+        path, cost = astar(free, start, goal, method=method)
+        if math.isinf(reference):
+            assert path is None and math.isinf(cost)
+            continue
+        assert cost == pytest.approx(reference, rel=1e-12, abs=1e-12)
+        steps = np.diff(path, axis=0)
+        assert np.all(np.abs(steps) <= 1) and np.all(free[path[:, 0], path[:, 1]])
+        diagonal = np.all(steps != 0, axis=1)
+        corner_a = free[path[:-1, 0][diagonal], path[1:, 1][diagonal]]
+        corner_b = free[path[1:, 0][diagonal], path[:-1, 1][diagonal]]
+        assert np.all(corner_a) and np.all(corner_b)  # no corner cut
+        assert np.sum(np.hypot(steps[:, 0], steps[:, 1])) == pytest.approx(cost)
+
+
 def test_inflation_radius():
     grid = np.zeros((21, 21), dtype=bool)
     grid[10, 10] = True

@@ -38,6 +38,13 @@ constexpr std::int64_t kAstarMaxCells = std::int64_t{1} << 28;
 AstarResult astar_grid(const std::uint8_t* free_cells, std::int64_t rows, std::int64_t cols,
                        GridCell start, GridCell goal);
 
+// The same shortest paths by jump point search (Harabor and Grastien's pruning, with the rules
+// of moves that never cut a corner): A* over the cells where a shortest path may turn, reached
+// by scanning straight and diagonal lines. Equal costs to astar_grid, usually far fewer
+// expansions on maps with open areas; the path may be a different one of equal length.
+AstarResult jump_point_search(const std::uint8_t* free_cells, std::int64_t rows, std::int64_t cols,
+                              GridCell start, GridCell goal);
+
 // True when `goal` can be reached from `start` (both free) under the same moves, by the run
 // labelling described above. Exposed for the tests.
 bool grid_connected(const std::uint8_t* free_cells, std::int64_t rows, std::int64_t cols,

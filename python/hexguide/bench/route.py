@@ -60,7 +60,10 @@ def make_maps(size: int, seed: int) -> Dict[str, np.ndarray]:
     return maps
 
 
-def _scipy_peer(free: np.ndarray, start: Tuple[int, int], goal: Tuple[int, int]) -> float:
+def _scipy_peer(
+    free: np.ndarray, start: Tuple[int, int], goal: Tuple[int, int]
+) -> Tuple[float, float]:
+    """The shortest path length by scipy's Dijkstra, and the seconds the search took."""
     ny, nx = free.shape
     index = np.arange(ny * nx).reshape(ny, nx)
     rows: List[np.ndarray] = []

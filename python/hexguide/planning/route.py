@@ -6,7 +6,10 @@ Obstacles are inflated by the larger of the robot's and the user's clearance: th
 the route behind the robot (the cane trails along the heading), so the corridor must fit both.
 A* moves to the 8 neighbours (cost `res`, diagonals `sqrt(2) res`) and never cuts a corner: a
 diagonal step needs both orthogonal cells free. The octile heuristic is consistent, so the path is
-a shortest one on that graph. The search runs in C++ (`cpp/src/route_astar.cpp`) without the GIL.
+a shortest one on that graph. The search runs in C++ (`cpp/src/route_astar.cpp`) without the GIL:
+reachability is settled first by labelling the free regions, so an unreachable goal costs one
+pass over the grid, then jump point search (A* over the cells where a shortest path may turn)
+finds the path; `method="astar"` expands every cell instead, with the same costs.
 
 World coordinates are refused beyond `MAX_COORDINATE` metres: that is larger than any map frame
 on Earth (UTM northings stay below 1e7 m), and beyond it arc lengths and squared segment
@@ -90,15 +93,20 @@ def inflate(occupancy: Any, resolution: float, radius: float) -> NDArray[np.bool
 
 
 def astar(
-    free: Any, start: Tuple[int, int], goal: Tuple[int, int]
+    free: Any, start: Tuple[int, int], goal: Tuple[int, int], method: str = "jps"
 ) -> Tuple[Optional[NDArray[np.int64]], float]:
     """Shortest 8-connected path on `free[iy, ix]` from `start` to `goal` (cells `(iy, ix)`).
+
+    `method` is "jps" (jump point search) or "astar" (plain A*); both give a shortest path,
+    not necessarily the same one.
 
     Returns
     -------
     cells : (n, 2) int array of `(iy, ix)` from start to goal, or None when unreachable.
     cost : path length in cells (straight 1, diagonal sqrt(2)); inf when unreachable.
     """
+    if method not in ("jps", "astar"):
+        raise ValueError(f"method must be 'jps' or 'astar', got {method!r}")
     grid = _searchable(_grid(free, "free"), "free")
     ny, nx = grid.shape
     cells = []
@@ -115,7 +123,7 @@ def astar(
         if not grid[iy, ix]:
             raise ValueError(f"{name} {(iy, ix)} is not a free cell")
         cells.append((iy, ix))
-    path, cost, _ = _core.route_astar(grid, cells[0], cells[1])
+    path, cost, _ = _core.route_astar(grid, cells[0], cells[1], method)
     return path, float(cost)
 
 
