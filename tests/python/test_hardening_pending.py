@@ -1,7 +1,8 @@
 """Regression tests of the hardening issue's defects that live in the planner, the perception
-front end, the barrier and the tracker. These wait for the planner/perception merges: each is
-skipped with the file to change and the fix needed, and is un-skipped once that fix lands.
-Each body is the issue's reproducer and the behaviour required of it."""
+front end, the barrier, the tracker and the force estimator. These wait for the planner and
+perception merges (and the force estimator's rewrite): each is skipped with the file to change
+and the fix needed, and is un-skipped once that fix lands. Each body is the issue's reproducer
+(or the fuzzer's) and the behaviour required of it."""
 
 from __future__ import annotations
 
@@ -300,3 +301,15 @@ def test_perception_ragged_lists_name_the_argument():
         h.crop_points([[0.0, 0.0, 0.0], [1.0, 2.0]], (0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="grid"):
         h.sobel_gradient([[0.0, 1.0], [1.0]], 0.1)
+
+
+# ------------------------------------------------------------------ found by the fuzzing
+@pytest.mark.skip(
+    reason="python/hexguide/force/estimation.py: ForceEstimator and GeneralisedJacobian must "
+    "check that `model` is None or a mujoco.MjModel (TypeError naming model); "
+    "ForceEstimator(None, 0.0) raises AttributeError: 'float' object has no attribute 'nv'"
+)
+def test_force_estimator_refuses_a_model_of_wrong_type():
+    pytest.importorskip("mujoco")
+    with pytest.raises(TypeError, match="model"):
+        h.ForceEstimator(None, 0.0)
