@@ -1,4 +1,4 @@
-"""`hexguide bench route`: A* on 2000 x 2000 grids, goal reachable and not.
+"""`hexguide bench route`: the route search on 2000 x 2000 grids, goal reachable and not.
 
 Maps (5 cm cells, a 100 m square): `blocks`, a campus of rectangular buildings with corridors
 between them; `blocks-walled`, the same with the goal's corner sealed off, so the goal is
@@ -6,7 +6,11 @@ unreachable; `clutter`, 5 % of the cells blocked at random, the many-detour case
 `clutter-split`, the clutter cut in two by a wall, unreachable with both halves large.
 Start and goal are opposite corners.
 
-The peer, timed once per map in the same run, is scipy's compiled Dijkstra
+Timed: `astar` as the route planner calls it (jump point search, the default), the same call
+with `method="astar"` (plain A*), each as the median wall time of `--repeat` calls and the
+median CPU time of the same calls (on a shared machine the CPU time is what the search itself
+costs; the wall time includes waiting for a core). The peer, timed once per map in the same
+run, is scipy's compiled Dijkstra
 (`scipy.sparse.csgraph.dijkstra` from the start with `min_only`) on the same 8-connected graph
 without corner cutting; building its sparse graph is not timed. The costs must agree.
 """
@@ -15,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 from typing import Any, Dict, List, Tuple
 
@@ -23,10 +28,10 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from ..planning.route import astar
-from ._timing import add_output_arguments, emit, markdown_table, measure
+from ._timing import add_output_arguments, emit, markdown_table
 
 NAME = "route"
-HELP = "A* on a 2000 x 2000 grid (reachable and unreachable goals) vs scipy's Dijkstra"
+HELP = "route search on a 2000 x 2000 grid (reachable and unreachable goals) vs scipy's Dijkstra"
 TARGET_MS = 100.0
 
 
@@ -92,22 +97,44 @@ def _scipy_peer(
     return float(distance[goal[0] * nx + goal[1]]), elapsed
 
 
+def _timed(call: Any, repeat: int) -> Tuple[float, float]:
+    """Median wall and CPU seconds of `repeat` calls after one warm-up."""
+    call()
+    wall, cpu = [], []
+    for _ in range(repeat):
+        w0, c0 = time.perf_counter(), time.process_time()
+        call()
+        wall.append(time.perf_counter() - w0)
+        cpu.append(time.process_time() - c0)
+    return float(np.median(wall)), float(np.median(cpu))
+
+
 def run(args: argparse.Namespace) -> int:
     size = int(args.size)
     if size < 4:
         raise ValueError(f"--size must be >= 4, got {size}")
+    if int(args.repeat) < 1:
+        raise ValueError(f"--repeat must be >= 1, got {args.repeat}")
     maps = make_maps(size, int(args.seed))
     start, goal = (0, 0), (size - 1, size - 1)
     rows = []
     results: Dict[str, Any] = {"size": size, "target_ms": TARGET_MS, "maps": {}}
     for name, free in maps.items():
         cost = astar(free, start, goal)[1]
-        timing = measure(lambda free=free: astar(free, start, goal), repeat=args.repeat, warmup=1)
+        plain_cost = astar(free, start, goal, method="astar")[1]
+        wall, cpu = _timed(lambda free=free: astar(free, start, goal), int(args.repeat))
+        plain_wall, _ = _timed(
+            lambda free=free: astar(free, start, goal, method="astar"), int(args.repeat)
+        )
         entry: Dict[str, Any] = {
             "reachable": math.isfinite(cost),
             "cost": cost,
-            "hexguide_median_ms": timing.median * 1e3,
-            "within_target": timing.median * 1e3 <= TARGET_MS,
+            "jps_median_ms": wall * 1e3,
+            "jps_cpu_median_ms": cpu * 1e3,
+            "astar_median_ms": plain_wall * 1e3,
+            "within_target": wall * 1e3 <= TARGET_MS,
+            "astar_same_cost": (math.isinf(cost) and math.isinf(plain_cost))
+            or abs(cost - plain_cost) <= 1e-9 * max(1.0, cost),
         }
         peer_ms = math.nan
         if not args.no_peer:
@@ -122,25 +149,34 @@ def run(args: argparse.Namespace) -> int:
             [
                 name,
                 "yes" if entry["reachable"] else "no",
-                timing.median * 1e3,
+                wall * 1e3,
+                cpu * 1e3,
+                plain_wall * 1e3,
                 peer_ms,
-                peer_ms / (timing.median * 1e3),
+                peer_ms / (wall * 1e3),
                 "met" if entry["within_target"] else "NOT met",
-                entry.get("costs_agree", "-"),
+                entry.get("costs_agree", "-") and entry["astar_same_cost"],
             ]
         )
     table = markdown_table(
         [
             "map",
             "reachable",
-            "hexguide A* median (ms)",
+            "jump point search (ms)",
+            "its CPU time (ms)",
+            "plain A* (ms)",
             "scipy Dijkstra (ms)",
-            "ratio",
+            "Dijkstra / JPS",
             f"<= {TARGET_MS:g} ms",
             "same cost",
         ],
         rows,
     )
-    table += f"\n\n{size} x {size} cells, start (0, 0), goal ({size - 1}, {size - 1})"
+    load = os.getloadavg()
+    table += (
+        f"\n\n{size} x {size} cells, start (0, 0), goal ({size - 1}, {size - 1}); medians of "
+        f"{args.repeat} calls; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+    )
+    results["load_average"] = list(load)
     emit(results, table, args.json)
     return 0
