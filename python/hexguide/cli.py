@@ -50,6 +50,7 @@ def _add_group(
 def _add_record(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--record",
+        dest="record_session",
         metavar="FILE.mcap",
         default=None,
         help="record every guide controller the command runs into an MCAP file (Foxglove)",
@@ -164,7 +165,7 @@ def _run_demo(args: argparse.Namespace) -> int:
     from . import demo  # imported on use: it pulls in the simulator and matplotlib
 
     code = demo.run(args)
-    if args.record is not None:
+    if args.record_session is not None:
         from .recording import active_recorder
 
         recorder = active_recorder()
@@ -182,7 +183,7 @@ def _run_demo(args: argparse.Namespace) -> int:
 
 def _handle(args: argparse.Namespace) -> int:
     """Run the command; with `--record FILE.mcap`, inside a recording session."""
-    path = getattr(args, "record", None)
+    path = getattr(args, "record_session", None)
     if path is None:
         return int(args.handler(args) or 0)
     from .recording import recording_session

@@ -7,6 +7,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
+import signal
 import time
 
 import numpy as np
@@ -184,26 +186,30 @@ def test_the_recorded_loop_commands_what_the_unrecorded_one_does(tmp_path):
     np.testing.assert_array_equal([r.command for r in recorded], [r.command for r in plain])
 
 
-def test_a_full_queue_drops_ticks_instead_of_waiting(tmp_path, monkeypatch):
-    slow = GuideRecorder.__dict__["_write_tick"]
-
-    def sluggish(self, item):
-        time.sleep(0.05)
-        slow(self, item)
-
-    monkeypatch.setattr(GuideRecorder, "_write_tick", sluggish)
-    started = time.perf_counter()
-    records, _, recorder = _run(
-        tmp_path / "slow.mcap", seconds=1.0, recorder_options={"queue_size": 2}
+def test_a_stalled_writer_costs_the_loop_nothing_but_dropped_ticks(tmp_path):
+    # The writer process frozen (SIGSTOP) as if the disk had stalled: once its 8 slots are full
+    # the ticks are dropped, not waited for; thawed, it writes what it was handed.
+    path = tmp_path / "stalled.mcap"
+    recorder = GuideRecorder(path, slots=8)
+    controller = hexguide.GuideController(
+        hexguide.GuideConfig(), route=hexguide.Route([[0.0, 0.0], [8.0, 0.0]]), recorder=recorder
     )
-    assert recorder.dropped > 0
-    assert recorder.ticks + recorder.dropped == len(records)
-    summary, _ = _read(tmp_path / "slow.mcap")
+    os.kill(recorder._process.pid, signal.SIGSTOP)
+    try:
+        loop = ClosedLoop(_world(), controller, seed=4)
+        started = time.perf_counter()
+        records = loop.run(1.0)
+        elapsed = time.perf_counter() - started
+    finally:
+        os.kill(recorder._process.pid, signal.SIGCONT)
+    assert recorder.ticks == 8 and recorder.dropped == len(records) - 8
+    recorder.close()
+    summary, _ = _read(path)
     counts = {
         summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()
     }
-    assert counts["/hexguide/status"] == recorder.ticks
-    assert time.perf_counter() - started < 0.05 * len(records)
+    assert counts["/hexguide/status"] == 8 and recorder.errors == 0
+    assert elapsed < 30.0  # a blocked hand-over would never have returned
 
 
 def test_bad_inputs_are_recorded_as_far_as_they_go(tmp_path):
@@ -236,7 +242,8 @@ def test_a_session_records_every_controller_made_inside_it(tmp_path):
     ("kwargs", "error", "match"),
     [
         ({"path": 3}, TypeError, "path"),
-        ({"path": "x.mcap", "queue_size": 0}, ValueError, "queue_size"),
+        ({"path": "x.mcap", "slots": 0}, ValueError, "slots"),
+        ({"path": "x.mcap", "slot_size": True}, ValueError, "slot_size"),
         ({"path": "x.mcap", "compression": "gzip"}, ValueError, "compression"),
         ({"path": "x.mcap", "prediction_stride": 0}, ValueError, "prediction_stride"),
     ],

@@ -7,6 +7,11 @@ perception, tracking, prediction, route, MPC), the MPC without a cloud, and a ti
 plan. Beside the loop, the same run times each stage alone on the same inputs (fresh stage
 objects, the loop's recorded inputs), so that the loop's own overhead is the difference between
 the loop's median and the sum of the stage medians.
+
+`--record FILE.mcap` adds the recorder's cost: the first phase's loop again at the robot's pace
+(one tick per 20 ms of wall time, since the writer process works in the time between ticks),
+once without and once with a `recording.GuideRecorder`, and the time each tick spends in the
+recorder's call.
 """
 
 from __future__ import annotations
@@ -63,11 +68,16 @@ def _scans(seed: int, count: int) -> Tuple[List[np.ndarray], Tuple[float, float,
 
 
 def _run_loop(
-    scans: List[np.ndarray], pose: Any, cloud_phase: int, recorder: Any = None
+    scans: List[np.ndarray],
+    pose: Any,
+    cloud_phase: int,
+    recorder: Any = None,
+    paced: bool = False,
 ) -> Tuple[Dict[str, List[float]], Dict[str, List[Dict[str, float]]], List[Any], int]:
     """Drive a controller; the clouds arrive on ticks `cloud_phase`, +5, ... and the MPC's
-    period starts on tick 0. Returns wall times and stage timings by kind of tick, the MPC's
-    inputs, and the largest number of obstacles given to the planner."""
+    period starts on tick 0; `paced`: one tick per TICK of wall time, as on the robot, instead
+    of back to back. Returns wall times and stage timings by kind of tick, the MPC's inputs,
+    and the largest number of obstacles given to the planner."""
     config = GuideConfig()
     controller = GuideController(config, route=Route([[0.0, 0.0], [30.0, 0.0]]), recorder=recorder)
     recorded: List[Any] = []
@@ -85,10 +95,13 @@ def _run_loop(
     warmup = 40
     gc_was_enabled = gc.isenabled()
     gc.disable()
+    started = time.perf_counter()
     try:
         for i in range(ticks):
             t = i * TICK
             cloud = scans[i // 5] if i % 5 == cloud_phase else None
+            if paced:
+                time.sleep(max(0.0, started + t - time.perf_counter()))
             t0 = time.perf_counter()
             _, status = controller.step(t, pose, cloud=cloud, cloud_stamp=t)
             wall = time.perf_counter() - t0
@@ -202,16 +215,17 @@ def run(args: argparse.Namespace) -> int:
         f"\n\nobstacles tracked and given to the planner: {n_obstacles} (m_max {config.mpc.m_max})"
     )
     if args.record is not None:
-        recorded, table_rows = _recording_cost(scans, pose, args.record, walls_a)
+        recorded, table_rows = _recording_cost(scans, pose, args.record)
         results["recording"] = recorded
         table += "\n\n" + markdown_table(
             [
-                "tick (clouds with the MPC)",
+                "tick at 50 Hz (clouds with the MPC)",
                 "median ms",
                 "p99 ms",
                 "median with recorder ms",
                 "p99 with recorder ms",
-                "recorder's cost ms",
+                "record() median ms",
+                "record() p99 ms",
             ],
             table_rows,
         )
@@ -226,24 +240,30 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _recording_cost(
-    scans: List[np.ndarray], pose: Any, path: str, plain: Dict[str, List[float]]
+    scans: List[np.ndarray], pose: Any, path: str
 ) -> Tuple[Dict[str, Any], List[List[Any]]]:
-    """The same loop as the first phase, recording into `path`: the tick's wall time with the
-    recorder beside the one without, from the same run."""
+    """The first phase's loop at the robot's pace (one tick per 20 ms of wall time), without
+    and with a recorder writing into `path`: the tick's wall time in both, and the time the
+    tick spends in the recorder's call."""
     import os
 
     from ..recording import GuideRecorder
 
+    plain, _, _, _ = _run_loop(scans, pose, cloud_phase=0, paced=True)
     recorder = GuideRecorder(path)
     pending = []
+    calls: Dict[str, List[float]] = {"cloud": [], "hold": []}
     record = recorder.record
 
-    def watched(*args: Any, **kwargs: Any) -> None:
-        record(*args, **kwargs)
+    def watched(controller: Any, command: Any, status: Any, **inputs: Any) -> None:
+        t0 = time.perf_counter()
+        record(controller, command, status, **inputs)
+        kind = "cloud" if "perception" in status.ran else "hold"
+        calls[kind].append(time.perf_counter() - t0)
         pending.append(recorder.pending)
 
     recorder.record = watched  # type: ignore[method-assign]
-    walls, _, _, _ = _run_loop(scans, pose, cloud_phase=0, recorder=recorder)
+    walls, _, _, _ = _run_loop(scans, pose, cloud_phase=0, recorder=recorder, paced=True)
     t0 = time.perf_counter()
     recorder.close()
     close_seconds = time.perf_counter() - t0
@@ -251,6 +271,7 @@ def _recording_cost(
     out: Dict[str, Any] = {}
     for kind in ("cloud", "hold"):
         without, with_recorder = summarize(plain[kind]), summarize(walls[kind])
+        call = summarize(calls[kind][40 // 5 if kind == "cloud" else 32 :])
         rows.append(
             [
                 kind,
@@ -258,10 +279,15 @@ def _recording_cost(
                 without.p99 * 1e3,
                 with_recorder.median * 1e3,
                 with_recorder.p99 * 1e3,
-                (with_recorder.median - without.median) * 1e3,
+                call.median * 1e3,
+                call.p99 * 1e3,
             ]
         )
-        out[f"tick_{kind}"] = {"without": without.to_dict(), "with": with_recorder.to_dict()}
+        out[f"tick_{kind}"] = {
+            "without": without.to_dict(),
+            "with": with_recorder.to_dict(),
+            "record_call": call.to_dict(),
+        }
     out.update(
         ticks_recorded=recorder.ticks,
         ticks_dropped=recorder.dropped,

@@ -2,8 +2,9 @@
 tool) to open.
 
 `GuideRecorder(path)` is handed to `GuideController(..., recorder=)`; the controller gives it each
-tick's inputs, command and status, and a writer thread turns them into messages, so the control
-tick only copies what it must and never waits on the disk. `recording_session(path)` records
+tick's inputs, command and status; the tick copies what it records into shared memory and a
+writer process turns it into messages, so the control tick never waits on the disk or on the
+writer. `recording_session(path)` records
 every controller made inside it (what `hexguide run/demo --record FILE.mcap` does). Topics and
 schemas: `TOPICS`; see docs/deployment.md.
 """

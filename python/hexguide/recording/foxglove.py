@@ -12,6 +12,7 @@ from typing import Iterable, Optional, Sequence, Tuple
 import numpy as np
 from foxglove_schemas_protobuf.ArrowPrimitive_pb2 import ArrowPrimitive
 from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.CylinderPrimitive_pb2 import CylinderPrimitive
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.Grid_pb2 import Grid
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
@@ -29,8 +30,6 @@ from google.protobuf.timestamp_pb2 import Timestamp
 
 from .topics import BASE_FRAME, MAP_FRAME
 
-#: Points on each drawn ellipse outline.
-ELLIPSE_POINTS = 32
 ROBOT_COLOUR = (0.2, 0.6, 1.0, 1.0)
 USER_COLOUR = (1.0, 0.6, 0.1, 1.0)
 OBSTACLE_COLOUR = (0.9, 0.2, 0.2, 1.0)
@@ -130,15 +129,6 @@ def grid(
     )
 
 
-def ellipse_outline(ellipse: Sequence[float], z: float = 0.05) -> np.ndarray:
-    """(ELLIPSE_POINTS, 3) points on the boundary of (cx, cy, a, b, theta)."""
-    cx, cy, a, b, theta = (float(v) for v in ellipse)
-    s = np.linspace(0.0, 2.0 * math.pi, ELLIPSE_POINTS, endpoint=False)
-    c, si = math.cos(theta), math.sin(theta)
-    x, y = a * np.cos(s), b * np.sin(s)
-    return np.stack([cx + c * x - si * y, cy + si * x + c * y, np.full_like(s, z)], axis=1)
-
-
 def _line(
     points: np.ndarray, kind: int, rgba: Tuple[float, float, float, float], width: float
 ) -> LinePrimitive:
@@ -152,25 +142,43 @@ def _line(
     )
 
 
+def _ellipse_cylinder(
+    ellipse: Sequence[float], height: float, rgba: Tuple[float, float, float, float]
+) -> CylinderPrimitive:
+    """An ellipse as a flat elliptic cylinder: axes 2a and 2b along its own x and y."""
+    cx, cy, a, b, theta = (float(v) for v in ellipse)
+    return CylinderPrimitive(
+        pose=planar_pose(cx, cy, theta, z=0.5 * height),
+        size=Vector3(x=2.0 * a, y=2.0 * b, z=height),
+        bottom_scale=1.0,
+        top_scale=1.0,
+        color=_colour(rgba),
+    )
+
+
 def obstacles(t: float, predicted: np.ndarray, stride: int = 5) -> SceneUpdate:
-    """The obstacles given to the planner, (m, Z+1, 5) ellipses over the horizon: step 0 solid,
-    every `stride`-th predicted step faint, and each centre's predicted path. One entity,
-    `obstacles`, which each update replaces."""
+    """The obstacles given to the planner, (m, Z+1, 5) ellipses over the horizon: each ellipse
+    now as a flat elliptic cylinder, every `stride`-th predicted step as a fainter, thinner one,
+    and each centre's predicted path as a line. One entity, `obstacles`, which each update
+    replaces."""
+    cylinders = []
     lines = []
     for track in predicted:
-        lines.append(
-            _line(ellipse_outline(track[0]), LinePrimitive.LINE_LOOP, OBSTACLE_COLOUR, 0.03)
-        )
+        cylinders.append(_ellipse_cylinder(track[0], 0.3, OBSTACLE_COLOUR))
         for k in range(stride, track.shape[0], stride):
-            lines.append(
-                _line(ellipse_outline(track[k]), LinePrimitive.LINE_LOOP, PREDICTION_COLOUR, 0.015)
-            )
+            cylinders.append(_ellipse_cylinder(track[k], 0.05, PREDICTION_COLOUR))
         path = np.column_stack([track[:, :2], np.full(track.shape[0], 0.05)])
         lines.append(_line(path, LinePrimitive.LINE_STRIP, PREDICTION_COLOUR, 0.02))
     return SceneUpdate(
         entities=[
-            SceneEntity(timestamp=timestamp(t), frame_id=MAP_FRAME, id="obstacles", lines=lines)
-        ],
+            SceneEntity(
+                timestamp=timestamp(t),
+                frame_id=MAP_FRAME,
+                id="obstacles",
+                cylinders=cylinders,
+                lines=lines,
+            )
+        ]
     )
 
 

@@ -1,10 +1,12 @@
 """`GuideRecorder`: the guide loop's ticks into an MCAP file, off the control thread.
 
-The controller calls `record(...)` once per tick. That call, on the control thread, only takes
-copies of what the next tick would overwrite (the cloud, the perception grid) and the obstacles
-given to the planner, and puts one item on a bounded queue; when the queue is full the tick is
-not recorded and counted (`dropped`), so a slow disk can never stall the loop. A writer thread
-turns the items into Foxglove messages and writes them. `record` never raises: an error is
+The controller calls `record(...)` once per tick. That call, on the control thread, takes what
+the next tick would overwrite (the cloud, the perception grids) and the obstacles given to the
+planner, and copies the tick into a free slot of a memory-mapped slot file (`slots.py`): one
+small pickle and one memory copy per array. A writer process (`mcap_writer.py`) builds the
+Foxglove messages, compresses and writes them, and gives the slot back. Being another process it
+never holds the control loop's interpreter lock, so the tick waits for nothing; when every slot
+is in use the tick is not recorded and counted (`dropped`). `record` never raises: an error is
 counted (`errors`, `last_error`) and the tick goes on.
 """
 
@@ -13,93 +15,31 @@ from __future__ import annotations
 import json
 import math
 import os
-import queue
-import threading
-from dataclasses import dataclass, fields
-from typing import Any, Dict, List, Optional, Tuple
+import struct
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, Dict, List
 
 import numpy as np
-from mcap.writer import CompressionType, Writer
-from mcap_protobuf.schema import register_schema
 
 from ..controller.status import GuideStatus
-from . import foxglove
+from .mcap_writer import COMPRESSIONS, READY, status_json
+from .slots import SlotFile, Tick, slot_directory
 from .topics import TOPICS
 
-COMPRESSIONS = {
-    "zstd": CompressionType.ZSTD,
-    "lz4": CompressionType.LZ4,
-    "none": CompressionType.NONE,
-}
-_PROTOBUF_TYPES = {
-    "foxglove.FrameTransform": foxglove.FrameTransform,
-    "foxglove.PointCloud": foxglove.PointCloud,
-    "foxglove.Grid": foxglove.Grid,
-    "foxglove.SceneUpdate": foxglove.SceneUpdate,
-    "foxglove.PoseInFrame": foxglove.PoseInFrame,
-}
-_STOP = object()
-#: Niceness added to the writer thread (Linux), so that it yields the CPU to the control loop.
-WRITER_NICENESS = 10
+__all__ = ["GuideRecorder", "status_json"]
+
+_INDEX = struct.Struct("<I")
+#: Seconds the writer process may take to start (it imports numpy, mcap and protobuf).
+START_TIMEOUT = 60.0
 
 
-@dataclass
-class _Tick:
-    """What one tick hands the writer thread."""
-
-    t: float
-    pose: Optional[np.ndarray]
-    user: Optional[np.ndarray]
-    command: np.ndarray
-    status: GuideStatus
-    cloud: Optional[Tuple[float, np.ndarray]] = None
-    grid: Optional[Tuple[float, Tuple[float, float], float, np.ndarray, np.ndarray]] = None
-    obstacles: Optional[np.ndarray] = None
-    route: Optional[np.ndarray] = None
-
-
-def _json_value(value: Any) -> Any:
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, np.ndarray):
-        return [_json_value(float(v)) for v in value.ravel()]
-    if isinstance(value, (list, tuple)):
-        return [_json_value(v) for v in value]
-    if isinstance(value, dict):
-        return {str(k): _json_value(v) for k, v in value.items()}
-    if hasattr(value, "__dataclass_fields__"):
-        return {f.name: _json_value(getattr(value, f.name)) for f in fields(value)}
-    if isinstance(value, (np.floating, np.integer)):
-        return _json_value(value.item())
+def _positive_int(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be an int >= 1, got {value!r}")
     return value
-
-
-def status_json(status: GuideStatus) -> Dict[str, Any]:
-    """The status as JSON-ready values (non-finite numbers as null, arrays as lists)."""
-    return _json_value(status)
-
-
-def _status_schema() -> bytes:
-    kinds = {float: "number", int: "integer", bool: "boolean", str: "string"}
-    properties: Dict[str, Any] = {}
-    for f in fields(GuideStatus):
-        hint = str(f.type)
-        kind = next((v for k, v in kinds.items() if hint == k.__name__), None)
-        if kind == "number":
-            properties[f.name] = {"type": ["number", "null"]}
-        elif kind is not None:
-            properties[f.name] = {"type": kind}
-        elif hint.startswith(("Tuple", "NDArray")):
-            properties[f.name] = {"type": "array"}
-        else:
-            properties[f.name] = {"type": "object"}
-    schema = {
-        "title": "hexguide.GuideStatus",
-        "description": "One GuideController tick's status (docs/controller.md)",
-        "type": "object",
-        "properties": properties,
-    }
-    return json.dumps(schema).encode()
 
 
 class GuideRecorder:
@@ -108,7 +48,9 @@ class GuideRecorder:
     Parameters
     ----------
     path : the file to write (created or truncated).
-    queue_size : ticks that may wait for the writer thread before ticks are dropped.
+    slots : ticks that may wait for the writer process before ticks are dropped.
+    slot_size : bytes per slot; a tick that does not fit (a cloud of more than about 80 000
+        points with the default grid) is dropped and counted in `oversized`.
     compression : "zstd" (default), "lz4" or "none" for the MCAP chunks.
     prediction_stride : draw every this many predicted steps of each obstacle.
 
@@ -118,46 +60,25 @@ class GuideRecorder:
     def __init__(
         self,
         path: Any,
-        queue_size: int = 1024,
+        slots: int = 64,
+        slot_size: int = 2 << 20,
         compression: str = "zstd",
         prediction_stride: int = 5,
     ) -> None:
         if not isinstance(path, (str, os.PathLike)):
             raise TypeError(f"path must be a str or path, got {type(path).__name__}")
-        if isinstance(queue_size, bool) or not isinstance(queue_size, int) or queue_size < 1:
-            raise ValueError(f"queue_size must be an int >= 1, got {queue_size!r}")
+        _positive_int(slots, "slots")
+        _positive_int(slot_size, "slot_size")
+        _positive_int(prediction_stride, "prediction_stride")
         if compression not in COMPRESSIONS:
             raise ValueError(
                 f"compression must be one of {tuple(COMPRESSIONS)}, got {compression!r}"
             )
-        if (
-            isinstance(prediction_stride, bool)
-            or not isinstance(prediction_stride, int)
-            or prediction_stride < 1
-        ):
-            raise ValueError(f"prediction_stride must be an int >= 1, got {prediction_stride!r}")
         self.path = os.fspath(path)
         self.prediction_stride = prediction_stride
-        self._file = open(self.path, "wb")
-        self._writer = Writer(self._file, compression=COMPRESSIONS[compression])
-        self._writer.start(profile="", library="hexguide")
-        self._channels: Dict[str, int] = {}
-        schema_ids: Dict[str, int] = {}
-        for topic, (schema, _) in TOPICS.items():
-            if schema not in schema_ids:
-                if schema in _PROTOBUF_TYPES:
-                    schema_ids[schema] = register_schema(self._writer, _PROTOBUF_TYPES[schema])
-                else:
-                    schema_ids[schema] = self._writer.register_schema(
-                        name=schema, encoding="jsonschema", data=_status_schema()
-                    )
-            encoding = "protobuf" if schema in _PROTOBUF_TYPES else "json"
-            self._channels[topic] = self._writer.register_channel(
-                topic=topic, message_encoding=encoding, schema_id=schema_ids[schema]
-            )
-        self._queue: queue.Queue = queue.Queue(maxsize=queue_size)
         self.ticks = 0
         self.dropped = 0
+        self.oversized = 0
         self.errors = 0
         self.last_error = ""
         self.messages: Dict[str, int] = {topic: 0 for topic in TOPICS}
@@ -165,9 +86,48 @@ class GuideRecorder:
         self._perceived: Any = None
         self._route: Any = None
         self._cane = 0.0
+        self._closed = True
+        fd, slots_path = tempfile.mkstemp(prefix="hexguide-recorder-", dir=slot_directory())
+        os.close(fd)
+        self._slots_path = slots_path
+        self._slots = SlotFile(slots_path, slots, slot_size, create=True)
+        self._free = list(range(slots))
+        self._stats_path = slots_path + ".json"
+        package_root = str(Path(__file__).resolve().parents[2])
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join([package_root, *filter(None, [env.get("PYTHONPATH")])])
+        self._process = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "hexguide.recording.mcap_writer",
+                slots_path,
+                str(slots),
+                str(slot_size),
+                self.path,
+                compression,
+                str(prediction_stride),
+                self._stats_path,
+            ],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            env=env,
+        )
+        assert self._process.stdin is not None and self._process.stdout is not None
+        self._to_writer = self._process.stdin.fileno()
+        self._from_writer = self._process.stdout.fileno()
+        ready = self._process.stdout.read(_INDEX.size)
+        if len(ready) != _INDEX.size or _INDEX.unpack(ready)[0] != READY:
+            self._process.kill()
+            self._process.wait()
+            self._slots.close()
+            os.unlink(slots_path)
+            raise RuntimeError(
+                f"the recorder's writer process did not start (exit {self._process.returncode})"
+            )
+        os.set_blocking(self._from_writer, False)
+        self._pending = b""
         self._closed = False
-        self._thread = threading.Thread(target=self._drain, name="hexguide-recorder", daemon=True)
-        self._thread.start()
 
     # ------------------------------------------------------------------ the control thread
     def _watch(self, controller: Any) -> None:
@@ -224,7 +184,7 @@ class GuideRecorder:
         status: GuideStatus,
     ) -> None:
         t = float(status.t)
-        item = _Tick(t=t, pose=None, user=None, command=np.array(command), status=status)
+        item = Tick(t=t, pose=None, user=None, command=np.array(command), status=status)
         try:
             p = np.array(pose, dtype=np.float64)
             if p.shape == (3,) and np.isfinite(p).all():
@@ -257,11 +217,29 @@ class GuideRecorder:
             self._route = controller.route
             if controller.route is not None:
                 item.route = np.array(controller.route.waypoints, dtype=np.float64)
-        try:
-            self._queue.put_nowait(item)
-            self.ticks += 1
-        except queue.Full:
+        self._reclaim()
+        if not self._free:
             self.dropped += 1
+            return
+        index = self._free.pop()
+        if not self._slots.pack(index, item):
+            self._free.append(index)
+            self.oversized += 1
+            self.dropped += 1
+            return
+        os.write(self._to_writer, _INDEX.pack(index))
+        self.ticks += 1
+
+    def _reclaim(self) -> None:
+        """Take back the slots the writer has finished with."""
+        try:
+            data = os.read(self._from_writer, 4096)
+        except BlockingIOError:
+            return
+        data = self._pending + data
+        whole = len(data) - len(data) % _INDEX.size
+        self._free.extend(i for (i,) in _INDEX.iter_unpack(data[:whole]))
+        self._pending = data[whole:]
 
     def _user_pose(self, controller: Any, pose: np.ndarray) -> np.ndarray:
         """The user at the cane's far end: hinge `hinge_offset` behind the centre, the cane at
@@ -279,74 +257,44 @@ class GuideRecorder:
             ]
         )
 
-    # ------------------------------------------------------------------ the writer thread
-    def _write(self, topic: str, t: float, data: bytes) -> None:
-        ns = round(t * 1e9)
-        self._writer.add_message(
-            channel_id=self._channels[topic], log_time=ns, publish_time=ns, data=data
-        )
-        self.messages[topic] += 1
-
-    def _write_tick(self, item: _Tick) -> None:
-        t = item.t
-        if item.route is not None:
-            self._write("/hexguide/route", t, foxglove.route(t, item.route).SerializeToString())
-        if item.pose is not None:
-            self._write("/tf", t, foxglove.frame_transform(t, item.pose).SerializeToString())
-            msg = foxglove.pose_in_frame(t, item.pose)
-            self._write("/hexguide/robot_pose", t, msg.SerializeToString())
-        if item.user is not None:
-            msg = foxglove.pose_in_frame(t, item.user)
-            self._write("/hexguide/user_pose", t, msg.SerializeToString())
-        if item.cloud is not None:
-            stamp, points = item.cloud
-            self._write(
-                "/hexguide/cloud", t, foxglove.point_cloud(stamp, points).SerializeToString()
-            )
-        if item.grid is not None:
-            stamp, origin, resolution, binary, elevation = item.grid
-            msg = foxglove.grid(stamp, origin, resolution, binary, elevation)
-            self._write("/hexguide/grid", t, msg.SerializeToString())
-        if item.obstacles is not None:
-            msg = foxglove.obstacles(t, item.obstacles, self.prediction_stride)
-            self._write("/hexguide/obstacles", t, msg.SerializeToString())
-        arrows = foxglove.arrows(t, item.status.wrench, item.command)
-        self._write("/hexguide/arrows", t, arrows.SerializeToString())
-        self._write("/hexguide/status", t, json.dumps(status_json(item.status)).encode())
-
-    def _drain(self) -> None:
-        try:  # Linux: below the control loop's priority, so writing yields to the tick
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), WRITER_NICENESS)
-        except (AttributeError, OSError):
-            pass
-        while True:
-            item = self._queue.get()
-            if item is _STOP:
-                return
-            try:
-                self._write_tick(item)
-            except Exception as error:  # keep writing the ticks after a bad one
-                self.errors += 1
-                self.last_error = f"{type(error).__name__}: {error}"
-
     # ------------------------------------------------------------------ lifetime
     @property
     def pending(self) -> int:
-        """Ticks waiting for the writer thread."""
-        return self._queue.qsize()
+        """Ticks handed to the writer and not written yet."""
+        if not self._closed:
+            self._reclaim()
+        return self._slots.count - len(self._free)
 
     def close(self) -> None:
-        """Write what is queued, finish the file (index and footer) and close it."""
+        """Let the writer write what it was handed, finish the file and stop."""
         if self._closed:
             return
         self._closed = True
-        self._queue.put(_STOP)
-        self._thread.join()
-        self._writer.finish()
-        self._file.close()
+        assert self._process.stdin is not None and self._process.stdout is not None
+        self._process.stdin.close()
+        self._process.wait()
+        self._process.stdout.close()
+        self._slots.close()
+        os.unlink(self._slots_path)
+        try:
+            with open(self._stats_path) as f:
+                stats = json.load(f)
+            os.unlink(self._stats_path)
+        except (OSError, ValueError):
+            self.errors += 1
+            self.last_error = f"the writer process ended with status {self._process.returncode}"
+            return
+        self.messages.update(stats["messages"])
+        self.errors += int(stats["errors"])
+        if stats["last_error"]:
+            self.last_error = stats["last_error"]
 
     def __enter__(self) -> GuideRecorder:
         return self
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+    def __del__(self) -> None:
+        if not getattr(self, "_closed", True):
+            self.close()
