@@ -54,7 +54,7 @@ class _Tap:
 def _run(path, seconds=3.0, recorder_options=None, faults=None, config=None):
     config = config or hexguide.GuideConfig()
     route = hexguide.Route([[0.0, 0.0], [8.0, 0.0]])
-    recorder = GuideRecorder(path, **(recorder_options or {}))
+    recorder = GuideRecorder(path, **{"wait": True, **(recorder_options or {})})
     controller = hexguide.GuideController(config, route=route, recorder=recorder)
     tap = _Tap(controller)
     loop = ClosedLoop(_world(), controller, faults=faults or CloudFaults(drop=0.2, nan=0.2), seed=4)
@@ -246,6 +246,7 @@ def test_a_session_records_every_controller_made_inside_it(tmp_path):
         ({"path": "x.mcap", "slot_size": True}, ValueError, "slot_size"),
         ({"path": "x.mcap", "compression": "gzip"}, ValueError, "compression"),
         ({"path": "x.mcap", "prediction_stride": 0}, ValueError, "prediction_stride"),
+        ({"path": "x.mcap", "wait": 1}, TypeError, "wait"),
     ],
 )
 def test_recorder_arguments_are_checked(tmp_path, monkeypatch, kwargs, error, match):

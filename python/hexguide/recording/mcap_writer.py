@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import struct
 import sys
 from dataclasses import fields
@@ -33,6 +34,8 @@ COMPRESSIONS = {
 }
 #: Written on stdout once the file is open: the recorder waits for it.
 READY = 0xFFFFFFFF
+#: Niceness the writer process adds to itself.
+WRITER_NICENESS = 10
 _INDEX = struct.Struct("<I")
 _PROTOBUF_TYPES = {
     "foxglove.FrameTransform": foxglove.FrameTransform,
@@ -144,8 +147,23 @@ class TickWriter:
         self._writer.finish()
 
 
+def _yield_to_the_loop() -> None:
+    """Below the control loop in the kernel's scheduler (Linux): niceness +10 and SCHED_BATCH,
+    which also stops this process from preempting the loop when the loop's hand-over wakes it
+    (without it, on a busy computer, the loop's write to the pipe waited for the tick's writing)."""
+    try:
+        os.nice(WRITER_NICENESS)
+    except (AttributeError, OSError):
+        pass
+    try:
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    except (AttributeError, OSError):
+        pass
+
+
 def main(argv: List[str]) -> int:
     slots_path, count, size, out_path, compression, stride, stats_path = argv[1:8]
+    _yield_to_the_loop()
     slots = SlotFile(slots_path, int(count), int(size))
     stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
     errors, last_error, written = 0, "", 0

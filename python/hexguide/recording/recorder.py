@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import select
 import struct
 import subprocess
 import sys
@@ -53,6 +54,9 @@ class GuideRecorder:
         points with the default grid) is dropped and counted in `oversized`.
     compression : "zstd" (default), "lz4" or "none" for the MCAP chunks.
     prediction_stride : draw every this many predicted steps of each obstacle.
+    wait : when every slot is in use, wait for the writer instead of dropping the tick. For
+        simulated and replayed runs, where every tick matters more than the tick's time; never
+        on the robot.
 
     Use as a context manager, or call `close()` to finish the file.
     """
@@ -64,7 +68,10 @@ class GuideRecorder:
         slot_size: int = 2 << 20,
         compression: str = "zstd",
         prediction_stride: int = 5,
+        wait: bool = False,
     ) -> None:
+        if not isinstance(wait, bool):
+            raise TypeError(f"wait must be a bool, got {type(wait).__name__}")
         if not isinstance(path, (str, os.PathLike)):
             raise TypeError(f"path must be a str or path, got {type(path).__name__}")
         _positive_int(slots, "slots")
@@ -76,6 +83,7 @@ class GuideRecorder:
             )
         self.path = os.fspath(path)
         self.prediction_stride = prediction_stride
+        self.wait = wait
         self.ticks = 0
         self.dropped = 0
         self.oversized = 0
@@ -218,6 +226,9 @@ class GuideRecorder:
             if controller.route is not None:
                 item.route = np.array(controller.route.waypoints, dtype=np.float64)
         self._reclaim()
+        while self.wait and not self._free and self._process.poll() is None:
+            select.select([self._from_writer], [], [], 1.0)
+            self._reclaim()
         if not self._free:
             self.dropped += 1
             return

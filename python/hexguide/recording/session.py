@@ -17,11 +17,12 @@ def active_recorder() -> Optional[Any]:
 
 @contextmanager
 def recording_session(path: Any, **options: Any) -> Iterator[Any]:
-    """Open a `GuideRecorder` on `path` (options as its constructor's) for the duration of the
-    block, as the default recorder of controllers made inside it; closed (and the file
-    finished) on exit."""
+    """Open a `GuideRecorder` on `path` (options as its constructor's; `wait` defaults to True:
+    the commands that record are simulations and replays) for the duration of the block, as the
+    default recorder of controllers made inside it; closed (and the file finished) on exit."""
     from .recorder import GuideRecorder
 
+    options.setdefault("wait", True)  # off the robot: every tick, however long it takes
     recorder = GuideRecorder(path, **options)
     _active.append(recorder)
     try:
