@@ -466,7 +466,14 @@ def write_run_report(
         ax.plot(wp[:, 0], wp[:, 1], "--", color="tab:green", label="route")
     ax.plot(poses[:, 0], poses[:, 1], color="tab:blue", label="robot")
     ax.plot(users[:, 0], users[:, 1], color="tab:orange", label="user")
-    ax.set_aspect("equal")
+    # Equal axes with at least 2 m either side of the paths, so a straight run is not a line.
+    xy = np.vstack([poses[:, :2], users])
+    low, high = xy.min(axis=0) - 1.0, xy.max(axis=0) + 1.0
+    centre, half = 0.5 * (low + high), np.maximum(0.5 * (high - low), 2.0)
+    ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
+    ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title)
@@ -487,6 +494,7 @@ def write_run_report(
     axes[1].set_ylabel("min barrier h (m)")
     axes[1].legend()
     axes[2].plot(t, [r.status.speed_scale for r in records])
+    axes[2].set_ylim(-0.05, 1.05)
     axes[2].set_ylabel("speed scale")
     axes[2].set_xlabel("t (s)")
     fig.tight_layout()
