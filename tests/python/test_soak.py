@@ -76,12 +76,16 @@ def soak(seconds: float, window: float) -> Dict[str, Any]:
     non_finite = 0
     over_limit = 0
     next_spawn = 0.0
+    path = 0.0
+    previous = loop.robot.pose[:2].copy()
     for k in range(ticks):
         if loop.t >= next_spawn:
             loop.world = World(statics=_statics(), pedestrians=_walkers(loop.t, loop.robot.pose))
             next_spawn += SPAWN_EVERY
         record = loop.step()
         loop.records.clear()  # the harness keeps nothing per tick: only the controller grows
+        path += float(np.hypot(*(loop.robot.pose[:2] - previous)))
+        previous = loop.robot.pose[:2].copy()
         status = record.status
         if k < per_window:
             first.append(status.timings["total"])
@@ -111,7 +115,7 @@ def soak(seconds: float, window: float) -> Dict[str, Any]:
         "max_track_id": max_id,
         "non_finite_commands": non_finite,
         "commands_over_limit": over_limit,
-        "distance_m": float(loop.robot.pose[0]),
+        "path_m": path,
     }
 
 
@@ -123,6 +127,7 @@ def test_soak_short():
     # issue's 10 % for the hour (docs/reliability.md)
     assert result["p99_ratio"] < 1.5, result
     assert result["tracks_born"] >= 6  # pedestrians were tracked all along
+    assert result["path_m"] > 0.5 * 90.0 * 0.4  # it walked its laps, at most 0.4 m/s
     assert 0 <= result["max_track_id"] < 2**31
 
 
