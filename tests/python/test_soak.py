@@ -2,9 +2,9 @@
 
 The robot walks laps of a 10 m square route past posts while pedestrians cross the far side of
 the square every 15 s, so tracks are born and die all along. Checked: resident memory flat
-(< 5 % growth from the end of the warm-up to the end), the per-tick p99 of the controller's own
-time within 10 % between the first and the last window, track ids far from any overflow, no NaN
-and every command within the limits.
+(< 5 % growth from the end of the warm-up to the end), the per-tick p99 of the controller's CPU
+time within 10 % between the first and the last window (the wall-time p99 is reported too),
+track ids far from any overflow, no NaN and every command within the limits.
 
 In the suite it runs 90 simulated seconds (windows of 20 s). The hour of the hardening issue:
 
@@ -20,6 +20,7 @@ import json
 import math
 import os
 import sys
+import time
 from typing import Any, Dict
 
 import numpy as np
@@ -62,15 +63,36 @@ def _walkers(t: float, pose: np.ndarray) -> tuple:
     return tuple(people)
 
 
+class _TimedController:
+    """The controller with the CPU time of each `step` of the calling thread recorded: on a
+    shared machine that is the controller's own cost, where wall time adds the waits for a
+    core."""
+
+    def __init__(self, controller: hexguide.GuideController) -> None:
+        self.controller = controller
+        self.cpu = 0.0
+
+    def step(self, *args: Any, **kwargs: Any) -> Any:
+        started = time.thread_time()
+        out = self.controller.step(*args, **kwargs)
+        self.cpu = time.thread_time() - started
+        return out
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.controller, name)
+
+
 def soak(seconds: float, window: float) -> Dict[str, Any]:
     config = hexguide.GuideConfig.from_mapping({"mpc": {"osqp_time_limit": 0.0}})
     laps = max(1, math.ceil(seconds * config.route.speed / (4 * SIDE)) + 1)
     controller = hexguide.GuideController(config, route=_route(laps))
-    loop = ClosedLoop(World(statics=_statics()), controller, seed=5)
+    timed = _TimedController(controller)
+    loop = ClosedLoop(World(statics=_statics()), timed, seed=5)  # type: ignore[arg-type]
     limit = np.array([config.robot.v_max, config.robot.v_max, config.robot.w_max])
     ticks = round(seconds / loop.tick)
     per_window = round(window / loop.tick)
     first, last = [], []
+    first_cpu, last_cpu = [], []
     rss_warm = 0
     max_id = -1
     non_finite = 0
@@ -89,8 +111,10 @@ def soak(seconds: float, window: float) -> Dict[str, Any]:
         status = record.status
         if k < per_window:
             first.append(status.timings["total"])
+            first_cpu.append(timed.cpu)
         elif k >= ticks - per_window:
             last.append(status.timings["total"])
+            last_cpu.append(timed.cpu)
         if k == per_window:
             rss_warm = _rss_bytes()
         non_finite += int(not np.isfinite(record.command).all())
@@ -110,6 +134,9 @@ def soak(seconds: float, window: float) -> Dict[str, Any]:
         "p99_first_ms": float(np.percentile(first, 99)) * 1e3,
         "p99_last_ms": float(np.percentile(last, 99)) * 1e3,
         "p99_ratio": float(np.percentile(last, 99) / np.percentile(first, 99)),
+        "cpu_p99_first_ms": float(np.percentile(first_cpu, 99)) * 1e3,
+        "cpu_p99_last_ms": float(np.percentile(last_cpu, 99)) * 1e3,
+        "cpu_p99_ratio": float(np.percentile(last_cpu, 99) / np.percentile(first_cpu, 99)),
         "median_ms": float(np.median(first + last)) * 1e3,
         "tracks_born": status.tracks_born,
         "max_track_id": max_id,
@@ -123,9 +150,9 @@ def test_soak_short():
     result = soak(90.0, 20.0)
     assert result["non_finite_commands"] == 0 and result["commands_over_limit"] == 0
     assert result["rss_growth"] < 0.05, result
-    # the suite shares the machine with other work: a generous bound for the short run, the
-    # issue's 10 % for the hour (docs/reliability.md)
-    assert result["p99_ratio"] < 1.5, result
+    # on the controller's CPU time, which the machine's other work disturbs least; a generous
+    # bound for the short run, the issue's 10 % for the hour (docs/reliability.md)
+    assert result["cpu_p99_ratio"] < 1.5, result
     assert result["tracks_born"] >= 6  # pedestrians were tracked all along
     assert result["path_m"] > 0.5 * 90.0 * 0.4  # it walked its laps, at most 0.4 m/s
     assert 0 <= result["max_track_id"] < 2**31
@@ -141,7 +168,7 @@ def main(argv: Any = None) -> int:
     sys.stdout.write("\n")
     ok = (
         result["rss_growth"] < 0.05
-        and result["p99_ratio"] < 1.10
+        and result["cpu_p99_ratio"] < 1.10
         and result["non_finite_commands"] == 0
         and result["commands_over_limit"] == 0
     )
