@@ -50,6 +50,7 @@ def _add_group(
 def _add_record(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--record",
+        dest="record_session",
         metavar="FILE.mcap",
         default=None,
         help="record every guide controller the command runs into an MCAP file (Foxglove)",
@@ -190,7 +191,7 @@ def _run_demo(args: argparse.Namespace) -> int:
     from . import demo  # imported on use: it pulls in the simulator and matplotlib
 
     code = demo.run(args)
-    if args.record is not None:
+    if args.record_session is not None:
         from .recording import active_recorder
 
         recorder = active_recorder()
@@ -208,7 +209,7 @@ def _run_demo(args: argparse.Namespace) -> int:
 
 def _handle(args: argparse.Namespace) -> int:
     """Run the command; with `--record FILE.mcap`, inside a recording session."""
-    path = getattr(args, "record", None)
+    path = getattr(args, "record_session", None)
     if path is None:
         return int(args.handler(args) or 0)
     from .recording import recording_session
