@@ -31,6 +31,8 @@ def _config(cbf: str, constraint: str, z: int = Z, m: int = M) -> MPCConfig:
         kappa_user=1e3,
         sqp_passes=200,
         sqp_tol=1e-6,
+        sqp_merit_tol=0.0,
+        sqp_iteration_budget=10**7,
         osqp_eps_abs=1e-9,
         osqp_eps_rel=1e-9,
         osqp_max_iter=50000,

@@ -60,13 +60,22 @@ class MPCConfig:
     cbf : "none" (OA off), "robot" or "robot_user".
     cbf_constraint : "soft" (slack) or "hard" (no slack).
     m_max : obstacles the QP has rows for; the nearest are kept when more are given.
-    cbf_margin : every linearised CBF row is tightened by this (m), a back-off that absorbs the
-        solver tolerance and the linearisation error of one step.
+    cbf_margin : a constant back-off (m) added to every linearised CBF row on top of the margin
+        the planner sizes itself from the solver's residual and the linearisation error
+        (docs/mpc.md); 0 by default.
+    cbf_tolerance : the largest violation (m) of an exact barrier condition, anywhere on the
+        horizon, that a hard-mode plan may have and still be accepted.
     sqp_passes : maximum linearise-and-solve passes per cycle (>= 1).
-    sqp_tol : a pass that moves no input by more than this ends the cycle early.
+    sqp_tol : a pass whose accepted step moves no input by more than this ends the cycle.
+    sqp_merit_tol : so does a pass whose step lowers the exact merit by at most this fraction.
+    sqp_iteration_budget : OSQP iterations a cycle may spend over all its passes; with the
+        pass count it is the cycle's deadline, the same on an idle and on a loaded machine.
+    elastic_weight : price per metre of violation in the elastic QP of the feasibility
+        restoration and in the hard-mode merit (an exact l1 penalty).
     stop_accel : decelerations (vx, vy, wz) of the fallback stop when no acceleration bounds are
         set; otherwise the bounds are used.
-    osqp_* : OSQP settings (see docs/mpc.md); time limit in seconds, 0 = none.
+    osqp_* : OSQP settings (see docs/mpc.md); time limit in seconds, 0 = none (the default: a
+        wall-clock limit makes the plan depend on the machine's load).
     osqp_accept_residual : an iterate stopped by the iteration cap or the time limit is still
         used (status "solved_inaccurate") when its primal residual is at most this; 0 = never.
     """
@@ -91,14 +100,18 @@ class MPCConfig:
     cbf: str = "robot_user"
     cbf_constraint: str = "soft"
     m_max: int = 10
-    cbf_margin: float = 2e-3
-    sqp_passes: int = 1
+    cbf_margin: float = 0.0
+    cbf_tolerance: float = 5e-4
+    sqp_passes: int = 6
     sqp_tol: float = 1e-4
+    sqp_merit_tol: float = 1e-3
+    sqp_iteration_budget: int = 2000
+    elastic_weight: float = 100.0
     stop_accel: Tuple[float, float, float] = (1.0, 1.0, 2.0)
     osqp_eps_abs: float = 1e-4
     osqp_eps_rel: float = 1e-3
-    osqp_max_iter: int = 2000
-    osqp_time_limit: float = 0.01
+    osqp_max_iter: int = 1000
+    osqp_time_limit: float = 0.0
     osqp_polish: bool = False
     osqp_rho: float = 0.1
     osqp_alpha: float = 1.8
@@ -132,8 +145,16 @@ class MPCConfig:
             )
         put(self, "m_max", v.integer_at_least(self.m_max, "m_max", 0))
         put(self, "cbf_margin", v.non_negative(self.cbf_margin, "cbf_margin"))
+        put(self, "cbf_tolerance", v.positive(self.cbf_tolerance, "cbf_tolerance"))
         put(self, "sqp_passes", v.integer_at_least(self.sqp_passes, "sqp_passes", 1))
         put(self, "sqp_tol", v.non_negative(self.sqp_tol, "sqp_tol"))
+        put(self, "sqp_merit_tol", v.non_negative(self.sqp_merit_tol, "sqp_merit_tol"))
+        put(
+            self,
+            "sqp_iteration_budget",
+            v.integer_at_least(self.sqp_iteration_budget, "sqp_iteration_budget", 1),
+        )
+        put(self, "elastic_weight", v.positive(self.elastic_weight, "elastic_weight"))
         stop = v.real_array(self.stop_accel, "stop_accel", shape=(3,), allow_nonfinite=False)
         if np.any(stop <= 0):
             raise ValueError("stop_accel entries must be > 0")

@@ -4,6 +4,10 @@ that writes new numbers into them.
 
 Variables `z = (u_0..u_{Z-1}, x_1..x_Z, delta)`; rows, in order: dynamics (equalities), input
 bounds, acceleration bounds (if set), slack >= 0 (soft mode), CBF rows ordered (agent, obstacle, k).
+
+The *elastic* layout of a hard-mode configuration has the soft layout's slack, one per agent and
+step, priced linearly (`elastic_weight` per metre, an exact l1 penalty) instead of quadratically:
+it is the QP of the feasibility restoration (docs/mpc.md).
 """
 
 from __future__ import annotations
@@ -19,7 +23,9 @@ from .config import MPCConfig
 from .kinematics import wrap
 from .solver import OSQP_INF
 
-__all__ = ["QPLayout"]
+__all__ = ["ELASTIC_CURVATURE", "QPLayout"]
+
+ELASTIC_CURVATURE = 1e-2
 
 
 def as_slice(slots: NDArray[np.int64]) -> slice:
@@ -66,13 +72,14 @@ class Pattern:
 class QPLayout:
     """Everything about the QP that is fixed for a configuration, and the vectors it updates."""
 
-    def __init__(self, config: MPCConfig) -> None:
+    def __init__(self, config: MPCConfig, elastic: bool = False) -> None:
         self.config = config
         cfg = config
         z = cfg.horizon
         n_agents = cfg.agents
         m = cfg.m_max if n_agents else 0
-        nd = n_agents * z if cfg.soft else 0
+        self.elastic = elastic and n_agents > 0 and not cfg.soft
+        nd = n_agents * z if (cfg.soft or self.elastic) else 0
         self.nu, self.nx, self.nd = 3 * z, 3 * z, nd
         n = 6 * z + nd
         self.n = n
@@ -199,16 +206,25 @@ class QPLayout:
         tri[z - 1, z - 1] = 1.0  # u_{Z-1} appears in one difference only
         p_u = sp.kron(sp.eye(z), rm) + sp.kron(tri, sm)
         blocks = [p_u, p_x]
-        if nd:
+        if self.elastic:
+            # a small quadratic term keeps the slack's cost strictly convex for ADMM; a slack
+            # stays zero as long as its rows' multipliers are below the linear price
+            blocks.append(sp.diags(np.full(nd, ELASTIC_CURVATURE)))
+        elif nd:
             kappa = [cfg.kappa_robot] * z + ([cfg.kappa_user] * z if n_agents == 2 else [])
             blocks.append(sp.diags(kappa))
         p_full = 2.0 * sp.block_diag(blocks, format="csc")
         self.p = sp.triu(p_full, format="csc")
+        self.p_full = p_full
         self.q = np.zeros(n)
+        if self.elastic:
+            self.q[od:] = cfg.elastic_weight  # constant: the assembly writes q[:od] only
         self.rm, self.sm, self.qm, self.qt = rm, sm, qm, qt
         self.mu_pow = cfg.mu ** np.arange(z)
 
         self.a_pattern = a_pattern
+        # A with this cycle's values (written by `assemble`), for the row values of a solution
+        self.a_current = a_pattern.copy()
         self.row_shift = self._dual_shift_map()
 
     def _dual_shift_map(self) -> NDArray[np.int64]:
@@ -234,6 +250,10 @@ class QPLayout:
                 per_k(r["cbf"] + block * z, z, 1)
         return shift
 
+    def objective(self, z: NDArray[np.float64]) -> float:
+        """The QP's objective `0.5 z'Pz + q'z` at z with this cycle's q (constants left out)."""
+        return 0.5 * float(z @ (self.p_full @ z)) + float(self.q @ z)
+
     def setup_matrix(self) -> sp.csc_matrix:
         """A with its full pattern for OSQP's set-up: structural entries that are zero now get a
         placeholder 1 so that none is dropped (the values are rewritten every cycle)."""
@@ -252,9 +272,11 @@ class QPLayout:
         obs: NDArray[np.float64],
         phi: float,
         up: NDArray[np.float64],
+        margins: NDArray[np.float64],
     ) -> NDArray[np.float64]:
         """Write this cycle's numbers into `q`, `lower`, `upper` and the value slots; returns the
-        values of A in CSC order (OSQP's `Ax`)."""
+        values of A in CSC order (OSQP's `Ax`). `margins` (agents * m_max * Z,) backs each CBF
+        row off (ordered agent, obstacle slot, k) on top of the configured `cbf_margin`."""
         cfg = self.config
         z = cfg.horizon
         dt = cfg.dt
@@ -308,6 +330,7 @@ class QPLayout:
                     vals[sl_prev],
                     lower[rows0 : rows0 + self.m * z],
                 )
+            lower[r["cbf"] :] += margins
 
         # linear cost (the weights are symmetric)
         qu = q[: 3 * z].reshape(z, 3)
@@ -319,4 +342,10 @@ class QPLayout:
         np.matmul(xd, -2.0 * self.qm, out=qx)
         qx[-1] = -2.0 * self.qt @ xd[-1]
 
-        return vals[self.a_order]
+        ax = vals[self.a_order]
+        self.a_current.data[:] = ax
+        return ax
+
+    def cbf_row_values(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """`A z` of the CBF rows at a QP point z, with this cycle's coefficients."""
+        return (self.a_current @ z)[self.rows["cbf"] :]

@@ -18,10 +18,10 @@ from ... import _validation as v
 from .barrier import barrier
 from .config import MPCConfig
 from .fallback import fallback_plan
-from .kinematics import from_frame, limit_inputs, rollout, to_frame, wrap
-from .layout import QPLayout
+from .kinematics import from_frame, limit_inputs, rollout, to_frame
 from .solution import MPCSolution
-from .solver import INEXACT, SOLVED, OSQPCycle
+from .solver import OSQPCycle
+from .sqp import SQP, CycleProblem
 
 __all__ = ["FCMPC"]
 
@@ -40,20 +40,24 @@ class FCMPC:
         if not isinstance(config, MPCConfig):
             raise TypeError(f"config must be an MPCConfig, got {type(config).__name__}")
         self.config = config
-        self._qp = QPLayout(config)
-        self._osqp = OSQPCycle(config, self._qp)
+        self._sqp = SQP(config)
+        self._qp = self._sqp.layout
         self.reset()
 
     @property
     def _solver(self) -> Any:
-        """The osqp.OSQP instance, set up once in the constructor."""
-        return self._osqp.osqp
+        """The osqp.OSQP instance of the plain QP."""
+        return self._sqp.solver.osqp
+
+    @property
+    def _osqp(self) -> OSQPCycle:
+        return self._sqp.solver
 
     def reset(self) -> None:
-        """Forget the previous plan (the next cycle starts from rest, cold)."""
+        """Forget everything a cycle hands to the next (plan, duals, margins, OSQP's state): the
+        next cycle plans exactly as a freshly built planner's first would."""
+        self._sqp.reset()
         self._plan: Optional[NDArray[np.float64]] = None
-        self._plan_slack = np.zeros(max(self._qp.nd, 0))
-        self._last_y: Optional[NDArray[np.float64]] = None
         self._last_command = np.zeros(3)
 
     @property
@@ -110,7 +114,6 @@ class FCMPC:
         return x0, vt, ref, padded, obs, phi, up
 
     # ---------------------------------------------------------------- the cycle
-    # ---------------------------------------------------------------- the cycle
     def solve(
         self,
         state: Any,
@@ -157,90 +160,59 @@ class FCMPC:
         obs_all[..., 1] = ch * rel[..., 1] - sh * rel[..., 0]
         obs_all[..., 4] -= heading
 
-        # nominal: shifted previous plan rolled out from the current state
+        # the starting plan: the previous plan shifted by one step (its last input repeated),
+        # rolled out exactly from the current state; rest when there is none
         if self._plan is None:
-            u_bar = np.zeros((z, 3))
-            d_bar = np.zeros(self._qp.nd)
+            u_start = np.zeros((z, 3))
         else:
-            u_bar = np.concatenate([self._plan[1:], self._plan[-1:]])
-            d_bar = self._shift_slack(self._plan_slack)
-        x_bar = rollout(x0, u_bar, cfg.dt)
+            u_start = self._limit(np.concatenate([self._plan[1:], self._plan[-1:]]), up)
+        kept, dropped = self._select(obs_all, rollout(x0, u_start, cfg.dt), phi)
+        problem = CycleProblem(x0, vt, ref, obs_all[kept], phi, up)
+        found = self._sqp.run(problem, u_start)
 
-        # obstacle selection
-        kept, dropped = self._select(obs_all, x_bar, phi)
-        obs = obs_all[kept]
-
-        iterations = 0
-        solve_time = 0.0
-        passes = 0
-        result_u: Optional[NDArray[np.float64]] = None
-        result_d = d_bar
-        solver_status = ""
-        reason = ""
-        y_warm = self._last_y[self._qp.row_shift] if self._last_y is not None else None
-        for _ in range(cfg.sqp_passes):
-            passes += 1
-            qp = self._qp
-            ax = qp.assemble(x0, x_bar, u_bar, vt, ref, obs, phi, up)
-            self._osqp.update(qp.q, qp.lower, qp.upper, ax)
-            x_warm = self._qp.x_warm
-            x_warm[: 3 * z] = u_bar.ravel()
-            x_warm[3 * z : 6 * z] = x_bar[1:].ravel()
-            x_warm[6 * z :] = d_bar
-            info, x_sol, y_sol = self._osqp.solve(x_warm, y_warm)
-            iterations += int(info.iter)
-            solve_time += float(info.solve_time)
-            solver_status = str(info.status)
-            ok = info.status_val == SOLVED
-            if not ok and info.status_val in INEXACT:
-                # an inexact or capped ADMM iterate is used only when it meets every row to
-                # within the residual (it is then clipped and rolled out exactly below)
-                ok = info.prim_res <= cfg.osqp_accept_residual
-                verdict = "accepted" if ok else "rejected"
-                solver_status = f"{solver_status} ({verdict}, residual {info.prim_res:.1e})"
-            if ok and x_sol is not None and np.isfinite(x_sol).all():
-                u_new = x_sol[: 3 * z].reshape(z, 3)
-                step = float(np.abs(u_new - u_bar).max()) if z else 0.0
-                u_bar = self._limit(u_new, up)
-                x_bar = rollout(x0, u_bar, cfg.dt)
-                d_bar = np.maximum(x_sol[6 * z :], 0.0)
-                y_warm = y_sol
-                result_u, result_d = u_bar, d_bar
-                if step <= cfg.sqp_tol:
-                    break
-            else:
-                reason = "OSQP returned a non-finite solution" if ok else f"OSQP: {solver_status}"
-                if passes > 1 and result_u is not None:
-                    reason = ""  # keep the previous pass's accepted solution
-                break
-
-        if result_u is not None:
-            status = "solved" if solver_status == "solved" else "solved_inaccurate"
-            inputs = result_u
-            slack = result_d
-            self._last_y = y_warm
+        plan = found.plan
+        if plan is not None and not cfg.soft and plan.violation > cfg.cbf_tolerance:
+            # a hard-mode plan is certified on the exact barriers over the whole horizon, or not
+            # used at all
+            cause = f"{found.restoration}; elastic restoration: " if found.restoration else ""
+            found.reason = (
+                f"{cause}the best plan found breaks an exact barrier by {plan.violation:.1e} m "
+                f"(tolerance {cfg.cbf_tolerance:.1e} m; OSQP: {found.solver_status})"
+            )
+            plan = None
+        if plan is not None:
+            status = "solved_inaccurate" if found.inexact else "solved"
+            inputs, states = plan.inputs, plan.states
+            found_by = found.found_by
             fallback = False
         else:
             inputs, status = fallback_plan(cfg, self._plan, x0, obs_all, phi, up)
-            slack = np.zeros(self._qp.nd)
-            self._last_y = None
+            states = rollout(x0, inputs, cfg.dt)
+            found_by = status
             fallback = True
-
-        states = (
-            x_bar if (result_u is not None and inputs is u_bar) else rollout(x0, inputs, cfg.dt)
-        )
+            if not found.reason:
+                found.reason = f"no step lowered the exact merit ({found.solver_status})"
         self._plan = inputs.copy()
-        self._plan_slack = slack.copy()
         self._last_command = inputs[0].copy()
-        h_r, _ = barrier(states, obs_all, cfg.d_safe_robot, False, cfg.s, phi)
-        h_u, _ = barrier(states, obs_all, cfg.d_safe_user, True, cfg.s, phi)
+        if plan is not None and not dropped:
+            exact = plan  # kept == every obstacle, in order
+        else:
+            exact = self._sqp.evaluate(CycleProblem(x0, vt, ref, obs_all, phi, up), inputs)
+        # both agents' barriers are reported whichever the QP protects
+        h_r = exact.h[0] if cfg.agents else barrier(states, obs_all, cfg.d_safe_robot, False, cfg.s, phi)[0]
+        if cfg.agents == 2:
+            h_u = exact.h[1]
+        else:
+            h_u = barrier(states, obs_all, cfg.d_safe_user, True, cfg.s, phi)[0]
         users = states[:, :2] - cfg.s * np.stack(
             [np.cos(states[:, 2] + phi), np.sin(states[:, 2] + phi)], axis=1
         )
-        slack_out = np.zeros((2, z))
-        if self._qp.nd:
-            slack_out[: self._qp.nd // z] = slack.reshape(-1, z)
-        cost = self.cost(states, inputs, slack_out, vt, ref, up)
+        if cfg.soft:
+            slack_out = exact.slack.copy()
+            violation = 0.0
+        else:
+            slack_out = np.zeros((2, z))
+            violation = exact.violation
         states = from_frame(states, origin, heading, ch, sh)
         users = from_frame(users, origin, heading, ch, sh)
         return MPCSolution(
@@ -252,17 +224,20 @@ class FCMPC:
             h_robot=h_r.reshape(obs_all.shape[0], z + 1),
             h_user=h_u.reshape(obs_all.shape[0], z + 1),
             status=status,
-            solver_status=solver_status,
+            solver_status=found.solver_status,
             fallback=fallback,
-            fallback_reason=reason,
-            iterations=iterations,
-            sqp_passes=passes,
-            solve_time=solve_time,
+            fallback_reason=found.reason if fallback else "",
+            iterations=found.iterations,
+            sqp_passes=found.passes,
+            solve_time=found.solve_time,
             cycle_time=time.perf_counter() - t_start,
             kept_obstacles=kept,
             dropped_obstacles=dropped,
             reference_padded=padded,
-            cost=cost,
+            cost=exact.cost,
+            found_by=found_by,
+            violation=violation,
+            steps=found.accepted,
         )
 
     def cost(
@@ -275,31 +250,10 @@ class FCMPC:
         u_prev: NDArray[np.float64],
     ) -> float:
         """The eq. 22 cost of a plan: states (Z+1, 3), inputs (Z, 3), slack (2, Z)."""
-        cfg = self.config
-        err = states[1:] - reference[1:]
-        err[:, 2] = wrap(err[:, 2])
-        fc = inputs - self._qp.mu_pow[:, None] * v_tgt[None, :]
-        du = np.empty_like(inputs)
-        du[0] = inputs[0] - u_prev
-        np.subtract(inputs[1:], inputs[:-1], out=du[1:])
-        total = float(((err[:-1] @ self._qp.qm) * err[:-1]).sum()) + float(
-            err[-1] @ self._qp.qt @ err[-1]
-        )
-        total += float(((fc @ self._qp.rm) * fc).sum()) + float(((du @ self._qp.sm) * du).sum())
-        if self.config.soft:
-            total += cfg.kappa_robot * float(slack[0] @ slack[0])
-            if cfg.agents == 2:
-                total += cfg.kappa_user * float(slack[1] @ slack[1])
-        return total
+        weights = self._sqp.weights
+        return weights.tracking(states, inputs, v_tgt, reference, u_prev) + weights.slack(slack)
 
     # ---------------------------------------------------------------- pieces
-    def _shift_slack(self, slack: NDArray[np.float64]) -> NDArray[np.float64]:
-        if not self._qp.nd:
-            return slack
-        z = self.config.horizon
-        d = slack.reshape(-1, z)
-        return np.concatenate([d[:, 1:], d[:, -1:]], axis=1).ravel()
-
     def _select(
         self, obs: NDArray[np.float64], x_bar: NDArray[np.float64], phi: float
     ) -> Tuple[NDArray[np.int64], int]:

@@ -37,6 +37,9 @@ def settings(cfg: MPCConfig) -> Dict[str, Any]:
         rho=cfg.osqp_rho,
         alpha=cfg.osqp_alpha,
         adaptive_rho=True,
+        # a fixed interval: OSQP's automatic one (0) is a fraction of the set-up time, so it
+        # would change with the machine's load, and with it every iterate
+        adaptive_rho_interval=50,
         check_termination=5,
         scaling=cfg.osqp_scaling,
         time_limit=cfg.osqp_time_limit if cfg.osqp_time_limit > 0 else 1e10,
@@ -56,7 +59,22 @@ class OSQPCycle:
         # copies, clamps and result namespaces; the wrapper is the fallback
         ext = getattr(self.osqp, "_solver", None)
         needed = ("update_data_vec", "update_data_mat", "warm_start", "solve", "info", "solution")
+        needed += ("update_settings", "get_settings")
         self._ext = ext if ext is not None and all(hasattr(ext, a) for a in needed) else None
+        self._max_iter = int(self.settings["max_iter"])
+
+    def set_max_iter(self, count: int) -> None:
+        """The iteration cap of the next solves (the cycle's remaining budget)."""
+        count = max(int(count), 1)
+        if count == self._max_iter:
+            return
+        self._max_iter = count
+        if self._ext is not None:
+            current = self._ext.get_settings()
+            current.max_iter = count
+            self._ext.update_settings(current)
+        else:
+            self.osqp.update_settings(max_iter=count)
 
     def update(
         self,
@@ -73,17 +91,16 @@ class OSQPCycle:
             self.osqp.update(q=q, l=lower, u=upper, Ax=ax)
 
     def solve(
-        self, x_warm: NDArray[np.float64], y_warm: Optional[NDArray[np.float64]]
+        self, x_warm: NDArray[np.float64], y_warm: NDArray[np.float64]
     ) -> Tuple[Any, Optional[NDArray[np.float64]], Optional[NDArray[np.float64]]]:
-        """Warm-start and solve; (info, x, y) with x, y copies owned by the caller."""
+        """Warm-start and solve; (info, x, y) with x, y copies owned by the caller. Both starts
+        are always given: a missing dual start would leave the previous solve's `y` in place,
+        and the result would depend on the planner's history."""
         if self._ext is not None:
             self._ext.warm_start(x_warm, y_warm)
             self._ext.solve()
             solution = self._ext.solution
             return self._ext.info, solution.x, solution.y
-        if y_warm is not None:
-            self.osqp.warm_start(x=x_warm, y=y_warm)
-        else:
-            self.osqp.warm_start(x=x_warm)
+        self.osqp.warm_start(x=x_warm, y=y_warm)
         res = self.osqp.solve(raise_error=False)
         return res.info, res.x, res.y

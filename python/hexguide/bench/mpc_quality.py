@@ -1,0 +1,317 @@
+"""`hexguide bench mpc-quality`: the FC-MPC at its real-time settings against the converged
+solution of the same problem.
+
+Seeded random instances, each a slowly varying closed loop: a robot on a route with a bend, the
+user pushing it (`v_tgt` drifting), obstacles across the route ahead (static or crossing) and
+around the user (beside or behind, some closing in), a measured cane angle on half of them, Z in
+{10, 20, 30}, for every CBF variant. The planner at its defaults solves cycle 0 from a fresh
+start (*cold*) and then cycles 1, 2, 3, each from the state its own command reached on the exact
+kinematics (eq. 12), the reference taken afresh from the route and the obstacles advanced along
+their predictions; cycle 3 is *closed loop*. Only instances whose converged solution has an
+active barrier at cycle 0 and at cycle 3 are scored.
+
+The converged solution of a cycle's problem is IPOPT on the exact NLP (python/hexguide/bench/
+_mpc_nlp.py: exact kinematics and barriers, margin 0, tol 1e-8), started from rest and from the
+real-time plan; the lower feasible cost of the two is the reference. Every plan, ours and IPOPT's,
+is scored on the exact problem (hexguide.planning.mpc.exact): its exact rollout, the eq. 22 cost
+with the smallest slack that meets the exact barrier conditions (soft) or without slack (hard),
+and the largest violation of the exact conditions over the whole horizon (hard).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Any, Dict, List, Optional, Tuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..planning.mpc import FCMPC, MPCConfig, rollout
+from ..planning.mpc.exact import ExactPlan, PlanCost, evaluate
+from ..planning.route import Route
+from ._timing import add_output_arguments, emit, markdown_table
+
+NAME = "mpc-quality"
+HELP = "FC-MPC real-time plans against the converged (IPOPT) solution: cost gap, barriers, fallbacks"
+
+VARIANTS = (("robot", "hard"), ("robot", "soft"), ("robot_user", "hard"), ("robot_user", "soft"))
+HORIZONS = (10, 20, 30)
+CLOSED_LOOP_CYCLE = 3  # scored after this many closed-loop cycles
+M_PAD = 8  # IPOPT's NLP has rows for this many obstacles; instances have fewer, padded far away
+ACTIVE = 1e-4  # a barrier condition at most this (m) at the converged solution is active
+FEASIBLE = 1e-6  # IPOPT's plan is feasible when its exact violation is at most this (hard)
+GAP_FLOOR = 1e-3  # relative gaps are taken against max(reference cost, this)
+FAR = np.array([1e3, 1e3, 0.3, 0.3, 0.0])
+
+
+@dataclass
+class Scene:
+    """One instance: where the robot starts, the route, the push and the obstacles' motion."""
+
+    start: NDArray[np.float64]
+    route: Route
+    speed: float
+    v_tgt: NDArray[np.float64]
+    drift: NDArray[np.float64]
+    u_prev: NDArray[np.float64]
+    cane_angle: Optional[float]
+    centres: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    shapes: NDArray[np.float64]
+
+    def obstacles(self, cycle: int, horizon: int, dt: float) -> NDArray[np.float64]:
+        t = (cycle + np.arange(horizon + 1)) * dt
+        out = np.empty((self.centres.shape[0], horizon + 1, 5))
+        out[..., :2] = self.centres[:, None] + self.velocities[:, None] * t[None, :, None]
+        out[..., 2:] = self.shapes[:, None]
+        return out
+
+    def push(self, cycle: int) -> NDArray[np.float64]:
+        return self.v_tgt + cycle * self.drift
+
+
+def scene(rng: np.random.Generator, hard: bool, s: float, d_user: float, d_robot: float) -> Scene:
+    """A random instance in world coordinates (the planner's frame change is exercised too)."""
+    start = np.array([rng.uniform(-20, 20), rng.uniform(-20, 20), rng.uniform(-math.pi, math.pi)])
+    phi = float(rng.uniform(-0.4, 0.4)) if rng.random() < 0.5 else None
+    heading = start[2] + rng.uniform(-0.3, 0.3)
+    forward = np.array([math.cos(heading), math.sin(heading)])
+    normal = np.array([-forward[1], forward[0]])
+    origin = start[:2] + rng.uniform(-0.25, 0.25) * normal - 0.3 * forward
+    bend_at = rng.uniform(1.0, 2.5)
+    bend = heading + rng.uniform(-0.8, 0.8)
+    corner = origin + bend_at * forward
+    route = Route(np.stack([origin, corner, corner + 4.0 * np.array([math.cos(bend), math.sin(bend)])]))
+    v_tgt = np.array([rng.uniform(-0.1, 0.5), rng.uniform(-0.2, 0.2), rng.uniform(-0.3, 0.3)])
+    if rng.random() < 0.3:
+        v_tgt[:] = 0.0  # the user applies nothing: route tracking alone
+    drift = rng.uniform(-0.02, 0.02, 3)
+    u_prev = np.clip(v_tgt * rng.uniform(0.3, 1.0) + rng.normal(0, 0.05, 3), -0.5, 0.5)
+    th_user = start[2] + (phi or 0.0)
+    user = start[:2] - s * np.array([math.cos(th_user), math.sin(th_user)])
+    m = int(rng.integers(1, M_PAD + 1))
+    centres = np.zeros((m, 2))
+    velocities = np.zeros((m, 2))
+    shapes = np.zeros((m, 3))
+    for j in range(m):
+        a = rng.uniform(0.15, 0.6)
+        b = a * rng.uniform(0.4, 1.0)
+        theta = rng.uniform(-math.pi / 2, math.pi / 2)
+        kind = rng.random()
+        # the smallest clearance a new obstacle is given: soft instances may start inside
+        gap = rng.uniform(0.02 if hard else -0.1, 0.5)
+        if kind < 0.5:  # across the route ahead
+            along = rng.uniform(0.5, 2.5)
+            centre = route.point(np.array([along + 0.3]))[0, :2]
+            centre = centre + rng.uniform(-0.5, 0.5) * normal
+            reach = d_robot + a + gap
+            ahead = centre - start[:2]
+            if np.linalg.norm(ahead) < reach:
+                centre = start[:2] + ahead / max(np.linalg.norm(ahead), 1e-9) * reach
+            vel = rng.uniform(-0.6, 0.6) * normal if rng.random() < 0.5 else np.zeros(2)
+        else:  # around the user: beside or behind, some closing in
+            angle = th_user + math.pi + rng.uniform(-1.8, 1.8)
+            direction = np.array([math.cos(angle), math.sin(angle)])
+            centre = user + direction * (d_user + a + gap + 0.05)
+            vel = -direction * rng.uniform(0.0, 0.3) if rng.random() < 0.5 else np.zeros(2)
+        centres[j] = centre
+        velocities[j] = vel
+        shapes[j] = (a, b, theta)
+    return Scene(start, route, 0.4, v_tgt, drift, u_prev, phi, centres, velocities, shapes)
+
+
+def real_time_config(cbf: str, constraint: str, horizon: int) -> MPCConfig:
+    """The planner's defaults for a variant, with the bench's acceleration bounds."""
+    return MPCConfig(
+        horizon=horizon, cbf=cbf, cbf_constraint=constraint, a_max=1.0, alpha_max=2.0
+    )
+
+
+@dataclass
+class Problem:
+    """One cycle's data, in world coordinates."""
+
+    state: NDArray[np.float64]
+    v_tgt: NDArray[np.float64]
+    reference: NDArray[np.float64]
+    obstacles: NDArray[np.float64]
+    cane_angle: Optional[float]
+    u_prev: NDArray[np.float64]
+
+
+def problem(sc: Scene, cfg: MPCConfig, cycle: int, state: NDArray[np.float64], u_prev) -> Problem:
+    reference, _ = sc.route.reference(state[:2], cfg.horizon, cfg.dt, sc.speed)
+    reference[:, 2] += 2.0 * math.pi * round((state[2] - reference[0, 2]) / (2.0 * math.pi))
+    return Problem(
+        state.copy(),
+        sc.push(cycle),
+        reference,
+        sc.obstacles(cycle, cfg.horizon, cfg.dt),
+        sc.cane_angle,
+        np.asarray(u_prev, dtype=float).copy(),
+    )
+
+
+class Reference:
+    """The converged solution of a variant's problems: IPOPT on the exact NLP, from rest and from
+    a given plan, the better feasible one kept."""
+
+    def __init__(self, cfg: MPCConfig) -> None:
+        from ._mpc_nlp import IpoptMPC
+
+        self.config = cfg
+        self.weights = PlanCost(cfg)
+        self.solver = IpoptMPC(replace(cfg, cbf_margin=0.0), M_PAD, tol=1e-8, max_iter=1000)
+
+    def solve(self, pb: Problem, guesses: List[NDArray[np.float64]]) -> Optional[ExactPlan]:
+        cfg = self.config
+        m = pb.obstacles.shape[0]
+        padded = np.concatenate([pb.obstacles, np.broadcast_to(FAR, (M_PAD - m, cfg.horizon + 1, 5))])
+        phi = 0.0 if pb.cane_angle is None else float(pb.cane_angle)
+        best: Optional[ExactPlan] = None
+        for guess in [np.zeros((cfg.horizon, 3))] + guesses:
+            u, _, _, _, _ = self.solver.solve(
+                pb.state, pb.v_tgt, pb.reference, padded, pb.u_prev, phi, initial_inputs=guess
+            )
+            if not np.all(np.isfinite(u)):
+                continue
+            u = np.clip(u, -cfg.input_bounds(), cfg.input_bounds())
+            plan = evaluate(
+                cfg, self.weights, pb.state, u, pb.obstacles, phi, pb.v_tgt, pb.reference, pb.u_prev
+            )
+            if plan.violation > FEASIBLE or _accel_violation(cfg, u, pb.u_prev) > FEASIBLE:
+                continue
+            if best is None or plan.cost < best.cost:
+                best = plan
+        return best
+
+
+def _accel_violation(cfg: MPCConfig, u: NDArray[np.float64], u_prev: NDArray[np.float64]) -> float:
+    accel = cfg.accel_bounds()
+    if accel is None:
+        return 0.0
+    du = np.abs(np.diff(np.concatenate([u_prev[None], u]), axis=0))
+    return float(np.max(du - accel * cfg.dt))
+
+
+def _active(plan: ExactPlan) -> bool:
+    return any(rows.size and float(rows.min()) <= ACTIVE for rows in plan.conditions)
+
+
+def run_instance(
+    planner: FCMPC, reference: Reference, sc: Scene
+) -> Optional[Dict[str, Any]]:
+    """Cold and closed-loop scores of one instance; None when it has no active barrier."""
+    cfg = planner.config
+    weights = reference.weights
+    phi = 0.0 if sc.cane_angle is None else float(sc.cane_angle)
+    planner.reset()
+    state = sc.start.copy()
+    u_prev = sc.u_prev
+    scores: Dict[str, Any] = {"fallbacks": 0, "fallbacks_feasible": 0, "violation": 0.0}
+    scores["cycle_ms"] = []
+    scores["found_by"] = []
+    for cycle in range(CLOSED_LOOP_CYCLE + 1):
+        pb = problem(sc, cfg, cycle, state, u_prev)
+        t0 = time.perf_counter()
+        sol = planner.solve(pb.state, pb.v_tgt, pb.reference, pb.obstacles, pb.cane_angle, pb.u_prev)
+        scores["cycle_ms"].append((time.perf_counter() - t0) * 1e3)
+        scores["found_by"].append(getattr(sol, "found_by", sol.status))
+        ours = evaluate(
+            cfg, weights, pb.state, sol.inputs, pb.obstacles, phi, pb.v_tgt, pb.reference, pb.u_prev
+        )
+        scores["violation"] = max(scores["violation"], ours.violation)
+        scored = cycle in (0, CLOSED_LOOP_CYCLE)
+        ref = reference.solve(pb, [sol.inputs]) if scored or sol.fallback else None
+        if sol.fallback:
+            scores["fallbacks"] += 1
+            scores["fallbacks_feasible"] += int(ref is not None)
+        if scored:
+            if ref is None or not _active(ref):
+                return None
+            key = "cold" if cycle == 0 else "closed"
+            scores[key] = (ours.cost - ref.cost) / max(ref.cost, GAP_FLOOR)
+            scores[key + "_cost"] = (ours.cost, ref.cost)
+        state = rollout(pb.state, sol.command[None], cfg.dt)[1]
+        u_prev = sol.command
+    return scores
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--instances", type=int, default=200, help="scored instances per variant")
+    parser.add_argument("--seed", type=int, default=0)
+    add_output_arguments(parser)
+
+
+def _quantiles(values: List[float]) -> Dict[str, float]:
+    a = np.asarray(values, dtype=float)
+    if a.size == 0:
+        return {"median": math.nan, "p90": math.nan, "worst": math.nan}
+    return {
+        "median": float(np.median(a)),
+        "p90": float(np.quantile(a, 0.9)),
+        "worst": float(a.max()),
+    }
+
+
+def run_variant(cbf: str, constraint: str, count: int, seed: int) -> Dict[str, Any]:
+    rng = np.random.default_rng([seed, VARIANTS.index((cbf, constraint))])
+    planners: Dict[int, Tuple[FCMPC, Reference]] = {}
+    for z in HORIZONS:
+        cfg = real_time_config(cbf, constraint, z)
+        planners[z] = (FCMPC(cfg), Reference(cfg))
+    results: List[Dict[str, Any]] = []
+    tried = 0
+    while len(results) < count:
+        tried += 1
+        z = HORIZONS[tried % len(HORIZONS)]
+        planner, reference = planners[z]
+        cfg = planner.config
+        sc = scene(rng, constraint == "hard", cfg.s, cfg.d_safe_user, cfg.d_safe_robot)
+        scores = run_instance(planner, reference, sc)
+        if scores is not None:
+            scores["horizon"] = z
+            results.append(scores)
+    ms = [t for r in results for t in r["cycle_ms"]]
+    return {
+        "variant": f"{cbf}/{constraint}",
+        "instances": len(results),
+        "tried": tried,
+        "cold": _quantiles([r["cold"] for r in results]),
+        "closed_loop": _quantiles([r["closed"] for r in results]),
+        "violation": max(r["violation"] for r in results),
+        "fallbacks": sum(r["fallbacks"] for r in results),
+        "fallbacks_feasible": sum(r["fallbacks_feasible"] for r in results),
+        "cycle_ms": _quantiles(ms),
+        "results": results,
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    rows = [run_variant(cbf, con, args.instances, args.seed) for cbf, con in VARIANTS]
+    headers = ["CBF", "instances", "cold gap median %", "p90 %", "worst %"]
+    headers += ["closed-loop gap median %", "p90 %", "worst %", "worst violation mm"]
+    headers += ["fallbacks", "of them feasible"]
+    table = [
+        [
+            r["variant"],
+            r["instances"],
+            100 * r["cold"]["median"],
+            100 * r["cold"]["p90"],
+            100 * r["cold"]["worst"],
+            100 * r["closed_loop"]["median"],
+            100 * r["closed_loop"]["p90"],
+            100 * r["closed_loop"]["worst"],
+            1e3 * r["violation"],
+            r["fallbacks"],
+            r["fallbacks_feasible"],
+        ]
+        for r in rows
+    ]
+    for r in rows:
+        r.pop("results")
+    emit({"variants": rows}, markdown_table(headers, table), args.json)
+    return 0

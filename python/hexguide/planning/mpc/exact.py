@@ -1,0 +1,157 @@
+"""The exact (nonlinear) FC-MPC problem evaluated on a plan: the discrete barrier conditions of
+eq. 20 over the whole horizon, the slack they need, the eq. 22 cost and the merit the SQP's step
+check compares plans by. Everything here is evaluated on the exact rollout (eq. 12) of the inputs,
+never on a linearisation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List, Optional
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .barrier import barrier
+from .config import MPCConfig
+from .kinematics import rollout, wrap
+
+__all__ = ["ExactPlan", "PlanCost", "barrier_conditions", "barrier_values", "evaluate"]
+
+
+def barrier_values(
+    cfg: MPCConfig,
+    states: NDArray[np.float64],
+    obs: NDArray[np.float64],
+    phi: float,
+    agents: Optional[int] = None,
+) -> List[NDArray[np.float64]]:
+    """Per agent (robot, then user; the configuration's agents unless given), the exact
+    barrier h of every obstacle along the states, shape (m, Z+1)."""
+    out: List[NDArray[np.float64]] = []
+    for agent in range(cfg.agents if agents is None else agents):
+        user = agent == 1
+        d_safe = cfg.d_safe_user if user else cfg.d_safe_robot
+        out.append(barrier(states, obs, d_safe, user, cfg.s, phi)[0])
+    return out
+
+
+def barrier_conditions(cfg: MPCConfig, h: NDArray[np.float64]) -> NDArray[np.float64]:
+    """`h(x_{k+1}) - (1 - beta) h(x_k)` for k = 0..Z-1 from h (m, Z+1): non-negative where the
+    exact eq. 20 holds without slack."""
+    return h[:, 1:] - (1.0 - cfg.beta) * h[:, :-1]
+
+
+class PlanCost:
+    """The eq. 22 cost of a configuration's weights, evaluated on exact plans."""
+
+    def __init__(self, cfg: MPCConfig) -> None:
+        self.config = cfg
+        self.qm = np.asarray(cfg.Q)
+        self.qt = np.asarray(cfg.Q_terminal)
+        self.rm = np.asarray(cfg.R)
+        self.sm = np.asarray(cfg.S)
+        self.mu_pow = cfg.mu ** np.arange(cfg.horizon)
+        self.kappa = np.array([cfg.kappa_robot, cfg.kappa_user])
+
+    def tracking(
+        self,
+        states: NDArray[np.float64],
+        inputs: NDArray[np.float64],
+        v_tgt: NDArray[np.float64],
+        reference: NDArray[np.float64],
+        u_prev: NDArray[np.float64],
+    ) -> float:
+        """Route tracking, force compliance and smoothness: every term but the slack's."""
+        err = states[1:] - reference[1:]
+        err[:, 2] = wrap(err[:, 2])
+        fc = inputs - self.mu_pow[:, None] * v_tgt[None, :]
+        du = np.empty_like(inputs)
+        du[0] = inputs[0] - u_prev
+        np.subtract(inputs[1:], inputs[:-1], out=du[1:])
+        total = float(((err[:-1] @ self.qm) * err[:-1]).sum()) + float(
+            err[-1] @ self.qt @ err[-1]
+        )
+        return total + float(((fc @ self.rm) * fc).sum()) + float(((du @ self.sm) * du).sum())
+
+    def slack(self, slack: NDArray[np.float64]) -> float:
+        """kappa_1 ||delta_1||^2 + kappa_2 ||delta_2||^2 for slack (2, Z) (soft mode only)."""
+        if not self.config.soft:
+            return 0.0
+        agents = self.config.agents
+        return float((self.kappa[:agents] * (slack[:agents] ** 2).sum(axis=1)).sum())
+
+
+@dataclass
+class ExactPlan:
+    """A plan evaluated on the exact problem.
+
+    Attributes
+    ----------
+    inputs : (Z, 3); states : (Z+1, 3), the exact rollout.
+    h : per agent (m, Z+1) exact barrier values along the states.
+    conditions : per agent (m, Z) exact eq. 20 values without slack.
+    shortfall : (2, Z) per agent and step, how far the worst obstacle's condition is below zero
+        (0 where all hold): the smallest slack that meets the exact conditions.
+    slack : the shortfall in soft mode (the optimal slack of eq. 22 for these inputs), zeros in
+        hard mode.
+    violation : what is left unmet: in hard mode the largest shortfall, in soft mode 0 (the slack
+        absorbs it); violation_sum : the shortfalls summed in hard mode (the l1 merit's term).
+    tracking : the eq. 22 cost without the slack term; cost : with it.
+    """
+
+    inputs: NDArray[np.float64]
+    states: NDArray[np.float64]
+    h: List[NDArray[np.float64]]
+    conditions: List[NDArray[np.float64]]
+    shortfall: NDArray[np.float64]
+    slack: NDArray[np.float64]
+    violation: float
+    violation_sum: float
+    tracking: float
+    cost: float
+
+    def merit(self, weight: float) -> float:
+        """The exact l1 merit `cost + weight * violation_sum`: in soft mode the eq. 22 cost
+        itself (minimised over the slack), in hard mode the cost plus the priced violation."""
+        return self.cost + weight * self.violation_sum
+
+
+def evaluate(
+    cfg: MPCConfig,
+    weights: PlanCost,
+    x0: NDArray[np.float64],
+    inputs: NDArray[np.float64],
+    obs: NDArray[np.float64],
+    phi: float,
+    v_tgt: NDArray[np.float64],
+    reference: NDArray[np.float64],
+    u_prev: NDArray[np.float64],
+    states: Optional[NDArray[np.float64]] = None,
+) -> ExactPlan:
+    """Roll `inputs` out exactly and evaluate them on the exact problem."""
+    if states is None:
+        states = rollout(x0, inputs, cfg.dt)
+    z = cfg.horizon
+    h = barrier_values(cfg, states, obs, phi)
+    conditions = [barrier_conditions(cfg, values) for values in h] if obs.shape[0] else []
+    shortfall = np.zeros((2, z))
+    for agent, rows in enumerate(conditions):
+        np.maximum(-rows.min(axis=0), 0.0, out=shortfall[agent])
+    if cfg.soft:
+        slack, violation, violation_sum = shortfall, 0.0, 0.0
+    else:
+        slack = np.zeros((2, z))
+        violation, violation_sum = float(shortfall.max()), float(shortfall.sum())
+    tracking = weights.tracking(states, inputs, v_tgt, reference, u_prev)
+    return ExactPlan(
+        inputs=inputs,
+        states=states,
+        h=h,
+        conditions=conditions,
+        shortfall=shortfall,
+        slack=slack,
+        violation=violation,
+        violation_sum=violation_sum,
+        tracking=tracking,
+        cost=tracking + weights.slack(slack),
+    )
