@@ -8,6 +8,7 @@
 #include "arrays.hpp"
 #include "hexguide/mpc_cbf.hpp"
 #include "hexguide/mpc_kinematics.hpp"
+#include "hexguide/mpc_plan.hpp"
 #include "registry.hpp"
 
 namespace hexguide::bindings {
@@ -83,7 +84,99 @@ py::array_t<double> mpc_rollout(const py::object& state_obj, const py::object& i
   return out;
 }
 
+py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj, double dt,
+                       const py::object& ellipses_obj, std::size_t agents, double d_safe_robot,
+                       double d_safe_user, double s, double cane_angle, double beta,
+                       const py::object& weights_obj, const py::object& mu_pow_obj,
+                       const py::object& v_tgt_obj, const py::object& reference_obj,
+                       const py::object& u_prev_obj, const py::object& bounds_obj,
+                       const py::object& step_obj) {
+  auto state = as_double_array(state_obj, "state");
+  require_shape(state, "state", {3});
+  auto given = as_double_array(inputs_obj, "inputs");
+  require_shape(given, "inputs", {-1, 3});
+  const py::ssize_t z = given.shape(0);
+  // a copy: the limits are applied to it and it is returned as the plan's inputs
+  py::array_t<double> inputs({z, static_cast<py::ssize_t>(3)});
+  std::copy(given.data(), given.data() + given.size(), inputs.mutable_data());
+  auto ellipses = as_double_array(ellipses_obj, "ellipses");
+  require_shape(ellipses, "ellipses", {-1, z + 1, 5});
+  auto weights = as_double_array(weights_obj, "weights");
+  require_shape(weights, "weights", {4, 3, 3});
+  auto mu_pow = as_double_array(mu_pow_obj, "mu_pow");
+  require_shape(mu_pow, "mu_pow", {z});
+  auto v_tgt = as_double_array(v_tgt_obj, "v_tgt");
+  require_shape(v_tgt, "v_tgt", {3});
+  auto reference = as_double_array(reference_obj, "reference");
+  require_shape(reference, "reference", {z + 1, 3});
+  auto u_prev = as_double_array(u_prev_obj, "u_prev");
+  require_shape(u_prev, "u_prev", {3});
+  if (agents > 2) {
+    throw py::value_error("agents must be 0, 1 or 2");
+  }
+  PlanLimits limits;
+  py::array_t<double, py::array::c_style> bounds;
+  py::array_t<double, py::array::c_style> step;
+  if (!bounds_obj.is_none()) {
+    bounds = as_double_array(bounds_obj, "bounds");
+    require_shape(bounds, "bounds", {3});
+    limits.bounds = bounds.data();
+    if (!step_obj.is_none()) {
+      step = as_double_array(step_obj, "step");
+      require_shape(step, "step", {3});
+      limits.step = step.data();
+    }
+    limit_inputs(inputs.mutable_data(), static_cast<std::size_t>(z), u_prev.data(), limits);
+  }
+  const py::ssize_t count = ellipses.shape(0);
+  const auto n_agents = static_cast<py::ssize_t>(agents);
+  py::array_t<double> states({z + 1, static_cast<py::ssize_t>(3)});
+  py::array_t<double> h({n_agents, count, z + 1});
+  py::array_t<double> conditions({n_agents, count, z});
+  py::array_t<double> shortfall({static_cast<py::ssize_t>(2), z});
+  PlanBarriers barriers;
+  barriers.agents = agents;
+  barriers.d_safe_robot = d_safe_robot;
+  barriers.d_safe_user = d_safe_user;
+  barriers.s = s;
+  barriers.cane_angle = cane_angle;
+  barriers.beta = beta;
+  PlanWeights w;
+  w.q = weights.data();
+  w.q_terminal = weights.data() + 9;
+  w.r = weights.data() + 18;
+  w.s = weights.data() + 27;
+  const double tracking = evaluate_plan(
+      state.data(), inputs.data(), static_cast<std::size_t>(z), dt, ellipses.data(),
+      static_cast<std::size_t>(count), barriers, w, mu_pow.data(), v_tgt.data(), reference.data(),
+      u_prev.data(), states.mutable_data(), h.mutable_data(), conditions.mutable_data(),
+      shortfall.mutable_data());
+  return py::make_tuple(inputs, states, h, conditions, shortfall, tracking);
+}
+
 void bind_mpc(py::module_& module) {
+  module.def("mpc_evaluate", &mpc_evaluate, py::arg("state"), py::arg("inputs"), py::arg("dt"),
+             py::arg("ellipses"), py::arg("agents"), py::arg("d_safe_robot"),
+             py::arg("d_safe_user"), py::arg("s"), py::arg("cane_angle"), py::arg("beta"),
+             py::arg("weights"), py::arg("mu_pow"), py::arg("v_tgt"), py::arg("reference"),
+             py::arg("u_prev"), py::arg("bounds") = py::none(), py::arg("step") = py::none(),
+             R"doc(A plan evaluated on the exact FC-MPC problem (eqs. 12, 20, 22).
+
+Parameters
+----------
+state : (3,) start; inputs : (Z, 3); dt : step (s).
+ellipses : (m, Z+1, 5) obstacles.
+agents : 0, 1 (robot) or 2 (robot and user) barrier families.
+d_safe_robot, d_safe_user, s, cane_angle, beta : the barriers' parameters.
+weights : (4, 3, 3) Q, Q_terminal, R, S.
+mu_pow : (Z,) mu^k; v_tgt : (3,); reference : (Z+1, 3); u_prev : (3,).
+bounds : (3,) input bounds the inputs are clipped to first, or None (used as given).
+step : (3,) acceleration limits per step (may be inf), applied after the bounds, or None.
+
+Returns
+-------
+inputs : (Z, 3) as evaluated (a copy, limited when bounds are given); states : (Z+1, 3); h : (agents, m, Z+1); conditions : (agents, m, Z) h_{k+1} - (1-beta) h_k;
+shortfall : (2, Z) max(0, -min_j condition) per agent and step; tracking : eq. 22 without slack.)doc");
   module.def("mpc_rollout", &mpc_rollout, py::arg("state"), py::arg("inputs"), py::arg("dt"),
              R"doc(States x_0..x_Z of eq. 12 under body-frame inputs.
 

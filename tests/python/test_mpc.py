@@ -17,11 +17,6 @@ from hexguide.planning.mpc import FCMPC, MPCConfig, rollout
 Z = 10
 
 
-def _deterministic(cfg: MPCConfig) -> MPCConfig:
-    """The configuration without OSQP's wall-clock time limit: on a loaded test machine a
-    preempted solve must not turn into a fallback and change the outcome."""
-    return replace(cfg, osqp_time_limit=0.0)
-
 
 def _fc_least_squares(cfg: MPCConfig, v_tgt, u_prev):
     """min sum ||u_k - mu^k v||_R^2 + ||u_k - u_{k-1}||_S^2 as a stacked least-squares problem."""
@@ -59,9 +54,8 @@ def test_force_compliance_only_equals_least_squares():
         osqp_eps_abs=1e-9,
         osqp_eps_rel=1e-9,
         osqp_max_iter=20000,
-        osqp_time_limit=0.0,
     )
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     v_tgt = np.array([0.4, -0.2, 0.3])
     u_prev = np.array([0.1, 0.05, -0.2])
     sol = mpc.solve([1.0, -2.0, 0.7], v_tgt, None, None, u_prev=u_prev)
@@ -82,7 +76,7 @@ def test_table_two_switches():
 
 def test_sparsity_pattern_is_set_up_once():
     cfg = MPCConfig(horizon=Z, m_max=4, a_max=1.0, alpha_max=2.0)
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     solver = mpc._solver
 
     def forbidden(*args, **kwargs):
@@ -104,7 +98,7 @@ def test_sparsity_pattern_is_set_up_once():
 
 def test_more_obstacles_than_m_max_keeps_the_nearest():
     cfg = MPCConfig(horizon=Z, m_max=3, cbf="robot")
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     distances = np.array([5.0, 1.2, 3.0, 0.9, 4.0, 2.0])
     obs = np.stack([distances, np.zeros(6), np.full(6, 0.3), np.full(6, 0.3), np.zeros(6)], axis=1)
     sol = mpc.solve([0, 0, 0], [0, 0, 0], None if not cfg.gn_on else np.zeros((Z + 1, 3)), obs)
@@ -116,16 +110,16 @@ def test_more_obstacles_than_m_max_keeps_the_nearest():
 def test_short_reference_holds_its_last_row():
     cfg = MPCConfig(horizon=Z, cbf="none")
     short = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.1, 0.02, 0.1]])
-    a = FCMPC(_deterministic(cfg)).solve([0, 0, 0], [0.2, 0, 0], short)
+    a = FCMPC(cfg).solve([0, 0, 0], [0.2, 0, 0], short)
     full = np.concatenate([short, np.repeat(short[-1:], Z + 1 - 3, axis=0)])
-    b = FCMPC(_deterministic(cfg)).solve([0, 0, 0], [0.2, 0, 0], full)
+    b = FCMPC(cfg).solve([0, 0, 0], [0.2, 0, 0], full)
     assert a.reference_padded and not b.reference_padded
     np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-9)
 
 
 def test_hard_infeasible_falls_back_to_a_smooth_stop():
     cfg = MPCConfig(horizon=Z, cbf="robot_user", cbf_constraint="hard", a_max=1.0, alpha_max=2.0)
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     t = np.arange(Z + 1) * cfg.dt
     obs = np.zeros((4, Z + 1, 5))
     for j, ang in enumerate(np.arange(4) * math.pi / 2):
@@ -136,8 +130,10 @@ def test_hard_infeasible_falls_back_to_a_smooth_stop():
         obs[j, :, 2:4] = 0.3
     u_prev = np.array([0.5, 0.0, 0.0])
     sol = mpc.solve([0, 0, 0], [0.5, 0, 0], np.zeros((Z + 1, 3)), obs, u_prev=u_prev)
-    assert sol.fallback and sol.status == "fallback_stop"
-    assert "infeasible" in sol.fallback_reason
+    assert sol.fallback and sol.status == "fallback_stop" and sol.found_by == "fallback_stop"
+    # the restoration ran and found no plan within the tolerance: a real infeasibility
+    assert "elastic restoration" in sol.fallback_reason
+    assert "breaks an exact barrier" in sol.fallback_reason
     assert np.all(np.isfinite(sol.inputs))
     # decelerates at a_max from u_prev, never beyond the limits
     np.testing.assert_allclose(
@@ -149,7 +145,7 @@ def test_hard_infeasible_falls_back_to_a_smooth_stop():
 
 def test_solver_failure_keeps_the_shifted_plan_when_it_is_still_valid():
     cfg = MPCConfig(horizon=Z, cbf="robot", m_max=2)
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     ref = np.zeros((Z + 1, 3))
     ref[:, 0] = 0.03 * np.arange(Z + 1)
     obs = np.array([[3.0, 2.0, 0.3, 0.2, 0.0]])
@@ -183,7 +179,7 @@ def test_commands_are_finite_and_within_limits(seed, cbf, constraint):
         v_max=0.5,
         w_max=0.8,
     )
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     x = np.array([0.0, 0.0, rng.uniform(-3, 3)])
     m = int(rng.integers(0, 8))
     obs = np.concatenate(
@@ -206,7 +202,7 @@ def test_commands_are_finite_and_within_limits(seed, cbf, constraint):
 
 def test_bad_input_is_rejected_with_the_argument_named():
     cfg = MPCConfig(horizon=Z)
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     ref = np.zeros((Z + 1, 3))
     obs = np.tile([2.0, 0.0, 0.3, 0.2, 0.0], (1, Z + 1, 1))
     with pytest.raises(ValueError, match="state"):
@@ -257,8 +253,8 @@ def test_config_validation():
 def test_cane_angle_moves_the_user_barrier():
     cfg = MPCConfig(horizon=Z, cbf="robot_user")
     obs = np.array([[-0.9, -0.9, 0.3, 0.3, 0.0]])  # where the user is when the cane points left
-    straight = FCMPC(_deterministic(cfg)).solve([0, 0, 0], [0, 0, 0], np.zeros((Z + 1, 3)), obs)
-    angled = FCMPC(_deterministic(cfg)).solve(
+    straight = FCMPC(cfg).solve([0, 0, 0], [0, 0, 0], np.zeros((Z + 1, 3)), obs)
+    angled = FCMPC(cfg).solve(
         [0, 0, 0], [0, 0, 0], np.zeros((Z + 1, 3)), obs, cane_angle=math.pi / 4
     )
     user = np.array([-0.9 * math.cos(math.pi / 4), -0.9 * math.sin(math.pi / 4)])
@@ -280,12 +276,11 @@ def test_in_place_updates_match_a_fresh_set_up():
         osqp_eps_abs=1e-9,
         osqp_eps_rel=1e-9,
         osqp_max_iter=50000,
-        osqp_time_limit=0.0,
     )
     rng = np.random.default_rng(7)
     ref = np.zeros((Z + 1, 3))
     ref[:, 0] = 0.04 * np.arange(Z + 1)
-    used = FCMPC(_deterministic(cfg))
+    used = FCMPC(cfg)
     for m in (5, 3, 0, 4, 2):
         obs = np.concatenate(
             [
@@ -300,9 +295,8 @@ def test_in_place_updates_match_a_fresh_set_up():
         u_prev = rng.uniform(-0.3, 0.3, 3)
         # same linearisation point as a fresh planner (rest), but the old duals as warm start
         used._plan = None
-        used._plan_slack = np.zeros_like(used._plan_slack)
         a = used.solve(state, [0.4, 0.1, 0.0], ref, obs, u_prev=u_prev)
-        b = FCMPC(_deterministic(cfg)).solve(state, [0.4, 0.1, 0.0], ref, obs, u_prev=u_prev)
+        b = FCMPC(cfg).solve(state, [0.4, 0.1, 0.0], ref, obs, u_prev=u_prev)
         assert a.status == b.status == "solved"
         np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-5)
 
@@ -379,7 +373,7 @@ def test_rollout_kernel_matches_numpy_and_the_recursion(seed, z):
 def test_public_osqp_wrapper_path_gives_the_same_plans():
     """The planner calls OSQP's compiled solver directly when osqp-python exposes it; the
     public `osqp.OSQP` methods are the fallback for other osqp releases and must agree."""
-    cfg = _deterministic(MPCConfig(horizon=Z, m_max=4, cbf="robot_user"))
+    cfg = MPCConfig(horizon=Z, m_max=4, cbf="robot_user")
     direct, wrapped = FCMPC(cfg), FCMPC(cfg)
     if direct._osqp._ext is None:
         pytest.skip("this osqp release exposes no compiled solver object; only one path exists")

@@ -20,11 +20,6 @@ from hexguide.planning.route import Route
 DT = 0.1
 
 
-def _deterministic(cfg: MPCConfig) -> MPCConfig:
-    """The configuration without OSQP's wall-clock time limit: on a loaded test machine a
-    preempted solve must not turn into a fallback and change the outcome."""
-    return replace(cfg, osqp_time_limit=0.0)
-
 
 def _step(x: np.ndarray, u: np.ndarray) -> np.ndarray:
     return rollout(x, u[None], DT)[1]
@@ -72,7 +67,7 @@ def _moving(centres: np.ndarray, velocities: np.ndarray, axes: np.ndarray, z: in
 
 def test_force_compliance_only_follows_v_tgt_and_decays_with_mu():
     cfg = MPCConfig.for_functions(fc=True, gn=False, oa=False, horizon=20, S=0.05, mu=0.85)
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     push = np.array([0.4, -0.15, 0.3])
     log = _run(mpc, [0, 0, 0], 60, lambda i: push if i < 30 else np.zeros(3))
     u = log["u"]
@@ -97,7 +92,7 @@ def test_global_navigation_only_follows_a_curved_route_and_stops_at_its_end():
     quarter = np.stack([2.0 * np.cos(arc), 2.0 * np.sin(arc)], axis=1)
     route = Route(np.concatenate([[[-1.0, -2.0]], quarter, [[2.0, 1.5]]]))
     cfg = MPCConfig.for_functions(fc=False, gn=True, oa=False, horizon=20, S=0.5)
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     progress = {"s": 0.0}
 
     def reference(x):
@@ -121,7 +116,7 @@ def _crossing(cbf: str):
     cfg = MPCConfig.for_functions(
         fc=True, gn=False, oa=True, horizon=20, cbf=cbf, cbf_constraint="soft", m_max=2, s=0.9
     )
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     obstacles = _moving(
         np.array([[3.0, -7.8 + 0.0]]), np.array([[0.0, 1.0]]), np.array([[0.3, 0.25, 0.0]]), 20
     )
@@ -143,10 +138,10 @@ def _squeeze(kappa_robot: float, kappa_user: float):
     needs x <= -0.25, the user x >= 0.2, so no pose keeps both safe (h_r = -0.25, h_u = -0.2 at
     the start). Sideways motion gains nothing along a row and the yaw limit keeps the cane from
     turning across the gap. The planner runs with its default OSQP settings (iteration cap
-    included); only the wall-clock limit is lifted, so that the run is deterministic."""
+    and budget included)."""
     cfg, cycles, v_tgt, _, obstacles = posts(kappa_robot, kappa_user)
-    assert cfg.osqp_max_iter == MPCConfig().osqp_max_iter
-    return _run(FCMPC(_deterministic(cfg)), [0, 0, 0], cycles, v_tgt, obstacles)
+    assert cfg.sqp_iteration_budget == MPCConfig().sqp_iteration_budget
+    return _run(FCMPC(cfg), [0, 0, 0], cycles, v_tgt, obstacles)
 
 
 def _violation(h: np.ndarray) -> float:
@@ -155,8 +150,8 @@ def _violation(h: np.ndarray) -> float:
 
 def test_disjoint_safe_sets_put_the_user_first():
     user_first = _squeeze(1e2, 1e5)
-    # every cycle's QP converged to tolerance within the real-time iteration cap
-    assert set(user_first["status"]) == {"solved"}
+    # every cycle planned within the real-time iteration budget, none fell back
+    assert set(user_first["status"]) <= {"solved", "solved_inaccurate"}
     h_u, h_r = user_first["h_u"], user_first["h_r"]
     assert h_u[0] == pytest.approx(-0.2) and h_r[0] == pytest.approx(-0.25)
     # the prioritised user's violation never grows; the robot's does, and is the larger one
@@ -165,7 +160,7 @@ def test_disjoint_safe_sets_put_the_user_first():
     assert _violation(h_u) < 0.25 * _violation(h_r)
     # the priority follows kappa_2 / kappa_1: swapped weights swap the roles
     robot_first = _squeeze(1e5, 1e2)
-    assert set(robot_first["status"]) == {"solved"}
+    assert set(robot_first["status"]) <= {"solved", "solved_inaccurate"}
     h_u, h_r = robot_first["h_u"], robot_first["h_r"]
     assert np.min(h_r) >= h_r[0] - 0.01
     assert np.min(h_u) < h_u[0] - 0.05
@@ -192,7 +187,7 @@ def test_hard_barriers_keep_h_positive(seed, cbf):
         a_max=1.0,
         alpha_max=2.0,
     )
-    mpc = FCMPC(_deterministic(cfg))
+    mpc = FCMPC(cfg)
     m = 4
     centres = np.zeros((m, 2))
     for j in range(m):

@@ -1,4 +1,4 @@
-"""Conflicting safe sets at the real-time OSQP settings: the reproducible hard closed loops of
+"""Conflicting safe sets at the real-time settings: the reproducible hard closed loops of
 `hexguide bench mpc_conflict`, the per-agent obstacle selection that keeps them genuine
 conflicts, and the rigid-motion invariance of the planning frame."""
 
@@ -14,19 +14,23 @@ from hexguide.planning.mpc import FCMPC, MPCConfig
 
 
 @pytest.mark.parametrize("name", sorted(mpc_conflict.SCENARIOS))
-def test_conflict_cycles_converge_within_the_default_cap(name):
-    # the wall-clock limit is lifted so that a preempted solve cannot change the outcome; the
-    # iteration cap and the tolerances are the defaults
-    scenario = mpc_conflict.SCENARIOS[name](osqp_time_limit=0.0)
-    cap = MPCConfig().osqp_max_iter
-    assert scenario[0].osqp_max_iter == cap
+def test_conflict_cycles_plan_within_the_default_budget(name):
+    # the default iteration cap, budget and tolerances
+    scenario = mpc_conflict.SCENARIOS[name]()
+    defaults = MPCConfig()
+    assert scenario[0].osqp_max_iter == defaults.osqp_max_iter
+    assert scenario[0].sqp_iteration_budget == defaults.sqp_iteration_budget
     log = mpc_conflict.closed_loop(scenario)
-    assert set(log["status"]) == {"solved"}
-    assert max(log["iterations"]) < cap
+    # no cycle falls back; a cycle that used its whole budget plans with its best iterate
+    assert set(log["status"]) <= {"solved", "solved_inaccurate"}
+    assert log["iterations"][0] <= defaults.sqp_cold_iteration_budget  # a fresh planner's
+    assert max(log["iterations"][1:]) <= defaults.sqp_iteration_budget
+    # and the budget binds rarely: the QPs converge to tolerance in nearly every cycle
+    assert log["status"].count("solved") >= 0.9 * len(log["status"])
 
 
 def test_posts_are_a_conflict_in_every_cycle():
-    log = mpc_conflict.closed_loop(mpc_conflict.posts(1e2, 1e5, osqp_time_limit=0.0))
+    log = mpc_conflict.closed_loop(mpc_conflict.posts(1e2, 1e5))
     # no pose is safe for both: every cycle trades one agent's violation against the other's
     h_r, h_u = np.asarray(log["h_robot"]), np.asarray(log["h_user"])
     assert np.all(h_r + h_u < -0.4)
@@ -54,7 +58,7 @@ def test_selection_keeps_the_nearest_obstacles_of_robot_and_user():
 def test_plan_is_invariant_under_rigid_motions(angle, shift):
     """Rotating and translating the world (state, reference, obstacles) rotates the plan and
     leaves the body-frame commands unchanged."""
-    cfg = MPCConfig(horizon=15, m_max=3, a_max=1.0, alpha_max=2.0, osqp_time_limit=0.0)
+    cfg = MPCConfig(horizon=15, m_max=3, a_max=1.0, alpha_max=2.0)
     rng = np.random.default_rng(1)
     x0 = np.array([0.3, -0.2, 0.4])
     ref = np.zeros((16, 3))

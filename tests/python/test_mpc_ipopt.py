@@ -36,7 +36,6 @@ def _config(cbf: str, constraint: str, z: int = Z, m: int = M) -> MPCConfig:
         osqp_eps_abs=1e-9,
         osqp_eps_rel=1e-9,
         osqp_max_iter=50000,
-        osqp_time_limit=0.0,
         osqp_polish=True,
         cbf_margin=0.0,  # the NLP has no back-off
     )

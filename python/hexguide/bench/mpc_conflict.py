@@ -8,9 +8,9 @@ Reproducible closed loops (exact kinematics, eq. 12) whose QPs are the ones ADMM
 - *intruders*: soft robot-user FC-MPC with the default weights (Z = 20, acceleration bounds) while
   pedestrians walk straight through robot and user; seeded.
 
-Each scenario runs twice: with the iteration cap and time limit lifted (the iterations a cycle
-*needs* to meet the tolerances) and with the planner's default real-time settings (how many cycles
-hit the cap or fall back).
+Each scenario runs twice: with the iteration cap and the cycle's iteration budget lifted (the
+iterations a cycle *needs* to meet the tolerances) and with the planner's default real-time
+settings (how many cycles use their whole budget or fall back).
 """
 
 from __future__ import annotations
@@ -146,18 +146,18 @@ def run(args: argparse.Namespace) -> int:
     rows = []
     for name, make in SCENARIOS.items():
         default_cfg = make()[0]
-        needed = closed_loop(make(osqp_max_iter=1_000_000, osqp_time_limit=0.0))
+        needed = closed_loop(make(osqp_max_iter=1_000_000, sqp_iteration_budget=10_000_000))
         real_time = closed_loop(make())
         rows.append(
             {
                 "scenario": name,
-                "needed": _summary(needed, 1_000_000),
-                "default": _summary(real_time, default_cfg.osqp_max_iter),
-                "cap": default_cfg.osqp_max_iter,
+                "needed": _summary(needed, 10_000_000),
+                "default": _summary(real_time, default_cfg.sqp_iteration_budget),
+                "budget": default_cfg.sqp_iteration_budget,
             }
         )
-    headers = ["scenario", "cycles", "iters needed median", "max", "OSQP max ms (uncapped)"]
-    headers += ["default: at cap", "not solved", "fallback", "OSQP max ms"]
+    headers = ["scenario", "cycles", "iters needed median", "max", "OSQP max ms (unbounded)"]
+    headers += ["default: budget used up", "not solved", "fallback", "OSQP max ms"]
     table = [
         [
             r["scenario"],

@@ -213,17 +213,20 @@ def run_instance(
     u_prev = sc.u_prev
     scores: Dict[str, Any] = {"fallbacks": 0, "fallbacks_feasible": 0, "violation": 0.0}
     scores["cycle_ms"] = []
+    scores["iterations"] = []
     scores["found_by"] = []
     for cycle in range(CLOSED_LOOP_CYCLE + 1):
         pb = problem(sc, cfg, cycle, state, u_prev)
         t0 = time.perf_counter()
         sol = planner.solve(pb.state, pb.v_tgt, pb.reference, pb.obstacles, pb.cane_angle, pb.u_prev)
         scores["cycle_ms"].append((time.perf_counter() - t0) * 1e3)
-        scores["found_by"].append(getattr(sol, "found_by", sol.status))
+        scores["iterations"].append(sol.iterations)
+        scores["found_by"].append(sol.found_by)
         ours = evaluate(
             cfg, weights, pb.state, sol.inputs, pb.obstacles, phi, pb.v_tgt, pb.reference, pb.u_prev
         )
-        scores["violation"] = max(scores["violation"], ours.violation)
+        if not sol.fallback:  # a fallback is not a plan the planner vouches for
+            scores["violation"] = max(scores["violation"], ours.violation)
         scored = cycle in (0, CLOSED_LOOP_CYCLE)
         ref = reference.solve(pb, [sol.inputs]) if scored or sol.fallback else None
         if sol.fallback:

@@ -70,6 +70,9 @@ class MPCConfig:
     sqp_merit_tol : so does a pass whose step lowers the exact merit by at most this fraction.
     sqp_iteration_budget : OSQP iterations a cycle may spend over all its passes; with the
         pass count it is the cycle's deadline, the same on an idle and on a loaded machine.
+    sqp_cold_passes, sqp_cold_iteration_budget : the same for a cold cycle, the first after
+        construction or `reset()`, which has no previous plan to start from (the larger of the
+        two values applies).
     elastic_weight : price per metre of violation in the elastic QP of the feasibility
         restoration and in the hard-mode merit (an exact l1 penalty).
     stop_accel : decelerations (vx, vy, wz) of the fallback stop when no acceleration bounds are
@@ -102,10 +105,12 @@ class MPCConfig:
     m_max: int = 10
     cbf_margin: float = 0.0
     cbf_tolerance: float = 5e-4
-    sqp_passes: int = 6
+    sqp_passes: int = 10
     sqp_tol: float = 1e-4
     sqp_merit_tol: float = 1e-3
     sqp_iteration_budget: int = 2000
+    sqp_cold_passes: int = 20
+    sqp_cold_iteration_budget: int = 5000
     elastic_weight: float = 100.0
     stop_accel: Tuple[float, float, float] = (1.0, 1.0, 2.0)
     osqp_eps_abs: float = 1e-4
@@ -153,6 +158,12 @@ class MPCConfig:
             self,
             "sqp_iteration_budget",
             v.integer_at_least(self.sqp_iteration_budget, "sqp_iteration_budget", 1),
+        )
+        put(self, "sqp_cold_passes", v.integer_at_least(self.sqp_cold_passes, "sqp_cold_passes", 1))
+        put(
+            self,
+            "sqp_cold_iteration_budget",
+            v.integer_at_least(self.sqp_cold_iteration_budget, "sqp_cold_iteration_budget", 1),
         )
         put(self, "elastic_weight", v.positive(self.elastic_weight, "elastic_weight"))
         stop = v.real_array(self.stop_accel, "stop_accel", shape=(3,), allow_nonfinite=False)

@@ -1,21 +1,31 @@
 """The exact (nonlinear) FC-MPC problem evaluated on a plan: the discrete barrier conditions of
 eq. 20 over the whole horizon, the slack they need, the eq. 22 cost and the merit the SQP's step
 check compares plans by. Everything here is evaluated on the exact rollout (eq. 12) of the inputs,
-never on a linearisation."""
+never on a linearisation. `evaluate` runs on the C++ kernel `_core.mpc_evaluate`;
+`evaluate_reference` is the same in numpy, the reference the kernel is tested against."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..._core import mpc_evaluate
+from ..cbf import _robot_cbf, _user_cbf
 from .barrier import barrier
 from .config import MPCConfig
-from .kinematics import rollout, wrap
+from .kinematics import rollout_reference, wrap
 
-__all__ = ["ExactPlan", "PlanCost", "barrier_conditions", "barrier_values", "evaluate"]
+__all__ = [
+    "ExactPlan",
+    "PlanCost",
+    "barrier_conditions",
+    "barrier_values",
+    "evaluate",
+    "evaluate_reference",
+]
 
 
 def barrier_values(
@@ -52,6 +62,7 @@ class PlanCost:
         self.sm = np.asarray(cfg.S)
         self.mu_pow = cfg.mu ** np.arange(cfg.horizon)
         self.kappa = np.array([cfg.kappa_robot, cfg.kappa_user])
+        self.stacked = np.ascontiguousarray(np.stack([self.qm, self.qt, self.rm, self.sm]))
 
     def tracking(
         self,
@@ -95,7 +106,8 @@ class ExactPlan:
     slack : the shortfall in soft mode (the optimal slack of eq. 22 for these inputs), zeros in
         hard mode.
     violation : what is left unmet: in hard mode the largest shortfall, in soft mode 0 (the slack
-        absorbs it); violation_sum : the shortfalls summed in hard mode (the l1 merit's term).
+        absorbs it); violation_sum, violation_sq : the shortfalls and their squares summed in
+        hard mode (the merit's terms), 0 in soft mode.
     tracking : the eq. 22 cost without the slack term; cost : with it.
     """
 
@@ -107,13 +119,15 @@ class ExactPlan:
     slack: NDArray[np.float64]
     violation: float
     violation_sum: float
+    violation_sq: float
     tracking: float
     cost: float
 
-    def merit(self, weight: float) -> float:
-        """The exact l1 merit `cost + weight * violation_sum`: in soft mode the eq. 22 cost
-        itself (minimised over the slack), in hard mode the cost plus the priced violation."""
-        return self.cost + weight * self.violation_sum
+    def merit(self, weight: float, curvature: float = 0.0) -> float:
+        """The exact merit `cost + weight * violation_sum + curvature * violation_sq`: in soft
+        mode the eq. 22 cost itself (minimised over the slack), in hard mode the cost plus the
+        priced violation."""
+        return self.cost + weight * self.violation_sum + curvature * self.violation_sq
 
 
 def evaluate(
@@ -126,22 +140,85 @@ def evaluate(
     v_tgt: NDArray[np.float64],
     reference: NDArray[np.float64],
     u_prev: NDArray[np.float64],
-    states: Optional[NDArray[np.float64]] = None,
+    limits: Optional[Tuple[NDArray[np.float64], Optional[NDArray[np.float64]]]] = None,
 ) -> ExactPlan:
-    """Roll `inputs` out exactly and evaluate them on the exact problem."""
-    if states is None:
-        states = rollout(x0, inputs, cfg.dt)
+    """Roll `inputs` out exactly and evaluate them on the exact problem (obstacles `obs`
+    (m, Z+1, 5), cane angle `phi`). With `limits` = (bounds, per-step acceleration limits or
+    None) the inputs are first clipped to what the robot can execute (as `limit_inputs`)."""
+    agents = cfg.agents if obs.shape[0] else 0
+    bounds, step = limits if limits is not None else (None, None)
+    inputs, states, h, conditions, shortfall, tracking = mpc_evaluate(
+        x0,
+        inputs,
+        cfg.dt,
+        obs,
+        agents,
+        cfg.d_safe_robot,
+        cfg.d_safe_user,
+        cfg.s,
+        phi,
+        cfg.beta,
+        weights.stacked,
+        weights.mu_pow,
+        v_tgt,
+        reference,
+        u_prev,
+        bounds,
+        step,
+    )
+    if cfg.soft:
+        slack, violation, violation_sum, violation_sq = shortfall, 0.0, 0.0, 0.0
+    else:
+        slack = np.zeros((2, cfg.horizon))
+        violation, violation_sum = float(shortfall.max()), float(shortfall.sum())
+        violation_sq = float((shortfall * shortfall).sum())
+    if not agents:
+        h = np.zeros((cfg.agents, obs.shape[0], cfg.horizon + 1))
+    return ExactPlan(
+        inputs=inputs,
+        states=states,
+        h=list(h),
+        conditions=list(conditions),
+        shortfall=shortfall,
+        slack=slack,
+        violation=violation,
+        violation_sum=violation_sum,
+        violation_sq=violation_sq,
+        tracking=tracking,
+        cost=tracking + weights.slack(slack),
+    )
+
+
+def evaluate_reference(
+    cfg: MPCConfig,
+    weights: PlanCost,
+    x0: NDArray[np.float64],
+    inputs: NDArray[np.float64],
+    obs: NDArray[np.float64],
+    phi: float,
+    v_tgt: NDArray[np.float64],
+    reference: NDArray[np.float64],
+    u_prev: NDArray[np.float64],
+) -> ExactPlan:
+    """`evaluate` in numpy on the numpy rollout and barriers (the C++ kernel's reference)."""
+    states = rollout_reference(x0, inputs, cfg.dt)
     z = cfg.horizon
-    h = barrier_values(cfg, states, obs, phi)
+    h = []
+    for agent in range(cfg.agents):
+        if agent == 0:
+            h.append(_robot_cbf(states[None], obs, cfg.d_safe_robot)[0])
+        else:
+            h.append(_user_cbf(states[None], obs, cfg.d_safe_user, cfg.s, phi)[0])
     conditions = [barrier_conditions(cfg, values) for values in h] if obs.shape[0] else []
     shortfall = np.zeros((2, z))
     for agent, rows in enumerate(conditions):
         np.maximum(-rows.min(axis=0), 0.0, out=shortfall[agent])
     if cfg.soft:
-        slack, violation, violation_sum = shortfall, 0.0, 0.0
+        slack, violation, violation_sum, violation_sq = shortfall, 0.0, 0.0, 0.0
     else:
         slack = np.zeros((2, z))
         violation, violation_sum = float(shortfall.max()), float(shortfall.sum())
+        violation_sq = float((shortfall * shortfall).sum())
     tracking = weights.tracking(states, inputs, v_tgt, reference, u_prev)
     return ExactPlan(
         inputs=inputs,
@@ -152,6 +229,7 @@ def evaluate(
         slack=slack,
         violation=violation,
         violation_sum=violation_sum,
+        violation_sq=violation_sq,
         tracking=tracking,
         cost=tracking + weights.slack(slack),
     )

@@ -215,7 +215,8 @@ class QPLayout:
             blocks.append(sp.diags(kappa))
         p_full = 2.0 * sp.block_diag(blocks, format="csc")
         self.p = sp.triu(p_full, format="csc")
-        self.p_full = p_full
+        # dense: one small matrix-vector product per pass is cheaper than scipy's sparse one
+        self.p_dense = p_full.toarray()
         self.q = np.zeros(n)
         if self.elastic:
             self.q[od:] = cfg.elastic_weight  # constant: the assembly writes q[:od] only
@@ -252,7 +253,7 @@ class QPLayout:
 
     def objective(self, z: NDArray[np.float64]) -> float:
         """The QP's objective `0.5 z'Pz + q'z` at z with this cycle's q (constants left out)."""
-        return 0.5 * float(z @ (self.p_full @ z)) + float(self.q @ z)
+        return float(z @ (0.5 * (self.p_dense @ z) + self.q))
 
     def setup_matrix(self) -> sp.csc_matrix:
         """A with its full pattern for OSQP's set-up: structural entries that are zero now get a

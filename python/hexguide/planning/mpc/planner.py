@@ -26,6 +26,11 @@ from .sqp import SQP, CycleProblem
 __all__ = ["FCMPC"]
 
 
+def _shifted(plan: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A plan moved one step on, its last input repeated."""
+    return np.concatenate([plan[1:], plan[-1:]])
+
+
 class FCMPC:
     """The FC-MPC local planner. One instance per configuration; `solve()` once per cycle.
 
@@ -58,6 +63,7 @@ class FCMPC:
         next cycle plans exactly as a freshly built planner's first would."""
         self._sqp.reset()
         self._plan: Optional[NDArray[np.float64]] = None
+        self._iterate: Optional[NDArray[np.float64]] = None
         self._last_command = np.zeros(3)
 
     @property
@@ -161,19 +167,22 @@ class FCMPC:
         obs_all[..., 4] -= heading
 
         # the starting plan: the previous plan shifted by one step (its last input repeated),
-        # rolled out exactly from the current state; rest when there is none
-        if self._plan is None:
-            u_start = np.zeros((z, 3))
-        else:
-            u_start = self._limit(np.concatenate([self._plan[1:], self._plan[-1:]]), up)
-        kept, dropped = self._select(obs_all, rollout(x0, u_start, cfg.dt), phi)
+        # rolled out exactly from the current state; rest when there is none. After a
+        # fallback, the SQP's best uncertified plan of that cycle, shifted, competes with it:
+        # a restoration that ran out of passes carries on from where it stopped
+        starts = [np.zeros((z, 3)) if self._plan is None else _shifted(self._plan)]
+        if self._iterate is not None:
+            starts.append(_shifted(self._iterate))
+        kept, dropped = self._select(obs_all, x0, starts[0], up, phi)
         problem = CycleProblem(x0, vt, ref, obs_all[kept], phi, up)
-        found = self._sqp.run(problem, u_start)
+        found = self._sqp.run(problem, starts, cold=self._plan is None)
+        self._iterate = None
 
         plan = found.plan
         if plan is not None and not cfg.soft and plan.violation > cfg.cbf_tolerance:
             # a hard-mode plan is certified on the exact barriers over the whole horizon, or not
             # used at all
+            self._iterate = plan.inputs
             cause = f"{found.restoration}; elastic restoration: " if found.restoration else ""
             found.reason = (
                 f"{cause}the best plan found breaks an exact barrier by {plan.violation:.1e} m "
@@ -255,7 +264,12 @@ class FCMPC:
 
     # ---------------------------------------------------------------- pieces
     def _select(
-        self, obs: NDArray[np.float64], x_bar: NDArray[np.float64], phi: float
+        self,
+        obs: NDArray[np.float64],
+        x0: NDArray[np.float64],
+        nominal: NDArray[np.float64],
+        u_prev: NDArray[np.float64],
+        phi: float,
     ) -> Tuple[NDArray[np.int64], int]:
         """At most m_max obstacles: the nearest to the robot and the nearest to the user along
         the nominal plan, taken in turn. Ranking by the smaller of the two barriers instead lets
@@ -269,6 +283,7 @@ class FCMPC:
         if not self._qp.m:
             return np.zeros(0, dtype=np.int64), count
         cfg = self.config
+        x_bar = rollout(x0, self._limit(nominal, u_prev), cfg.dt)
         h_r, _ = barrier(x_bar, obs, cfg.d_safe_robot, False, cfg.s, phi)
         ranks = [np.argsort(h_r.min(axis=1), kind="stable")]
         if cfg.agents == 2:

@@ -15,14 +15,14 @@ merit, or when the passes or the OSQP iterations of the cycle are used up.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import List, Optional, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .config import MPCConfig
 from .exact import ExactPlan, PlanCost, evaluate
-from .kinematics import limit_inputs
+from . import layout as L
 from .layout import QPLayout
 from .solver import INEXACT, SOLVED, OSQPCycle
 
@@ -33,11 +33,9 @@ __all__ = ["MARGIN_CAP", "MARGIN_TARGET", "STEP_FRACTIONS", "CycleProblem", "SQP
 MARGIN_TARGET = 1e-5
 # the largest back-off one row may get (m); a row needing more is left to the restoration
 MARGIN_CAP = 0.05
-# a full step whose exact merit gain is within this fraction of the QP's predicted gain shows the
-# linearisation held along it; such a step ends the cycle when it gained at most
-# FAITHFUL_FACTOR * sqp_merit_tol of the merit (further passes would gain a second-order amount)
-MODEL_AGREEMENT = 0.1
-FAITHFUL_FACTOR = 10.0
+# a step gaining at most this many sqp_merit_tol of the merit is short enough for the model
+# agreement test to end the cycle
+SHORT_STEP = 10.0
 # the step lengths the exact merit check tries, longest first
 STEP_FRACTIONS = (1.0, 0.5, 0.25, 0.125)
 
@@ -96,6 +94,8 @@ class SQP:
         hard = config.agents > 0 and not config.soft
         self.elastic_layout: Optional[QPLayout] = QPLayout(config, elastic=True) if hard else None
         self.n_cbf = self.layout.rows["n"] - self.layout.rows["cbf"]
+        accel = self.layout.acc_step
+        self._limits = (self.layout.ubound, accel)
         self.reset()
 
     def reset(self) -> None:
@@ -110,11 +110,22 @@ class SQP:
         self.elastic_duals: Optional[NDArray[np.float64]] = None
         self.margins = np.zeros(self.n_cbf)
 
-    def evaluate(self, pb: CycleProblem, inputs: NDArray[np.float64]) -> ExactPlan:
-        cfg = self.config
+    def evaluate(
+        self, pb: CycleProblem, inputs: NDArray[np.float64], limit: bool = False
+    ) -> ExactPlan:
+        """`inputs` on the exact problem; with `limit`, first clipped to the input and
+        acceleration limits."""
         return evaluate(
-            cfg, self.weights, pb.x0, inputs, pb.obstacles, pb.cane_angle, pb.v_tgt,
-            pb.reference, pb.u_prev,
+            self.config,
+            self.weights,
+            pb.x0,
+            inputs,
+            pb.obstacles,
+            pb.cane_angle,
+            pb.v_tgt,
+            pb.reference,
+            pb.u_prev,
+            self._limits if limit else None,
         )
 
     def shift(self) -> Tuple[Optional[NDArray[np.float64]], Optional[NDArray[np.float64]]]:
@@ -130,12 +141,17 @@ class SQP:
             elastic = self.elastic_duals[self.elastic_layout.row_shift]
         return duals, elastic
 
-    def run(self, pb: CycleProblem, start: NDArray[np.float64]) -> SQPResult:
-        """The passes of one cycle from the plan `start` (Z, 3)."""
+    def run(
+        self, pb: CycleProblem, starts: Sequence[NDArray[np.float64]], cold: bool = False
+    ) -> SQPResult:
+        """The passes of one cycle from the best of the plans `starts` (each (Z, 3), clipped
+        to the limits here) by the exact merit; the first wins a tie. A `cold` cycle (nothing
+        to warm-start from) gets the cold pass and iteration budgets."""
         cfg = self.config
         z = cfg.horizon
         hard = self.elastic_layout is not None
         weight = cfg.elastic_weight if hard else 0.0
+        curvature = L.ELASTIC_CURVATURE if hard else 0.0
         duals, elastic_duals = self.shift()
         m_kept = pb.obstacles.shape[0]
         # margins of slots without an obstacle this cycle are reset, so they start from zero when
@@ -143,15 +159,24 @@ class SQP:
         if self.n_cbf:
             per_slot = self.margins.reshape(cfg.agents, self.layout.m, z)
             per_slot[:, m_kept:] = 0.0
-        current = self.evaluate(pb, start)
+        candidates = [self.evaluate(pb, start, limit=True) for start in starts]
+        current = min(candidates, key=lambda plan: plan.merit(weight, curvature))
         budget = cfg.sqp_iteration_budget
+        passes = cfg.sqp_passes
+        if cold:
+            budget = max(budget, cfg.sqp_cold_iteration_budget)
+            passes = max(passes, cfg.sqp_cold_passes)
         # a hard QP linearised about a plan that breaks the exact barriers is the likely
         # infeasible one: restore from the start rather than spend iterations proving it
         elastic = hard and current.violation > cfg.cbf_tolerance
         result = SQPResult(None, 0, 0, 0, 0.0, "", False, "sqp", "")
+        if elastic:
+            result.restoration = (
+                f"the starting plan breaks an exact barrier by {current.violation:.1e} m"
+            )
         plan: Optional[ExactPlan] = None
         usable_once = False
-        for _ in range(cfg.sqp_passes):
+        for _ in range(passes):
             if budget <= 0:
                 break
             layout = self.elastic_layout if elastic else self.layout
@@ -204,24 +229,22 @@ class SQP:
             else:
                 duals = y_sol
             direction = x_sol[: 3 * z].reshape(z, 3) - current.inputs
-            full = self.evaluate(pb, self._limit(current.inputs + direction, pb.u_prev))
+            full = self.evaluate(pb, current.inputs + direction, limit=True)
             if hard:
                 self._size_margins(layout, x_sol, full, m_kept)
-            base = current.merit(weight)
+            base = current.merit(weight, curvature)
             step = None
             for fraction in STEP_FRACTIONS:
                 trial = (
                     full
                     if fraction == 1.0
-                    else self.evaluate(
-                        pb, self._limit(current.inputs + fraction * direction, pb.u_prev)
-                    )
+                    else self.evaluate(pb, current.inputs + fraction * direction, limit=True)
                 )
-                if trial.merit(weight) < base:
+                if trial.merit(weight, curvature) < base:
                     step = (fraction, trial)
                     break
             if step is None:
-                if hard and full.violation > cfg.cbf_tolerance:
+                if hard and full.violation > 0.0:
                     continue  # the step broke an exact barrier: again with the resized margins
                 break  # no descent left: converged as far as the QPs can tell
             fraction, current = step
@@ -234,15 +257,23 @@ class SQP:
             elif fraction < 1.0 and result.found_by == "sqp":
                 result.found_by = "shrunk_step"
             moved = fraction * float(np.abs(direction).max()) if z else 0.0
-            gained = base - current.merit(weight)
+            gained = base - current.merit(weight, curvature)
             predicted = model_start - float(info.obj_val)
-            # a full step that gained what the QP predicted: the linearisation held along it,
-            # and the next QP, posed where this one's solution landed, would move little
-            faithful = fraction == 1.0 and abs(gained - predicted) <= MODEL_AGREEMENT * predicted
-            relative = gained / max(abs(base), 1e-12)
-            small = moved <= cfg.sqp_tol or relative <= cfg.sqp_merit_tol
-            small |= faithful and relative <= FAITHFUL_FACTOR * cfg.sqp_merit_tol
-            if small and current.violation <= cfg.cbf_tolerance:
+            scale = cfg.sqp_merit_tol * max(abs(base), 1e-12)
+            # done when the step was tiny or gained next to nothing, or when it was a short full
+            # step that gained what the QP predicted to within the tolerance: the linearisation
+            # held along it, so the next QP, posed where this one landed, would gain about that
+            # error. A long step (a cold start) can change which barriers bind, which its own
+            # agreement cannot show: it always gets another pass.
+            small = moved <= cfg.sqp_tol or gained <= scale
+            small |= (
+                fraction == 1.0
+                and gained <= SHORT_STEP * scale
+                and abs(gained - predicted) <= scale
+            )
+            # a hard plan is acceptable up to cbf_tolerance, but the passes go on while any exact
+            # condition is below zero: the resized margins usually lift it in one more pass
+            if small and current.violation <= 0.0:
                 break
         if result.accepted == 0 and usable_once:
             # a usable QP found no step that lowers the exact merit: the starting plan is the
@@ -257,12 +288,12 @@ class SQP:
 
     def _cold_duals(self, layout: QPLayout) -> NDArray[np.float64]:
         """Dual start without a previous solution: zero, except that an elastic slack at zero
-        prices its bound row at the full weight (its stationarity condition with no barrier row
+        prices its bound row at the full price (its stationarity condition with no barrier row
         active), which ADMM would otherwise build up from zero over hundreds of iterations."""
         y0 = np.zeros(layout.rows["n"])
         if layout.elastic:
             start = layout.rows["slk"]
-            y0[start : start + layout.nd] = -self.config.elastic_weight
+            y0[start : start + layout.nd] = -layout.q[6 * self.config.horizon]
         return y0
 
     def _size_margins(
@@ -297,10 +328,3 @@ class SQP:
             per_slot[agent, :m_kept] = np.clip(
                 MARGIN_TARGET + error + shortfall[agent], 0.0, MARGIN_CAP
             )
-
-    def _limit(
-        self, inputs: NDArray[np.float64], u_prev: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        return limit_inputs(
-            inputs, u_prev, self.layout.ubound, self.layout.accel, self.config.dt
-        )
