@@ -90,7 +90,7 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
                        const py::object& weights_obj, const py::object& mu_pow_obj,
                        const py::object& v_tgt_obj, const py::object& reference_obj,
                        const py::object& u_prev_obj, const py::object& bounds_obj,
-                       const py::object& step_obj) {
+                       const py::object& step_obj, double kappa_robot, double kappa_user) {
   auto state = as_double_array(state_obj, "state");
   require_shape(state, "state", {3});
   auto given = as_double_array(inputs_obj, "inputs");
@@ -151,7 +151,25 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
       static_cast<std::size_t>(count), barriers, w, mu_pow.data(), v_tgt.data(), reference.data(),
       u_prev.data(), states.mutable_data(), h.mutable_data(), conditions.mutable_data(),
       shortfall.mutable_data());
-  return py::make_tuple(inputs, states, h, conditions, shortfall, tracking);
+  // the shortfall's summaries: its largest entry, sum, sum of squares and the soft-mode slack
+  // cost kappa_1 ||delta_1||^2 + kappa_2 ||delta_2||^2 with delta = shortfall
+  const double* sf = shortfall.data();
+  double worst = 0.0;
+  double total = 0.0;
+  double squares = 0.0;
+  double slack_cost = 0.0;
+  for (py::ssize_t agent = 0; agent < 2; ++agent) {
+    const double kappa = agent == 0 ? kappa_robot : kappa_user;
+    for (py::ssize_t k = 0; k < z; ++k) {
+      const double v = sf[agent * z + k];
+      worst = std::max(worst, v);
+      total += v;
+      squares += v * v;
+      slack_cost += kappa * v * v;
+    }
+  }
+  return py::make_tuple(inputs, states, h, conditions, shortfall, tracking,
+                        py::make_tuple(worst, total, squares, slack_cost));
 }
 
 void bind_mpc(py::module_& module) {
@@ -160,6 +178,7 @@ void bind_mpc(py::module_& module) {
              py::arg("d_safe_user"), py::arg("s"), py::arg("cane_angle"), py::arg("beta"),
              py::arg("weights"), py::arg("mu_pow"), py::arg("v_tgt"), py::arg("reference"),
              py::arg("u_prev"), py::arg("bounds") = py::none(), py::arg("step") = py::none(),
+             py::arg("kappa_robot") = 0.0, py::arg("kappa_user") = 0.0,
              R"doc(A plan evaluated on the exact FC-MPC problem (eqs. 12, 20, 22).
 
 Parameters
@@ -172,11 +191,13 @@ weights : (4, 3, 3) Q, Q_terminal, R, S.
 mu_pow : (Z,) mu^k; v_tgt : (3,); reference : (Z+1, 3); u_prev : (3,).
 bounds : (3,) input bounds the inputs are clipped to first, or None (used as given).
 step : (3,) acceleration limits per step (may be inf), applied after the bounds, or None.
+kappa_robot, kappa_user : slack weights of the slack cost below.
 
 Returns
 -------
 inputs : (Z, 3) as evaluated (a copy, limited when bounds are given); states : (Z+1, 3); h : (agents, m, Z+1); conditions : (agents, m, Z) h_{k+1} - (1-beta) h_k;
-shortfall : (2, Z) max(0, -min_j condition) per agent and step; tracking : eq. 22 without slack.)doc");
+shortfall : (2, Z) max(0, -min_j condition) per agent and step; tracking : eq. 22 without slack;
+(largest shortfall, their sum, their sum of squares, kappa-weighted sum of squares).)doc");
   module.def("mpc_rollout", &mpc_rollout, py::arg("state"), py::arg("inputs"), py::arg("dt"),
              R"doc(States x_0..x_Z of eq. 12 under body-frame inputs.
 

@@ -156,8 +156,8 @@ def problem(sc: Scene, cfg: MPCConfig, cycle: int, state: NDArray[np.float64], u
 
 
 class Reference:
-    """The converged solution of a variant's problems: IPOPT on the exact NLP, from rest and from
-    a given plan, the better feasible one kept."""
+    """The converged solutions of a variant's problems: IPOPT on the exact NLP (margin 0,
+    tol 1e-8), started from rest and from a given plan."""
 
     def __init__(self, cfg: MPCConfig) -> None:
         from ._mpc_nlp import IpoptMPC
@@ -166,27 +166,37 @@ class Reference:
         self.weights = PlanCost(cfg)
         self.solver = IpoptMPC(replace(cfg, cbf_margin=0.0), M_PAD, tol=1e-8, max_iter=1000)
 
-    def solve(self, pb: Problem, guesses: List[NDArray[np.float64]]) -> Optional[ExactPlan]:
+    def converge(self, pb: Problem, guess: NDArray[np.float64]) -> Optional[ExactPlan]:
+        """IPOPT from `guess`, scored on the exact problem; None unless it is feasible."""
         cfg = self.config
         m = pb.obstacles.shape[0]
-        padded = np.concatenate([pb.obstacles, np.broadcast_to(FAR, (M_PAD - m, cfg.horizon + 1, 5))])
+        far = np.broadcast_to(FAR, (M_PAD - m, cfg.horizon + 1, 5))
+        padded = np.concatenate([pb.obstacles, far])
         phi = 0.0 if pb.cane_angle is None else float(pb.cane_angle)
-        best: Optional[ExactPlan] = None
-        for guess in [np.zeros((cfg.horizon, 3))] + guesses:
-            u, _, _, _, _ = self.solver.solve(
-                pb.state, pb.v_tgt, pb.reference, padded, pb.u_prev, phi, initial_inputs=guess
-            )
-            if not np.all(np.isfinite(u)):
-                continue
-            u = np.clip(u, -cfg.input_bounds(), cfg.input_bounds())
-            plan = evaluate(
-                cfg, self.weights, pb.state, u, pb.obstacles, phi, pb.v_tgt, pb.reference, pb.u_prev
-            )
-            if plan.violation > FEASIBLE or _accel_violation(cfg, u, pb.u_prev) > FEASIBLE:
-                continue
-            if best is None or plan.cost < best.cost:
-                best = plan
-        return best
+        u, _, _, _, _ = self.solver.solve(
+            pb.state, pb.v_tgt, pb.reference, padded, pb.u_prev, phi, initial_inputs=guess
+        )
+        if not np.all(np.isfinite(u)):
+            return None
+        u = np.clip(u, -cfg.input_bounds(), cfg.input_bounds())
+        plan = evaluate(
+            cfg, self.weights, pb.state, u, pb.obstacles, phi, pb.v_tgt, pb.reference, pb.u_prev
+        )
+        if plan.violation > FEASIBLE or _accel_violation(cfg, u, pb.u_prev) > FEASIBLE:
+            return None
+        return plan
+
+    def solve(
+        self, pb: Problem, ours: NDArray[np.float64]
+    ) -> Tuple[Optional[ExactPlan], Optional[ExactPlan]]:
+        """(the converged solution in the basin of our plan: IPOPT from it, or from rest when
+        that fails; the best feasible of IPOPT from rest and from our plan)."""
+        from_rest = self.converge(pb, np.zeros((self.config.horizon, 3)))
+        from_ours = self.converge(pb, ours)
+        same = from_ours if from_ours is not None else from_rest
+        found = [p for p in (from_rest, from_ours) if p is not None]
+        best = min(found, key=lambda p: p.cost) if found else None
+        return same, best
 
 
 def _accel_violation(cfg: MPCConfig, u: NDArray[np.float64], u_prev: NDArray[np.float64]) -> float:
@@ -201,10 +211,9 @@ def _active(plan: ExactPlan) -> bool:
     return any(rows.size and float(rows.min()) <= ACTIVE for rows in plan.conditions)
 
 
-def run_instance(
-    planner: FCMPC, reference: Reference, sc: Scene
-) -> Optional[Dict[str, Any]]:
-    """Cold and closed-loop scores of one instance; None when it has no active barrier."""
+def run_instance(planner: FCMPC, reference: Reference, sc: Scene) -> Dict[str, Any]:
+    """Cold and closed-loop scores of one instance (`active`: both scored problems have an
+    active barrier at their converged solution, so the instance counts)."""
     cfg = planner.config
     weights = reference.weights
     phi = 0.0 if sc.cane_angle is None else float(sc.cane_angle)
@@ -212,14 +221,12 @@ def run_instance(
     state = sc.start.copy()
     u_prev = sc.u_prev
     scores: Dict[str, Any] = {"fallbacks": 0, "fallbacks_feasible": 0, "violation": 0.0}
-    scores["cycle_ms"] = []
-    scores["iterations"] = []
-    scores["found_by"] = []
+    scores.update(active=True, cycle_cpu_ms=[], iterations=[], found_by=[], reasons=[])
     for cycle in range(CLOSED_LOOP_CYCLE + 1):
         pb = problem(sc, cfg, cycle, state, u_prev)
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         sol = planner.solve(pb.state, pb.v_tgt, pb.reference, pb.obstacles, pb.cane_angle, pb.u_prev)
-        scores["cycle_ms"].append((time.perf_counter() - t0) * 1e3)
+        scores["cycle_cpu_ms"].append((time.thread_time() - t0) * 1e3)
         scores["iterations"].append(sol.iterations)
         scores["found_by"].append(sol.found_by)
         ours = evaluate(
@@ -228,16 +235,19 @@ def run_instance(
         if not sol.fallback:  # a fallback is not a plan the planner vouches for
             scores["violation"] = max(scores["violation"], ours.violation)
         scored = cycle in (0, CLOSED_LOOP_CYCLE)
-        ref = reference.solve(pb, [sol.inputs]) if scored or sol.fallback else None
+        same, best = reference.solve(pb, sol.inputs) if scored or sol.fallback else (None, None)
         if sol.fallback:
             scores["fallbacks"] += 1
-            scores["fallbacks_feasible"] += int(ref is not None)
+            scores["fallbacks_feasible"] += int(best is not None)
+            scores["reasons"].append(sol.fallback_reason)
         if scored:
-            if ref is None or not _active(ref):
-                return None
             key = "cold" if cycle == 0 else "closed"
-            scores[key] = (ours.cost - ref.cost) / max(ref.cost, GAP_FLOOR)
-            scores[key + "_cost"] = (ours.cost, ref.cost)
+            if same is None or best is None or not _active(same):
+                scores["active"] = False
+            else:
+                scores[key] = (ours.cost - same.cost) / max(same.cost, GAP_FLOOR)
+                scores[key + "_best"] = (ours.cost - best.cost) / max(best.cost, GAP_FLOOR)
+                scores[key + "_cost"] = (ours.cost, same.cost, best.cost)
         state = rollout(pb.state, sol.command[None], cfg.dt)[1]
         u_prev = sol.command
     return scores
@@ -261,47 +271,83 @@ def _quantiles(values: List[float]) -> Dict[str, float]:
 
 
 def run_variant(cbf: str, constraint: str, count: int, seed: int) -> Dict[str, Any]:
+    """`count` scored instances of one variant, Z taking turns over HORIZONS."""
     rng = np.random.default_rng([seed, VARIANTS.index((cbf, constraint))])
     planners: Dict[int, Tuple[FCMPC, Reference]] = {}
     for z in HORIZONS:
         cfg = real_time_config(cbf, constraint, z)
         planners[z] = (FCMPC(cfg), Reference(cfg))
     results: List[Dict[str, Any]] = []
-    tried = 0
+    tried: List[Dict[str, Any]] = []
     while len(results) < count:
-        tried += 1
-        z = HORIZONS[tried % len(HORIZONS)]
+        z = HORIZONS[len(tried) % len(HORIZONS)]
         planner, reference = planners[z]
         cfg = planner.config
         sc = scene(rng, constraint == "hard", cfg.s, cfg.d_safe_user, cfg.d_safe_robot)
         scores = run_instance(planner, reference, sc)
-        if scores is not None:
-            scores["horizon"] = z
+        scores["horizon"] = z
+        tried.append(scores)
+        if scores["active"]:
             results.append(scores)
-    ms = [t for r in results for t in r["cycle_ms"]]
+    cold = [r["cycle_cpu_ms"][0] for r in results]
+    warm = [t for r in results for t in r["cycle_cpu_ms"][1:]]
+    found: Dict[str, int] = {}
+    for r in results:
+        for way in r["found_by"]:
+            found[way] = found.get(way, 0) + 1
     return {
         "variant": f"{cbf}/{constraint}",
         "instances": len(results),
-        "tried": tried,
+        "tried": len(tried),
         "cold": _quantiles([r["cold"] for r in results]),
         "closed_loop": _quantiles([r["closed"] for r in results]),
+        "cold_vs_best": _quantiles([r["cold_best"] for r in results]),
+        "closed_loop_vs_best": _quantiles([r["closed_best"] for r in results]),
+        "other_basin": sum(
+            int(r["cold_best"] > r["cold"] + 0.01 or r["closed_best"] > r["closed"] + 0.01)
+            for r in results
+        ),
         "violation": max(r["violation"] for r in results),
         "fallbacks": sum(r["fallbacks"] for r in results),
         "fallbacks_feasible": sum(r["fallbacks_feasible"] for r in results),
-        "cycle_ms": _quantiles(ms),
+        "fallbacks_all_tried": sum(r["fallbacks"] for r in tried),
+        "fallbacks_feasible_all_tried": sum(r["fallbacks_feasible"] for r in tried),
+        "fallback_reasons": [why for r in tried for why in r["reasons"]],
+        "found_by": found,
+        "cold_cpu_ms": _quantiles(cold),
+        "warm_cpu_ms": _quantiles(warm),
+        "cold_iterations": _quantiles([r["iterations"][0] for r in results]),
+        "warm_iterations": _quantiles([i for r in results for i in r["iterations"][1:]]),
         "results": results,
     }
 
 
+def _targets(rows: List[Dict[str, Any]]) -> Dict[str, bool]:
+    """The issue's targets, over every variant."""
+    hard = [r for r in rows if r["variant"].endswith("/hard")]
+    return {
+        "closed-loop p90 gap <= 1 %": all(r["closed_loop"]["p90"] <= 0.01 for r in rows),
+        "cold median gap <= 5 %": all(r["cold"]["median"] <= 0.05 for r in rows),
+        "hard exact barriers held to 1 mm": all(r["violation"] <= 1e-3 for r in hard),
+        "no fallback where IPOPT finds a plan": all(
+            r["fallbacks_feasible_all_tried"] == 0 for r in rows
+        ),
+    }
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.instances < 1:
+        raise ValueError(f"--instances must be >= 1, got {args.instances}")
     rows = [run_variant(cbf, con, args.instances, args.seed) for cbf, con in VARIANTS]
-    headers = ["CBF", "instances", "cold gap median %", "p90 %", "worst %"]
+    headers = ["CBF", "instances (tried)", "cold gap median %", "p90 %", "worst %"]
     headers += ["closed-loop gap median %", "p90 %", "worst %", "worst violation mm"]
-    headers += ["fallbacks", "of them feasible"]
+    headers += ["other basin better by > 1 %"]
+    headers += ["fallbacks (IPOPT feasible)", "cold iterations median / worst"]
+    headers += ["cold CPU ms median / p90", "warm CPU ms median / p90"]
     table = [
         [
             r["variant"],
-            r["instances"],
+            f"{r['instances']} ({r['tried']})",
             100 * r["cold"]["median"],
             100 * r["cold"]["p90"],
             100 * r["cold"]["worst"],
@@ -309,12 +355,17 @@ def run(args: argparse.Namespace) -> int:
             100 * r["closed_loop"]["p90"],
             100 * r["closed_loop"]["worst"],
             1e3 * r["violation"],
-            r["fallbacks"],
-            r["fallbacks_feasible"],
+            r["other_basin"],
+            f"{r['fallbacks_all_tried']} ({r['fallbacks_feasible_all_tried']})",
+            f"{r['cold_iterations']['median']:.0f} / {r['cold_iterations']['worst']:.0f}",
+            f"{r['cold_cpu_ms']['median']:.2f} / {r['cold_cpu_ms']['p90']:.2f}",
+            f"{r['warm_cpu_ms']['median']:.2f} / {r['warm_cpu_ms']['p90']:.2f}",
         ]
         for r in rows
     ]
+    targets = _targets(rows)
+    summary = "\n" + "; ".join(f"{k}: {'met' if v else 'NOT met'}" for k, v in targets.items())
     for r in rows:
         r.pop("results")
-    emit({"variants": rows}, markdown_table(headers, table), args.json)
+    emit({"variants": rows, "targets": targets}, markdown_table(headers, table) + summary, args.json)
     return 0

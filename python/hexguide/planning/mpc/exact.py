@@ -63,6 +63,18 @@ class PlanCost:
         self.mu_pow = cfg.mu ** np.arange(cfg.horizon)
         self.kappa = np.array([cfg.kappa_robot, cfg.kappa_user])
         self.stacked = np.ascontiguousarray(np.stack([self.qm, self.qt, self.rm, self.sm]))
+        # the slack weights of the agents that have soft barriers (0 for the others)
+        agents = cfg.agents if cfg.soft else 0
+        self.kappa_slack = (
+            cfg.kappa_robot if agents >= 1 else 0.0,
+            cfg.kappa_user if agents == 2 else 0.0,
+        )
+        self.no_slack = np.zeros((2, cfg.horizon))
+        self.no_slack.flags.writeable = False
+
+    def no_barrier(self, count: int) -> List[NDArray[np.float64]]:
+        """Barrier values for a configuration's agents when there is nothing to evaluate."""
+        return [np.zeros((count, self.config.horizon + 1)) for _ in range(self.config.agents)]
 
     def tracking(
         self,
@@ -147,7 +159,8 @@ def evaluate(
     None) the inputs are first clipped to what the robot can execute (as `limit_inputs`)."""
     agents = cfg.agents if obs.shape[0] else 0
     bounds, step = limits if limits is not None else (None, None)
-    inputs, states, h, conditions, shortfall, tracking = mpc_evaluate(
+    kappa_robot, kappa_user = weights.kappa_slack
+    inputs, states, h, conditions, shortfall, tracking, summary = mpc_evaluate(
         x0,
         inputs,
         cfg.dt,
@@ -165,19 +178,18 @@ def evaluate(
         u_prev,
         bounds,
         step,
+        kappa_robot,
+        kappa_user,
     )
+    worst, total, squares, slack_cost = summary
     if cfg.soft:
         slack, violation, violation_sum, violation_sq = shortfall, 0.0, 0.0, 0.0
     else:
-        slack = np.zeros((2, cfg.horizon))
-        violation, violation_sum = float(shortfall.max()), float(shortfall.sum())
-        violation_sq = float((shortfall * shortfall).sum())
-    if not agents:
-        h = np.zeros((cfg.agents, obs.shape[0], cfg.horizon + 1))
+        slack, violation, violation_sum, violation_sq = weights.no_slack, worst, total, squares
     return ExactPlan(
         inputs=inputs,
         states=states,
-        h=list(h),
+        h=list(h) if agents else weights.no_barrier(obs.shape[0]),
         conditions=list(conditions),
         shortfall=shortfall,
         slack=slack,
@@ -185,7 +197,7 @@ def evaluate(
         violation_sum=violation_sum,
         violation_sq=violation_sq,
         tracking=tracking,
-        cost=tracking + weights.slack(slack),
+        cost=tracking + slack_cost,
     )
 
 

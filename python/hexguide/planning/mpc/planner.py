@@ -245,6 +245,7 @@ class FCMPC:
             reference_padded=padded,
             cost=exact.cost,
             found_by=found_by,
+            restoration=found.restoration,
             violation=violation,
             steps=found.accepted,
         )

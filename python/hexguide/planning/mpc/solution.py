@@ -31,6 +31,8 @@ class MPCSolution:
     found_by : how the plan was found: "sqp" (full QP steps), "shrunk_step" (the exact merit
         check shortened a step), "elastic" (a hard QP was infeasible or unsolved and the elastic
         restoration found the plan); for a fallback, its status.
+    restoration : why the elastic restoration ran (the plain hard QP's status, or how far the
+        starting plan broke an exact barrier), or "".
     violation : the largest violation (m) of the exact barrier conditions of eq. 20 over the
         whole horizon by the returned plan, for every given obstacle (hard mode; 0 in soft mode,
         where the slack absorbs it).
@@ -65,5 +67,6 @@ class MPCSolution:
     reference_padded: bool
     cost: float
     found_by: str = "sqp"
+    restoration: str = ""
     violation: float = 0.0
     steps: int = 0
