@@ -146,11 +146,11 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
   w.q_terminal = weights.data() + 9;
   w.r = weights.data() + 18;
   w.s = weights.data() + 27;
-  const double tracking = evaluate_plan(
-      state.data(), inputs.data(), static_cast<std::size_t>(z), dt, ellipses.data(),
-      static_cast<std::size_t>(count), barriers, w, mu_pow.data(), v_tgt.data(), reference.data(),
-      u_prev.data(), states.mutable_data(), h.mutable_data(), conditions.mutable_data(),
-      shortfall.mutable_data());
+  const double tracking =
+      evaluate_plan(state.data(), inputs.data(), static_cast<std::size_t>(z), dt, ellipses.data(),
+                    static_cast<std::size_t>(count), barriers, w, mu_pow.data(), v_tgt.data(),
+                    reference.data(), u_prev.data(), states.mutable_data(), h.mutable_data(),
+                    conditions.mutable_data(), shortfall.mutable_data());
   // the shortfall's summaries: its largest entry, sum, sum of squares and the soft-mode slack
   // cost kappa_1 ||delta_1||^2 + kappa_2 ||delta_2||^2 with delta = shortfall
   const double* sf = shortfall.data();

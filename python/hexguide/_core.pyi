@@ -261,3 +261,32 @@ def mpc_cbf_rows(
 def mpc_rollout(
     state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float
 ) -> NDArray[np.float64]: ...
+def mpc_evaluate(
+    state: NDArray[np.float64],
+    inputs: NDArray[np.float64],
+    dt: float,
+    ellipses: NDArray[np.float64],
+    agents: int,
+    d_safe_robot: float,
+    d_safe_user: float,
+    s: float,
+    cane_angle: float,
+    beta: float,
+    weights: NDArray[np.float64],
+    mu_pow: NDArray[np.float64],
+    v_tgt: NDArray[np.float64],
+    reference: NDArray[np.float64],
+    u_prev: NDArray[np.float64],
+    bounds: NDArray[np.float64] | None = None,
+    step: NDArray[np.float64] | None = None,
+    kappa_robot: float = ...,
+    kappa_user: float = ...,
+) -> Tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    float,
+    Tuple[float, float, float, float],
+]: ...

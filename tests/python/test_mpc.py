@@ -17,7 +17,6 @@ from hexguide.planning.mpc import FCMPC, MPCConfig, rollout
 Z = 10
 
 
-
 def _fc_least_squares(cfg: MPCConfig, v_tgt, u_prev):
     """min sum ||u_k - mu^k v||_R^2 + ||u_k - u_{k-1}||_S^2 as a stacked least-squares problem."""
     z = cfg.horizon

@@ -20,7 +20,6 @@ from hexguide.planning.route import Route
 DT = 0.1
 
 
-
 def _step(x: np.ndarray, u: np.ndarray) -> np.ndarray:
     return rollout(x, u[None], DT)[1]
 

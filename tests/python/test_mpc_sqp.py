@@ -66,7 +66,9 @@ def _start_merit(cfg: MPCConfig, pb, inputs) -> float:
     accel = cfg.accel_bounds()
     limits = (cfg.input_bounds(), None if accel is None else accel * cfg.dt)
     u_prev = np.clip(pb.u_prev, -cfg.input_bounds(), cfg.input_bounds())
-    plan = evaluate(cfg, PlanCost(cfg), np.zeros(3), inputs, obs, phi, pb.v_tgt, ref, u_prev, limits)
+    plan = evaluate(
+        cfg, PlanCost(cfg), np.zeros(3), inputs, obs, phi, pb.v_tgt, ref, u_prev, limits
+    )
     if cfg.soft:
         return plan.merit(0.0)
     return plan.merit(cfg.elastic_weight, ELASTIC_CURVATURE)
@@ -195,7 +197,7 @@ def test_elastic_restoration_finds_the_plans_ipopt_finds():
         sol = _solve(planner, pb)
         if sol.found_by != "elastic":
             continue
-        reference = mpc_quality.Reference(cfg).solve(pb, [])
+        reference = mpc_quality.Reference(cfg).converge(pb, np.zeros((cfg.horizon, 3)))
         if reference is None:
             continue  # IPOPT from rest finds none either
         assert not sol.fallback, sol.fallback_reason

@@ -1,10 +1,11 @@
 """`hexguide bench mpc`: time per control cycle of the FC-MPC against IPOPT on the same problems.
 
-Each case runs a seeded closed loop on the exact kinematics (eq. 12), its first cycles (a fresh
-planner's warm-up) untimed: the robot follows a straight
-route with a sideways push from the user while `m` pedestrians cross on constant-velocity
-predictions. Ours is timed around `FCMPC.solve()` (assembly, in-place OSQP update, solve and the
-exact rollout, from Python); the reference is CasADi/IPOPT on the exact NLP of the same cycle
+Each case runs a seeded closed loop on the exact kinematics (eq. 12) at the planner's default
+settings (the real-time SQP of docs/mpc.md), its first cycles (a fresh planner's warm-up)
+untimed: the robot follows a straight route with a sideways push from the user while `m`
+pedestrians cross on constant-velocity predictions. Ours is timed around `FCMPC.solve()` (the
+whole cycle: its passes with their assembly, in-place OSQP update, solve and exact step check,
+from Python); the reference is CasADi/IPOPT on the exact NLP of the same cycle
 (same state, previous command, reference and obstacles), warm-started from its own previous
 solution shifted by one step, timed around the solver call. Ours is also timed in thread CPU
 time, which a shared machine's scheduler does not inflate.
@@ -82,6 +83,7 @@ def _case(z: int, m: int, cbf: str, constraint: str, args: argparse.Namespace) -
     osqp_times: List[float] = []
     cpu_times: List[float] = []
     fallbacks = 0
+    passes: List[int] = []
     problems = []
     gc_was = gc.isenabled()
     gc.disable()
@@ -101,6 +103,8 @@ def _case(z: int, m: int, cbf: str, constraint: str, args: argparse.Namespace) -
                 cpu_times.append(cpu)
                 osqp_times.append(sol.solve_time)
             fallbacks += int(sol.fallback)
+            if i >= WARMUP:
+                passes.append(sol.sqp_passes)
             if len(problems) < args.ipopt_cycles:
                 problems.append((x.copy(), v_tgt, ref, obs, u_prev))
             x = rollout(x, sol.command[None], cfg.dt)[1]
@@ -115,6 +119,7 @@ def _case(z: int, m: int, cbf: str, constraint: str, args: argparse.Namespace) -
         "ours": ours.to_dict(),
         "ours_cpu": summarize(cpu_times).to_dict(),
         "osqp_median": float(np.median(osqp_times)),
+        "passes_mean": float(np.mean(passes)),
         "fallback_rate": fallbacks / args.cycles,
     }
     if not args.no_ipopt:
@@ -190,7 +195,7 @@ def run(args: argparse.Namespace) -> int:
             for cbf, constraint in VARIANTS:
                 rows.append(_case(z, m, cbf, constraint, args))
     headers = ["Z", "m", "CBF", "ours median ms", "ours p99 ms", "ours CPU p99 ms"]
-    headers += ["OSQP median ms", "fallback %"]
+    headers += ["OSQP median ms", "QPs per cycle", "fallback %"]
     if not args.no_ipopt:
         headers += ["IPOPT median ms", "IPOPT p99 ms", "speed-up"]
     table_rows = []
@@ -203,6 +208,7 @@ def run(args: argparse.Namespace) -> int:
             r["ours"]["p99"] * 1e3,
             r["ours_cpu"]["p99"] * 1e3,
             r["osqp_median"] * 1e3,
+            r["passes_mean"],
             100.0 * r["fallback_rate"],
         ]
         if not args.no_ipopt:
@@ -218,7 +224,7 @@ def run(args: argparse.Namespace) -> int:
         ]
         if "speedup" in target:
             checks.append(f"{target['speedup']:.1f}x faster than IPOPT (target >= 20)")
-        summary = "\nZ=20, m=10, robot-user soft, 1 SQP pass: " + "; ".join(checks)
+        summary = "\nZ=20, m=10, robot-user soft, default settings: " + "; ".join(checks)
     wall, cpu = control["wall"], control["cpu"]
     summary += (
         f"\ncontrol (fixed numpy work, timed the same way): median {wall['median'] * 1e3:.3f} ms,"

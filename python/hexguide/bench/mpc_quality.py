@@ -35,7 +35,9 @@ from ..planning.route import Route
 from ._timing import add_output_arguments, emit, markdown_table
 
 NAME = "mpc-quality"
-HELP = "FC-MPC real-time plans against the converged (IPOPT) solution: cost gap, barriers, fallbacks"
+HELP = (
+    "FC-MPC real-time plans against the converged (IPOPT) solution: cost gap, barriers, fallbacks"
+)
 
 VARIANTS = (("robot", "hard"), ("robot", "soft"), ("robot_user", "hard"), ("robot_user", "soft"))
 HORIZONS = (10, 20, 30)
@@ -84,7 +86,9 @@ def scene(rng: np.random.Generator, hard: bool, s: float, d_user: float, d_robot
     bend_at = rng.uniform(1.0, 2.5)
     bend = heading + rng.uniform(-0.8, 0.8)
     corner = origin + bend_at * forward
-    route = Route(np.stack([origin, corner, corner + 4.0 * np.array([math.cos(bend), math.sin(bend)])]))
+    route = Route(
+        np.stack([origin, corner, corner + 4.0 * np.array([math.cos(bend), math.sin(bend)])])
+    )
     v_tgt = np.array([rng.uniform(-0.1, 0.5), rng.uniform(-0.2, 0.2), rng.uniform(-0.3, 0.3)])
     if rng.random() < 0.3:
         v_tgt[:] = 0.0  # the user applies nothing: route tracking alone
@@ -125,9 +129,7 @@ def scene(rng: np.random.Generator, hard: bool, s: float, d_user: float, d_robot
 
 def real_time_config(cbf: str, constraint: str, horizon: int) -> MPCConfig:
     """The planner's defaults for a variant, with the bench's acceleration bounds."""
-    return MPCConfig(
-        horizon=horizon, cbf=cbf, cbf_constraint=constraint, a_max=1.0, alpha_max=2.0
-    )
+    return MPCConfig(horizon=horizon, cbf=cbf, cbf_constraint=constraint, a_max=1.0, alpha_max=2.0)
 
 
 @dataclass
@@ -225,7 +227,9 @@ def run_instance(planner: FCMPC, reference: Reference, sc: Scene) -> Dict[str, A
     for cycle in range(CLOSED_LOOP_CYCLE + 1):
         pb = problem(sc, cfg, cycle, state, u_prev)
         t0 = time.thread_time()
-        sol = planner.solve(pb.state, pb.v_tgt, pb.reference, pb.obstacles, pb.cane_angle, pb.u_prev)
+        sol = planner.solve(
+            pb.state, pb.v_tgt, pb.reference, pb.obstacles, pb.cane_angle, pb.u_prev
+        )
         scores["cycle_cpu_ms"].append((time.thread_time() - t0) * 1e3)
         scores["iterations"].append(sol.iterations)
         scores["found_by"].append(sol.found_by)
@@ -367,5 +371,7 @@ def run(args: argparse.Namespace) -> int:
     summary = "\n" + "; ".join(f"{k}: {'met' if v else 'NOT met'}" for k, v in targets.items())
     for r in rows:
         r.pop("results")
-    emit({"variants": rows, "targets": targets}, markdown_table(headers, table) + summary, args.json)
+    emit(
+        {"variants": rows, "targets": targets}, markdown_table(headers, table) + summary, args.json
+    )
     return 0

@@ -91,9 +91,7 @@ class PlanCost:
         du = np.empty_like(inputs)
         du[0] = inputs[0] - u_prev
         np.subtract(inputs[1:], inputs[:-1], out=du[1:])
-        total = float(((err[:-1] @ self.qm) * err[:-1]).sum()) + float(
-            err[-1] @ self.qt @ err[-1]
-        )
+        total = float(((err[:-1] @ self.qm) * err[:-1]).sum()) + float(err[-1] @ self.qt @ err[-1])
         return total + float(((fc @ self.rm) * fc).sum()) + float(((du @ self.sm) * du).sum())
 
     def slack(self, slack: NDArray[np.float64]) -> float:

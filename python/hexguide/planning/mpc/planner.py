@@ -208,7 +208,11 @@ class FCMPC:
         else:
             exact = self._sqp.evaluate(CycleProblem(x0, vt, ref, obs_all, phi, up), inputs)
         # both agents' barriers are reported whichever the QP protects
-        h_r = exact.h[0] if cfg.agents else barrier(states, obs_all, cfg.d_safe_robot, False, cfg.s, phi)[0]
+        h_r = (
+            exact.h[0]
+            if cfg.agents
+            else barrier(states, obs_all, cfg.d_safe_robot, False, cfg.s, phi)[0]
+        )
         if cfg.agents == 2:
             h_u = exact.h[1]
         else:

@@ -22,11 +22,10 @@ from numpy.typing import NDArray
 
 from .config import MPCConfig
 from .exact import ExactPlan, PlanCost, evaluate
-from . import layout as L
-from .layout import QPLayout
+from .layout import ELASTIC_CURVATURE, QPLayout
 from .solver import INEXACT, SOLVED, OSQPCycle
 
-__all__ = ["MARGIN_CAP", "MARGIN_TARGET", "STEP_FRACTIONS", "CycleProblem", "SQP", "SQPResult"]
+__all__ = ["MARGIN_CAP", "MARGIN_TARGET", "SQP", "STEP_FRACTIONS", "CycleProblem", "SQPResult"]
 
 # the exact barrier condition a binding hard-mode row is steered to (m): just inside the set, so
 # that rounding in the rollout cannot put an accepted plan outside it
@@ -151,7 +150,7 @@ class SQP:
         z = cfg.horizon
         hard = self.elastic_layout is not None
         weight = cfg.elastic_weight if hard else 0.0
-        curvature = L.ELASTIC_CURVATURE if hard else 0.0
+        curvature = ELASTIC_CURVATURE if hard else 0.0
         duals, elastic_duals = self.shift()
         m_kept = pb.obstacles.shape[0]
         # margins of slots without an obstacle this cycle are reset, so they start from zero when
@@ -183,8 +182,15 @@ class SQP:
             solver = self.elastic_solver if elastic else self.solver
             assert layout is not None and solver is not None
             ax = layout.assemble(
-                pb.x0, current.states, current.inputs, pb.v_tgt, pb.reference, pb.obstacles,
-                pb.cane_angle, pb.u_prev, self.margins,
+                pb.x0,
+                current.states,
+                current.inputs,
+                pb.v_tgt,
+                pb.reference,
+                pb.obstacles,
+                pb.cane_angle,
+                pb.u_prev,
+                self.margins,
             )
             solver.update(layout.q, layout.lower, layout.upper, ax)
             solver.set_max_iter(min(cfg.osqp_max_iter, budget))
@@ -248,7 +254,7 @@ class SQP:
                     continue  # the step broke an exact barrier: again with the resized margins
                 break  # no descent left: converged as far as the QPs can tell
             fraction, current = step
-            result.trace[-1] = result.trace[-1][:3] + (fraction,)
+            result.trace[-1] = (*result.trace[-1][:3], fraction)
             plan = current
             result.accepted += 1
             result.inexact |= info.status_val != SOLVED
