@@ -115,6 +115,7 @@ def test_guided_run_is_safe_and_counts_every_fault(name):
 
     assert min(r.robot_clearance for r in records) > 0.0, "the robot touched an obstacle"
     assert min(r.user_clearance for r in records) > 0.0, "the user touched an obstacle"
+    assert min(r.user_robot_gap for r in records) > 0.0, "the robot ran into its user"
     # the user on the cane was never planned around as an obstacle: they were filtered out
     assert all(r.status.n_points_removed > 0 for r in records if "perception" in r.status.ran)
     assert np.hypot(*(records[-1].pose[:2] - goal)) < 0.3

@@ -46,7 +46,7 @@ class CloudFaults:
 class TickRecord:
     """One tick of a closed-loop run. Clearances are surface to surface (m): `robot_clearance`
     and `user_clearance` to anything, the `_static` and `_moving` ones to the static shapes and
-    to the agents."""
+    to the agents; `user_robot_gap` between the robot and its own user."""
 
     t: float
     pose: NDArray[np.float64]
@@ -63,6 +63,7 @@ class TickRecord:
     wrench: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))
     agents: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
     velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    user_robot_gap: float = math.inf
     predicted: Optional[NDArray[np.float64]] = None
     plan: Optional[NDArray[np.float64]] = None
 
@@ -204,6 +205,10 @@ class ClosedLoop:
             record.predicted = self.controller.obstacles_at(self.t)
             plan = self.controller.plan
             record.plan = None if plan is None else plan.states.copy()
+        # the robot and its own user must not touch either (a jackknifed cane brings them close)
+        record.user_robot_gap = (
+            float(np.hypot(*(robot_xy - user_xy))) - self.robot_radius - self.user.config.radius
+        )
         record.robot_clearance_static = record.robot_clearance
         record.user_clearance_static = record.user_clearance
         record.robot_clearance = min(record.robot_clearance, record.robot_clearance_moving)

@@ -72,7 +72,8 @@ def trial_metrics(
     tick: float,
 ) -> TrialMetrics:
     """The metrics of a trial that ended for `cause` ("goal", "timeout", "collision_robot",
-    "collision_user" or "infeasible")."""
+    "collision_user", "collision_user_robot" (the robot ran into its own user) or
+    "infeasible")."""
     poses = np.array([r.pose for r in records])
     users = np.array([r.user for r in records])
     statuses = [r.status for r in records]

@@ -148,6 +148,9 @@ def run_trial(
         if record.user_clearance < 0.0:
             cause = "collision_user"
             break
+        if record.user_robot_gap < 0.0:
+            cause = "collision_user_robot"
+            break
         if record.status.mpc_status.startswith("fallback") or record.status.mpc_status == "error":
             infeasible_since = record.t if infeasible_since is None else infeasible_since
             if record.t - infeasible_since > INFEASIBLE_LIMIT:
