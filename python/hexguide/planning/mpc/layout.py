@@ -12,7 +12,7 @@ it is the QP of the feasibility restoration (docs/mpc.md).
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -226,6 +226,7 @@ class QPLayout:
         self.a_pattern = a_pattern
         # A with this cycle's values (written by `assemble`), for the row values of a solution
         self.a_current = a_pattern.copy()
+        self._ax = np.zeros(pat.count)
         self.row_shift = self._dual_shift_map()
 
     def _dual_shift_map(self) -> NDArray[np.int64]:
@@ -273,11 +274,12 @@ class QPLayout:
         obs: NDArray[np.float64],
         phi: float,
         up: NDArray[np.float64],
-        margins: NDArray[np.float64],
+        margins: Optional[NDArray[np.float64]],
     ) -> NDArray[np.float64]:
         """Write this cycle's numbers into `q`, `lower`, `upper` and the value slots; returns the
         values of A in CSC order (OSQP's `Ax`). `margins` (agents * m_max * Z,) backs each CBF
-        row off (ordered agent, obstacle slot, k) on top of the configured `cbf_margin`."""
+        row off (ordered agent, obstacle slot, k) on top of the configured `cbf_margin`; None
+        for none."""
         cfg = self.config
         z = cfg.horizon
         dt = cfg.dt
@@ -331,7 +333,8 @@ class QPLayout:
                     vals[sl_prev],
                     lower[rows0 : rows0 + self.m * z],
                 )
-            lower[r["cbf"] :] += margins
+            if margins is not None:
+                lower[r["cbf"] :] += margins
 
         # linear cost (the weights are symmetric)
         qu = q[: 3 * z].reshape(z, 3)
@@ -343,10 +346,10 @@ class QPLayout:
         np.matmul(xd, -2.0 * self.qm, out=qx)
         qx[-1] = -2.0 * self.qt @ xd[-1]
 
-        ax = vals[self.a_order]
-        self.a_current.data[:] = ax
-        return ax
+        self._ax = vals[self.a_order]
+        return self._ax
 
     def cbf_row_values(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
-        """`A z` of the CBF rows at a QP point z, with this cycle's coefficients."""
+        """`A z` of the CBF rows at a QP point z, with the last assembly's coefficients."""
+        self.a_current.data[:] = self._ax
         return (self.a_current @ z)[self.rows["cbf"] :]

@@ -26,6 +26,22 @@ from .sqp import SQP, CycleProblem
 __all__ = ["FCMPC"]
 
 
+def _finite(value: Any, name: str, shape: Tuple[Optional[int], ...]) -> NDArray[np.float64]:
+    """`_validation.real_array` (finite, float64, C-contiguous, of `shape`), short-cut for what a
+    robot's loop passes every cycle: an array that already is all of that is returned as it is,
+    as real_array would; anything else goes through real_array and its errors."""
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.flags.c_contiguous
+        and value.ndim == len(shape)
+        and all(want is None or want == got for want, got in zip(shape, value.shape))
+        and np.isfinite(value).all()
+    ):
+        return value
+    return v.real_array(value, name, shape=shape, allow_nonfinite=False)
+
+
 def _shifted(plan: NDArray[np.float64]) -> NDArray[np.float64]:
     """A plan moved one step on, its last input repeated."""
     return np.concatenate([plan[1:], plan[-1:]])
@@ -83,15 +99,15 @@ class FCMPC:
     ) -> Tuple[Any, ...]:
         cfg = self.config
         z = cfg.horizon
-        x0 = v.real_array(state, "state", shape=(3,), allow_nonfinite=False)
-        vt = v.real_array(v_tgt, "v_tgt", shape=(3,), allow_nonfinite=False)
+        x0 = _finite(state, "state", (3,))
+        vt = _finite(v_tgt, "v_tgt", (3,))
         padded = False
         if reference is None:
             if cfg.gn_on:
                 raise ValueError("reference is required when Q or Q_terminal is non-zero (GN on)")
             ref = np.zeros((z + 1, 3))
         else:
-            ref = v.real_array(reference, "reference", shape=(None, 3), allow_nonfinite=False)
+            ref = _finite(reference, "reference", (None, 3))
             if ref.shape[0] == 0:
                 raise ValueError("reference must have at least one row")
             if ref.shape[0] < z + 1:
@@ -101,7 +117,10 @@ class FCMPC:
         if obstacles is None:
             obs = np.zeros((0, z + 1, 5))
         else:
-            obs = v.real_array(obstacles, "obstacles", allow_nonfinite=False)
+            if isinstance(obstacles, np.ndarray) and obstacles.ndim == 3:
+                obs = _finite(obstacles, "obstacles", (None, z + 1, 5))
+            else:
+                obs = v.real_array(obstacles, "obstacles", allow_nonfinite=False)
             if obs.ndim == 2 and obs.shape[1] == 5:
                 obs = np.repeat(obs[:, None, :], z + 1, axis=1)
             if obs.ndim != 3 or obs.shape[1:] != (z + 1, 5):
@@ -109,14 +128,15 @@ class FCMPC:
                     f"obstacles must have shape (m, {z + 1}, 5) (or (m, 5) for static ones), "
                     f"got {obs.shape}"
                 )
-            if np.any(obs[..., 2] <= 0) or np.any(obs[..., 3] <= 0):
+            if (obs[..., 2:4] <= 0).any():
                 raise ValueError("obstacles semi-axes a and b must be > 0")
         phi = 0.0 if cane_angle is None else v.finite(cane_angle, "cane_angle")
         if u_prev is None:
             up = self._last_command.copy()
         else:
-            up = v.real_array(u_prev, "u_prev", shape=(3,), allow_nonfinite=False)
-        up = np.clip(up, -self._qp.ubound, self._qp.ubound)
+            up = _finite(u_prev, "u_prev", (3,))
+        bound = self._qp.ubound
+        up = np.minimum(np.maximum(up, -bound), bound)
         return x0, vt, ref, padded, obs, phi, up
 
     # ---------------------------------------------------------------- the cycle

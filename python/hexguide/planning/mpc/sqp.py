@@ -92,7 +92,8 @@ class SQP:
         self.weights = PlanCost(config)
         hard = config.agents > 0 and not config.soft
         self.elastic_layout: Optional[QPLayout] = QPLayout(config, elastic=True) if hard else None
-        self.n_cbf = self.layout.rows["n"] - self.layout.rows["cbf"]
+        # margins are sized in hard mode only: a soft plan's slack is exact, it needs none
+        self.n_cbf = self.layout.rows["n"] - self.layout.rows["cbf"] if hard else 0
         accel = self.layout.acc_step
         self._limits = (self.layout.ubound, accel)
         self.reset()
@@ -107,7 +108,7 @@ class SQP:
         )
         self.duals: Optional[NDArray[np.float64]] = None
         self.elastic_duals: Optional[NDArray[np.float64]] = None
-        self.margins = np.zeros(self.n_cbf)
+        self.margins: Optional[NDArray[np.float64]] = np.zeros(self.n_cbf) if self.n_cbf else None
 
     def evaluate(
         self, pb: CycleProblem, inputs: NDArray[np.float64], limit: bool = False
@@ -131,7 +132,7 @@ class SQP:
         """The previous cycle's duals moved one step along each block's horizon (a warm start
         for this cycle), and the margins likewise."""
         z = self.config.horizon
-        if self.n_cbf:
+        if self.margins is not None:
             rows = self.margins.reshape(-1, z)
             rows[:, :-1] = rows[:, 1:].copy()
         duals = None if self.duals is None else self.duals[self.layout.row_shift]
@@ -155,7 +156,7 @@ class SQP:
         m_kept = pb.obstacles.shape[0]
         # margins of slots without an obstacle this cycle are reset, so they start from zero when
         # an obstacle arrives there
-        if self.n_cbf:
+        if self.margins is not None:
             per_slot = self.margins.reshape(cfg.agents, self.layout.m, z)
             per_slot[:, m_kept:] = 0.0
         candidates = [self.evaluate(pb, start, limit=True) for start in starts]
@@ -315,7 +316,7 @@ class SQP:
         the step fell short of the linearisation by `e = c_lin - c`, and the QP itself left the
         row short of its bound by `r` (its residual). A back-off of `target + e + r` would have
         landed the exact condition on `cbf_margin + target`: that is the next pass's margin."""
-        if not m_kept:
+        if not m_kept or self.margins is None:
             return
         cfg = self.config
         z = cfg.horizon
