@@ -271,3 +271,8 @@ def test_the_command_line_records_a_run(tmp_path, capsys):
     }
     assert counts["/hexguide/status"] == 50 and counts["/hexguide/route"] == 1
     assert (out / "metrics.json").exists()
+
+
+def test_a_recorder_must_have_a_record_method():
+    with pytest.raises(TypeError, match="recorder"):
+        hexguide.GuideController(recorder="run.mcap")

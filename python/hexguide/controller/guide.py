@@ -125,6 +125,8 @@ class GuideController:
         self._v_limit = np.array([limits.v_max, limits.v_max, limits.w_max])
         self._a_limit = np.array([limits.a_max, limits.a_max, limits.alpha_max])
         self.set_route(route)
+        if recorder is not None and not callable(getattr(recorder, "record", None)):
+            raise TypeError(f"recorder must have a record method, got {type(recorder).__name__}")
         self.recorder = recorder if recorder is not None else active_recorder()
         self.reset()
 
