@@ -313,3 +313,17 @@ def test_force_estimator_refuses_a_model_of_wrong_type():
     pytest.importorskip("mujoco")
     with pytest.raises(TypeError, match="model"):
         h.ForceEstimator(None, 0.0)
+
+
+@pytest.mark.skip(
+    reason="cpp/src/grid_dbscan.cpp window_counts: the running-sum branch (reach > the tap "
+    "limit) reads column_sums[x + width] once past the padded array on the last column; update "
+    "the sum only while x + 1 < cols. Found by `make sanitize` (AddressSanitizer: "
+    "heap-buffer-overflow at grid_dbscan.cpp:61, GridDbscan.WideReachUsesRunningSumsAndWideCounts"
+    "); this reproducer aborts under the sanitizer and passes without it"
+)
+def test_grid_dbscan_wide_reach_reads_inside_its_buffers():
+    rng = np.random.default_rng(3)
+    grid = rng.random((40, 160)) < 0.03
+    labels = h.grid_dbscan(grid, 11, 6)
+    assert labels.shape == (40, 160)
