@@ -22,6 +22,4 @@ randomise:
   - {key: agents.0.toward, offset: [[-0.5, 0.5], [-0.2, 0.2]]}
   - {key: agents.0.start_time, offset: [-1.5, 1.5]}
 config:
-  # a heavier smoothness weight on the yaw rate: turning on the spot swings the planner's
-  # rigid-cane user aside faster than the real, trailing user moves (docs/simulation.md)
-  mpc: {d_safe_robot: 0.5, d_safe_user: 0.5, S: [0.2, 0.2, 2.0]}
+  mpc: {d_safe_robot: 0.5, d_safe_user: 0.5}
