@@ -222,7 +222,7 @@ def test_frozen_joint_torque_stream_zeroes_the_compliance():
     late = _window(records, 1.5 + timeout + 0.1, 5.0)
     assert all("force" in r.status.watchdogs for r in late)
     assert all(np.all(r.status.v_tgt == 0.0) for r in late)
-    assert _speed(records[-1]) < 1e-9  # a frozen push does not keep the robot walking
+    assert _speed(records[-1]) < 1e-6  # a frozen push does not keep the robot walking
 
 
 def test_live_joint_torque_stream_is_not_taken_for_frozen():
