@@ -123,14 +123,19 @@ def closed_loop(scenario: Scenario) -> Dict[str, List[Any]]:
     return log
 
 
-def _summary(log: Dict[str, List[Any]], cap: int) -> Dict[str, Any]:
+def _summary(log: Dict[str, List[Any]], cold: int, warm: int) -> Dict[str, Any]:
+    """Iterations and time of a run; `at_cap`: cycles that used their whole iteration budget
+    (`cold` for the fresh planner's first cycle, `warm` for the others)."""
     its = np.asarray(log["iterations"])
     times = np.asarray(log["solve_time"])
+    budgets = np.full(its.size, warm)
+    budgets[:1] = max(cold, warm)
     return {
         "cycles": int(its.size),
         "iter_median": float(np.median(its)),
         "iter_max": int(its.max()),
-        "at_cap": int(np.sum(its >= cap)),
+        "iter_max_at": int(np.argmax(its)),
+        "at_cap": int(np.sum(its >= budgets)),
         "not_solved": sum(s != "solved" for s in log["status"]),
         "fallbacks": sum(s.startswith("fallback") for s in log["status"]),
         "osqp_median_ms": float(np.median(times) * 1e3),
@@ -151,8 +156,12 @@ def run(args: argparse.Namespace) -> int:
         rows.append(
             {
                 "scenario": name,
-                "needed": _summary(needed, 10_000_000),
-                "default": _summary(real_time, default_cfg.sqp_iteration_budget),
+                "needed": _summary(needed, 10_000_000, 10_000_000),
+                "default": _summary(
+                    real_time,
+                    default_cfg.sqp_cold_iteration_budget,
+                    default_cfg.sqp_iteration_budget,
+                ),
                 "budget": default_cfg.sqp_iteration_budget,
             }
         )
