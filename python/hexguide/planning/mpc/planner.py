@@ -1,9 +1,9 @@
-"""The FC-MPC planner: one QP per SQP pass, solved by OSQP, with a safe fallback (eqs. 12-23).
+"""The FC-MPC planner: the real-time SQP on OSQP, with a safe fallback (eqs. 12-23).
 
-Each cycle: check the input, move it into the robot's frame, roll the shifted previous plan out
-exactly as the linearisation point, pick the obstacles that get QP rows, write the cycle's numbers
-into the fixed layout, solve warm-started, clip and roll the result out exactly, and report it
-with the barrier values along it. See docs/mpc.md.
+Each cycle: check the input, move it into the robot's frame, start from the shifted previous
+plan, pick the obstacles that get QP rows, run the SQP's passes (hexguide.planning.mpc.sqp),
+certify a hard plan on the exact barriers over the whole horizon or fall back, and report the
+plan on the exact problem with the barrier values along it. See docs/mpc.md.
 """
 
 from __future__ import annotations

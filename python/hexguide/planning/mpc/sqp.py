@@ -7,9 +7,10 @@ tries the QP's inputs as a step: the full step, then halved ones, rolled out exa
 that lowers the exact merit (eq. 22 with the smallest slack in soft mode; plus `elastic_weight`
 times the summed violation of the exact barrier conditions in hard mode) becomes the current
 plan. So no pass can make the plan worse on the exact problem, and whatever the budget leaves
-is the best plan found. The cycle ends when a step moves no input by more than `sqp_tol` (and,
-in hard mode, the plan meets the exact conditions to `cbf_tolerance`), when no step lowers the
-merit, or when the passes or the OSQP iterations of the cycle are used up.
+is the best plan found. The cycle ends when a step was tiny, gained next to nothing, or was a
+short full step that gained what the QP predicted (in hard mode only once no exact condition is
+below zero), when no step lowers the merit, or when the passes or the OSQP iterations of the
+cycle are used up.
 """
 
 from __future__ import annotations
