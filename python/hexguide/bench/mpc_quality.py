@@ -11,8 +11,10 @@ their predictions; cycle 3 is *closed loop*. Only instances whose converged solu
 active barrier at cycle 0 and at cycle 3 are scored.
 
 The converged solution of a cycle's problem is IPOPT on the exact NLP (python/hexguide/bench/
-_mpc_nlp.py: exact kinematics and barriers, margin 0, tol 1e-8), started from rest and from the
-real-time plan; the lower feasible cost of the two is the reference. Every plan, ours and IPOPT's,
+_mpc_nlp.py: exact kinematics and barriers, margin 0, tol 1e-8) started from the real-time plan:
+the converged solution in its basin (from rest where that fails). IPOPT from rest gives the
+second reference, the best of the two, whose gap shows how often another local minimum is
+better (a matter of the basin, not of the real-time settings). Every plan, ours and IPOPT's,
 is scored on the exact problem (hexguide.planning.mpc.exact): its exact rollout, the eq. 22 cost
 with the smallest slack that meets the exact barrier conditions (soft) or without slack (hard),
 and the largest violation of the exact conditions over the whole horizon (hard).
