@@ -116,20 +116,14 @@ def _plot(result: PerceptionResult, world: World, t: float, pose: Any, path: str
 
 
 def _closed_loop(out: str, seed: int) -> bool:
-    import time
-
-    from .experiments.scenario import metrics_table
+    from .experiments.scenario import metrics_table, timed_trial
     from .sim import plots
     from .sim.scenario import load_scenario
     from .sim.trial import run_trial
 
     scenario = load_scenario("q4", seed=None)
-    started = time.perf_counter()
-    result = run_trial(scenario, seed, keep_records=True)
-    wall = time.perf_counter() - started
+    result, metrics = timed_trial(scenario, seed, keep_records=True)
     assert result.records is not None
-    metrics = result.metrics.to_dict()
-    metrics["real_time_factor"] = result.metrics.duration / wall
     title = f"q4, {result.cbf}, seed {seed}: {result.metrics.cause}"
     print(title)
     print(metrics_table(metrics))
@@ -145,15 +139,7 @@ def _closed_loop(out: str, seed: int) -> bool:
     ]
     runs = {}
     for d_safe in (0.35, 0.5, 0.65):
-        raw = dict(scenario.raw)
-        config = dict(raw.get("config") or {})
-        config["mpc"] = {
-            **dict(config.get("mpc") or {}),
-            "d_safe_robot": d_safe,
-            "d_safe_user": d_safe,
-        }
-        raw["config"] = config
-        variant = scenario_from_raw(raw, scenario.source)
+        variant = scenario.with_config({"mpc": {"d_safe_robot": d_safe, "d_safe_user": d_safe}})
         runs[f"d_safe {d_safe:.2f} m"] = run_trial(variant, seed, keep_records=True).records
     paths.append(
         plots.distance_figure(
@@ -163,12 +149,6 @@ def _closed_loop(out: str, seed: int) -> bool:
     for path in paths:
         print(f"wrote {path}")
     return result.metrics.success
-
-
-def scenario_from_raw(raw: Any, source: str) -> Any:
-    from .sim.scenario import scenario_from_mapping
-
-    return scenario_from_mapping(raw, source, seed=None)
 
 
 def run(args: argparse.Namespace) -> int:

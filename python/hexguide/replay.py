@@ -392,9 +392,7 @@ def run_metrics(records: Sequence[Any], route: Optional[Any] = None) -> Dict[str
     accelerations = (
         np.abs(np.diff(commands, axis=0)) / steps[:, None] if steps.size else np.zeros((0, 3))
     )
-    fallback = np.array(
-        [s.mpc_status.startswith("fallback") or s.mpc_status == "error" for s in statuses]
-    )
+    fallback = np.array([s.infeasible for s in statuses])
     longest = current = 0.0
     for k in range(1, len(records)):
         current = current + steps[k - 1] if fallback[k] and fallback[k - 1] else 0.0

@@ -249,6 +249,11 @@ class ObstacleTracker:
         self._born0 = self._set.next_id
 
     @property
+    def last_time(self) -> Optional[float]:
+        """Stamp of the last frame taken (None before the first or after a reset)."""
+        return float(self._set.time) if self._set.has_time else None
+
+    @property
     def status(self) -> TrackerStatus:
         statuses = self._set.statuses()
         return TrackerStatus(
@@ -258,7 +263,7 @@ class ObstacleTracker:
             tracks_born=int(self._set.next_id) - self._born0,
             tracks_alive=int(statuses.size),
             tracks_confirmed=int(np.count_nonzero(statuses != TrackStatus.TENTATIVE)),
-            last_time=float(self._set.time) if self._set.has_time else None,
+            last_time=self.last_time,
         )
 
     def update(self, t: float, ellipses: Any) -> TrackerStatus:

@@ -252,8 +252,9 @@ def test_q4_robot_user_soft_guides_the_user_past_the_pedestrian():
     assert m.success and m.cause == "goal"
     assert m.min_user_clearance_moving > 0.0 and m.min_robot_clearance_moving > 0.0
     assert m.longest_infeasible == 0.0
-    assert m.duration / max(m.compute_p50["total"], 1e-9) > 0  # timings recorded
+    # every stage timed: a positive median, never above its p99
     assert set(m.compute_p99) >= {"perception", "mpc", "total"}
+    assert all(0.0 < m.compute_p50[s] <= m.compute_p99[s] for s in m.compute_p99)
 
 
 def test_tables_do_not_depend_on_the_number_of_workers():

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import itertools
 import time
 from typing import Any, Dict, List, Tuple
 
@@ -126,20 +127,18 @@ def _stage_peers(
     perception = Perception(config.perception)
     ellipses = [perception.process(points, pose).ellipses for points in filtered]
     out: Dict[str, Any] = {}
-    index = iter(range(10**9))
-    out["body_filter"] = measure(lambda: body(scans[next(index) % len(scans)], None), repeat=100)
+    raw_scans = itertools.cycle(scans)
+    out["body_filter"] = measure(lambda: body(next(raw_scans), None), repeat=100)
     fresh = Perception(config.perception)
-    index = iter(range(10**9))
-    out["perception"] = measure(
-        lambda: fresh.process(filtered[next(index) % len(filtered)], pose), repeat=100
-    )
+    kept_scans = itertools.cycle(filtered)
+    out["perception"] = measure(lambda: fresh.process(next(kept_scans), pose), repeat=100)
     tracker = ObstacleTracker(config.tracking)
-    clock = iter(range(10**9))
+    frames = enumerate(itertools.cycle(ellipses))
     z = config.mpc.horizon
 
     def track() -> None:
-        k = next(clock)
-        tracker.update(0.1 * k, ellipses[k % len(ellipses)])
+        k, frame = next(frames)
+        tracker.update(0.1 * k, frame)
         tracker.predict(z + 2, config.mpc.dt)
 
     out["tracking+prediction"] = measure(track, repeat=100, warmup=10)

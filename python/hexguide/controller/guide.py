@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter, deque
+from dataclasses import dataclass
+from itertools import islice
 from typing import Any, Deque, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -69,6 +71,39 @@ def _finite_vector(value: Any, size: int) -> Optional[NDArray[np.float64]]:
 def _wrap_half_turn(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     """Angle differences of ellipse orientations, which repeat every pi, into [-pi/2, pi/2)."""
     return (angle + 0.5 * np.pi) % np.pi - 0.5 * np.pi
+
+
+@dataclass(frozen=True)
+class _PlanReport:
+    """What the status reports of the plan in use, worked out once per solve rather than on
+    every tick that holds the plan."""
+
+    mpc_status: str = ""
+    solver_status: str = ""
+    iterations: int = 0
+    reason: str = ""
+    max_slack: float = 0.0
+    h_robot_min: float = math.inf
+    h_user_min: float = math.inf
+    n_obstacles: int = 0
+    n_dropped: int = 0
+
+    @classmethod
+    def of(cls, plan: MPCSolution) -> _PlanReport:
+        return cls(
+            mpc_status=plan.status,
+            solver_status=plan.solver_status,
+            iterations=int(plan.iterations),
+            reason=plan.fallback_reason,
+            max_slack=float(plan.slack.max()) if plan.slack.size else 0.0,
+            h_robot_min=float(plan.h_robot[:, 0].min()) if plan.h_robot.size else math.inf,
+            h_user_min=float(plan.h_user[:, 0].min()) if plan.h_user.size else math.inf,
+            n_obstacles=int(plan.h_robot.shape[0]),
+            n_dropped=int(plan.dropped_obstacles),
+        )
+
+
+_NO_PLAN = _PlanReport()
 
 
 class _Clock:
@@ -157,6 +192,7 @@ class GuideController:
         self._plan: Optional[MPCSolution] = None
         self._plan_t = -math.inf
         self._plan_error = ""
+        self._report = _NO_PLAN
         self._s_hint: Optional[float] = None
         self._counts: Counter = Counter()
 
@@ -234,9 +270,11 @@ class GuideController:
         if cloud is not None:
             removed, non_finite = self._accept_cloud(now, cloud, cloud_stamp, drops, clock)
 
-        mpc_ran = False
-        if pose_ok and self._pose is not None and now >= self._plan_t + self.config.mpc.dt - 1e-9:
-            mpc_ran = self._plan_now(now, clock, drops, watchdogs)
+        mpc_ran = (
+            pose_ok and self._pose is not None and now >= self._plan_t + self.config.mpc.dt - 1e-9
+        )
+        if mpc_ran:
+            self._plan_now(now, clock)
 
         cloud_age = now - self._cloud_stamp
         scale = self._speed_scale(cloud_age, watchdogs)
@@ -336,6 +374,7 @@ class GuideController:
         self.planner.reset()
         self._plan = None
         self._plan_t = -math.inf
+        self._report = _NO_PLAN
         self._cloud_stamp = -math.inf
         self._s_hint = None
 
@@ -422,7 +461,7 @@ class GuideController:
             return poses[0][1] if poses[0][0] - stamp <= self.config.watchdog.max_tick else None
         if stamp >= poses[-1][0]:
             return poses[-1][1] if stamp - poses[-1][0] <= self.config.watchdog.max_tick else None
-        for (t0, p0), (t1, p1) in zip(poses, list(poses)[1:]):
+        for (t0, p0), (t1, p1) in zip(poses, islice(poses, 1, None)):
             if t0 <= stamp <= t1:
                 w = (stamp - t0) / (t1 - t0) if t1 > t0 else 0.0
                 out = p0 + w * (p1 - p0)
@@ -475,7 +514,7 @@ class GuideController:
         (m, Z+1, 5) ellipses, from the tracker's prediction from the stamp of its last cloud,
         interpolated in time. This is what the planner is given."""
         cfg = self.config.mpc
-        last = self.tracker.status.last_time
+        last = self.tracker.last_time
         if last is None:
             return np.zeros((0, cfg.horizon + 1, 5))
         lag = max(now - last, 0.0)
@@ -510,7 +549,7 @@ class GuideController:
         clock.stage("route", since)
         return reference
 
-    def _plan_now(self, now: float, clock: _Clock, drops: List[Drop], watchdogs: List[str]) -> bool:
+    def _plan_now(self, now: float, clock: _Clock) -> None:
         assert self._pose is not None
         pose = self._pose
         since = time.perf_counter()
@@ -525,14 +564,15 @@ class GuideController:
         except (ValueError, TypeError, ArithmeticError, RuntimeError) as error:
             self._plan_error = f"{type(error).__name__}: {error}"
             self._plan = None
+            self._report = _PlanReport(mpc_status="error", reason=self._plan_error)
             self.planner.reset()
             clock.stage("mpc", since)
-            return True
+            return
         clock.stage("mpc", since)
         self._plan_error = ""
         self._plan = solution
         self._plan_t = now
-        return True
+        self._report = _PlanReport.of(solution)
 
     def _planned_command(self, now: float) -> NDArray[np.float64]:
         if self._plan is None:
@@ -578,24 +618,7 @@ class GuideController:
         removed: int,
         non_finite: int,
     ) -> GuideStatus:
-        plan = self._plan
-        h_robot = h_user = math.inf
-        n_obstacles = n_dropped = iterations = 0
-        mpc_status = solver_status = reason = ""
-        max_slack = 0.0
-        if plan is not None:
-            max_slack = float(plan.slack.max()) if plan.slack.size else 0.0
-            if plan.h_robot.size:
-                h_robot = float(plan.h_robot[:, 0].min())
-            if plan.h_user.size:
-                h_user = float(plan.h_user[:, 0].min())
-            n_obstacles = int(plan.h_robot.shape[0])
-            n_dropped = int(plan.dropped_obstacles)
-            iterations = int(plan.iterations)
-            mpc_status, solver_status = plan.status, plan.solver_status
-            reason = plan.fallback_reason
-        if self._plan_error:
-            mpc_status, reason = "error", self._plan_error
+        report = self._report
         return GuideStatus(
             t=now,
             command=command.copy(),
@@ -608,18 +631,18 @@ class GuideController:
             pose_age=now - self._pose_stamp,
             mpc_ran=mpc_ran,
             plan_age=now - self._plan_t,
-            mpc_status=mpc_status,
-            solver_status=solver_status,
-            iterations=iterations,
-            fallback_reason=reason,
-            max_slack=max_slack,
-            h_robot_min=h_robot,
-            h_user_min=h_user,
-            n_obstacles=n_obstacles,
-            n_obstacles_dropped=n_dropped,
+            mpc_status=report.mpc_status,
+            solver_status=report.solver_status,
+            iterations=report.iterations,
+            fallback_reason=report.reason,
+            max_slack=report.max_slack,
+            h_robot_min=report.h_robot_min,
+            h_user_min=report.h_user_min,
+            n_obstacles=report.n_obstacles,
+            n_obstacles_dropped=report.n_dropped,
             n_points_removed=removed,
             n_points_non_finite=non_finite,
             wrench=self._wrench.copy(),
             v_tgt=self._v_tgt.copy(),
-            timings=dict(clock.timings),
+            timings=clock.timings,  # the tick's own clock, not kept after it
         )

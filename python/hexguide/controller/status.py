@@ -11,6 +11,9 @@ from numpy.typing import NDArray
 
 __all__ = ["Drop", "GuideStatus", "Watchdog"]
 
+#: Planner outcomes that are not an accepted plan.
+_NOT_A_PLAN = ("fallback_shifted", "fallback_stop", "error")
+
 
 class Watchdog:
     """Names of the watchdogs a status can report (plain strings, so a log reads them)."""
@@ -103,6 +106,12 @@ class GuideStatus:
     wrench: NDArray[np.float64]
     v_tgt: NDArray[np.float64]
     timings: Dict[str, float] = field(default_factory=dict)
+
+    @property
+    def infeasible(self) -> bool:
+        """The command is not an accepted plan: the planner fell back (its shifted plan or its
+        smooth stop) or raised. The paper's success rule bounds how long this may last."""
+        return self.mpc_status in _NOT_A_PLAN
 
     def dropped_inputs(self) -> Tuple[str, ...]:
         """The names of the inputs dropped this tick."""

@@ -11,7 +11,7 @@ import json
 import math
 import time
 from pathlib import Path
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Tuple
 
 from ..bench._timing import markdown_table
 
@@ -49,20 +49,27 @@ def metrics_table(metrics: Dict[str, Any]) -> str:
     return markdown_table(["metric", "value"], rows)
 
 
+def timed_trial(scenario: Any, seed: int, keep_records: bool) -> Tuple[Any, Dict[str, Any]]:
+    """Run a trial; its result and metrics, with the real-time factor of this machine."""
+    from ..sim.trial import run_trial
+
+    started = time.perf_counter()
+    result = run_trial(scenario, seed, keep_records=keep_records)
+    wall = time.perf_counter() - started
+    metrics = result.metrics.to_dict()
+    metrics["real_time_factor"] = result.metrics.duration / wall
+    return result, metrics
+
+
 def run(args: argparse.Namespace) -> int:
     from ..sim import plots
     from ..sim.scenario import load_scenario
-    from ..sim.trial import run_trial
 
     scenario = load_scenario(args.scenario, seed=None)
     if args.cbf is not None:
         scenario = scenario.with_cbf(args.cbf)
     want_records = bool(args.plot or args.animate or args.figures)
-    started = time.perf_counter()
-    result = run_trial(scenario, args.seed, keep_records=want_records)
-    wall = time.perf_counter() - started
-    metrics = result.metrics.to_dict()
-    metrics["real_time_factor"] = result.metrics.duration / wall
+    result, metrics = timed_trial(scenario, args.seed, want_records)
     title = f"{scenario.name}, {result.cbf}, seed {args.seed}: {result.metrics.cause}"
     written = []
     if want_records:

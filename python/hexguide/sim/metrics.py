@@ -21,7 +21,6 @@ __all__ = ["INFEASIBLE_LIMIT", "PERSONAL_SPACE", "TrialMetrics", "trial_metrics"
 INFEASIBLE_LIMIT = 5.0
 #: Distance from a pedestrian within which the robot or the user intrudes on them (m).
 PERSONAL_SPACE = 0.45
-_FALLBACKS = ("fallback_shifted", "fallback_stop", "error")
 _STAGES = ("body_filter", "perception", "tracking", "force", "prediction", "route", "mpc", "total")
 
 
@@ -77,12 +76,12 @@ def trial_metrics(
     poses = np.array([r.pose for r in records])
     users = np.array([r.user for r in records])
     statuses = [r.status for r in records]
-    infeasible = np.array([s.mpc_status in _FALLBACKS for s in statuses])
+    infeasible = np.array([s.infeasible for s in statuses])
     longest = run = 0
     for flag in infeasible:
         run = run + 1 if flag else 0
         longest = max(longest, run)
-    fallbacks = sum(1 for s in statuses if s.mpc_ran and s.mpc_status in _FALLBACKS)
+    fallbacks = sum(1 for s in statuses if s.mpc_ran and s.infeasible)
     commands = np.array([r.command for r in records])
     v_tgt = np.array([s.v_tgt for s in statuses])
     active = np.linalg.norm(v_tgt, axis=1) > 0

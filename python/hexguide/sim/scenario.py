@@ -60,6 +60,17 @@ def builtin_scenarios() -> Dict[str, Path]:
     return found
 
 
+def merge_mappings(base: Mapping[str, Any], extra: Mapping[str, Any]) -> Dict[str, Any]:
+    """`base` with `extra` merged in, nested mappings key by key; neither is changed."""
+    out = copy.deepcopy(dict(base))
+    for key, value in extra.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge_mappings(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
 # ---------------------------------------------------------------------- typed reading
 class _Reader:
     """Reads one mapping, naming every key by its full path in errors."""
@@ -204,6 +215,12 @@ class Scenario:
             raise ValueError(f"cbf must be one of {', '.join(CBF_VARIANTS)}, got {variant!r}")
         raw = copy.deepcopy(dict(self.raw))
         raw["cbf"] = variant
+        return scenario_from_mapping(raw, self.source, seed=None)
+
+    def with_config(self, overrides: Mapping[str, Any]) -> Scenario:
+        """The scenario with `overrides` merged into its `config` (GuideConfig sections)."""
+        raw = copy.deepcopy(dict(self.raw))
+        raw["config"] = merge_mappings(raw.get("config") or {}, overrides)
         return scenario_from_mapping(raw, self.source, seed=None)
 
     def trial(self, seed: int) -> Scenario:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
-from typing import Any, Dict, List, Mapping, Optional
+from typing import Any, Dict, List, Optional
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from ..planning import Route, plan_route
 from .closed_loop import ClosedLoop, CloudFaults, TickRecord
 from .metrics import INFEASIBLE_LIMIT, TrialMetrics, trial_metrics
 from .pedestrians import Crowd
-from .scenario import CBF_VARIANTS, Scenario
+from .scenario import CBF_VARIANTS, Scenario, merge_mappings
 from .user import user_wrench
 from .world import World
 
@@ -41,20 +41,10 @@ TICK = 0.02
 TARE_SECONDS = 1.0
 
 
-def _merge(base: Dict[str, Any], extra: Mapping[str, Any]) -> Dict[str, Any]:
-    out = copy.deepcopy(base)
-    for key, value in extra.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
-
-
 def config_for(scenario: Scenario) -> GuideConfig:
     """The controller's configuration for a trial: the simulator's settings, then the
     scenario's `config`, then its functions (Table II) and CBF variant."""
-    mapping = _merge(SIM_CONFIG, scenario.config)
+    mapping = merge_mappings(SIM_CONFIG, scenario.config)
     mode, constraint = CBF_VARIANTS[scenario.cbf]
     mpc: Dict[str, Any] = {"cbf": mode if scenario.oa else "none", "cbf_constraint": constraint}
     if not scenario.fc:
@@ -62,7 +52,7 @@ def config_for(scenario: Scenario) -> GuideConfig:
     if not scenario.gn:
         mpc["Q"] = 0.0
         mpc["Q_terminal"] = 0.0
-    mapping = _merge(mapping, {"mpc": mpc})
+    mapping = merge_mappings(mapping, {"mpc": mpc})
     return GuideConfig.from_mapping(mapping)
 
 
@@ -151,7 +141,7 @@ def run_trial(
         if record.user_robot_gap < 0.0:
             cause = "collision_user_robot"
             break
-        if record.status.mpc_status.startswith("fallback") or record.status.mpc_status == "error":
+        if record.status.infeasible:
             infeasible_since = record.t if infeasible_since is None else infeasible_since
             if record.t - infeasible_since > INFEASIBLE_LIMIT:
                 cause = "infeasible"
