@@ -56,14 +56,19 @@ def test_plan_route_tiny_resolution_is_a_value_error_not_overflow():
         h.plan_route(grid, (0.0, 0.0), 5e-324, (0.5, 0.5), (1.0, 1.0))
 
 
-def test_astar_unreachable_goal_on_a_large_grid_is_fast():
+def test_astar_unreachable_goal_on_a_large_grid_searches_nothing():
+    # the pure-Python search explored the start's two million cells (over 10 s); the region
+    # labelling answers before any search (timings: `hexguide bench route`)
     free = np.ones((2000, 2000), dtype=bool)
-    free[:, 1000] = False  # two halves of two million cells each
-    started = time.perf_counter()
+    free[:, 1000] = False
     path, cost = h.astar(free, (0, 0), (1999, 1999))
-    elapsed = time.perf_counter() - started
     assert path is None and math.isinf(cost)
-    assert elapsed < 2.0  # the pure-Python search took over 10 s; ~0.03 s measured
+    for method in ("jps", "astar"):
+        path, cost, expanded = _core.route_astar(free, (0, 0), (1999, 1999), method)
+        assert path is None and math.isinf(cost) and expanded == 0
+    # reachable on open ground: jump point search expands a handful of jump points
+    _, cost, expanded = _core.route_astar(np.ones((2000, 2000), dtype=bool), (0, 0), (1999, 1999))
+    assert cost == pytest.approx(1999 * math.sqrt(2)) and expanded < 10
 
 
 def test_astar_start_equals_goal_and_refuses_bad_cells():
