@@ -318,8 +318,8 @@ AstarResult jump_point_search(const std::uint8_t* free_cells, std::int64_t rows,
     const std::int32_t i = top.index;
     const std::int32_t iy = i / stride;
     const std::int32_t ix = i % stride;
-    // The directions worth scanning from i: all moves at the start, else those the arrival
-    // direction leaves open (a superset of the pruned set, which keeps the search exact).
+    // The directions worth scanning from i: all moves at the start, else the natural ones of
+    // the arrival direction and, after a straight arrival, the forced sides.
     int count = 0;
     const std::int32_t p = parent[here];
     if (p < 0) {
@@ -347,7 +347,8 @@ AstarResult jump_point_search(const std::uint8_t* free_cells, std::int64_t rows,
         const bool ahead = free(i + dx);
         if (ahead) add(dx, 0);
         for (int side : {1, -1}) {
-          if (!free(i + side * stride)) continue;
+          // only a forced side: the cell beside us whose way in from behind is blocked
+          if (!free(i + side * stride) || free(i - dx + side * stride)) continue;
           add(0, side);
           if (ahead) add(dx, side);
         }
@@ -355,7 +356,7 @@ AstarResult jump_point_search(const std::uint8_t* free_cells, std::int64_t rows,
         const bool ahead = free(i + dy * stride);
         if (ahead) add(0, dy);
         for (int side : {1, -1}) {
-          if (!free(i + side)) continue;
+          if (!free(i + side) || free(i - dy * stride + side)) continue;
           add(side, 0);
           if (ahead) add(side, dy);
         }
