@@ -14,8 +14,30 @@
 namespace hexguide::bindings {
 namespace {
 
+// The user point of a barrier call; `headings` (one per state) is required when `length` != 0
+// and kept alive by `held` for the duration of the call.
+CbfPoint barrier_point(bool user, double s, double cane_angle, double length,
+                       const py::object& headings_obj, py::ssize_t steps,
+                       py::array_t<double, py::array::c_style>& held) {
+  CbfPoint point;
+  point.user = user;
+  point.s = s;
+  point.cane_angle = cane_angle;
+  if (user && length != 0.0) {
+    if (headings_obj.is_none()) {
+      throw py::value_error("headings must be given when length is not 0");
+    }
+    held = as_double_array(headings_obj, "headings");
+    require_shape(held, "headings", {steps});
+    point.length = length;
+    point.headings = held.data();
+  }
+  return point;
+}
+
 py::tuple mpc_cbf(const py::object& states_obj, const py::object& ellipses_obj, double d_safe,
-                  bool user, double s, double cane_angle) {
+                  bool user, double s, double cane_angle, double length,
+                  const py::object& headings_obj) {
   auto states = as_double_array(states_obj, "states");
   auto ellipses = as_double_array(ellipses_obj, "ellipses");
   require_shape(states, "states", {-1, 3});
@@ -24,10 +46,9 @@ py::tuple mpc_cbf(const py::object& states_obj, const py::object& ellipses_obj, 
   const auto count = static_cast<std::size_t>(ellipses.shape(0));
   py::array_t<double> h({ellipses.shape(0), states.shape(0)});
   py::array_t<double> grad({ellipses.shape(0), states.shape(0), static_cast<py::ssize_t>(3)});
-  CbfPoint point;
-  point.user = user;
-  point.s = s;
-  point.cane_angle = cane_angle;
+  py::array_t<double, py::array::c_style> held;
+  const CbfPoint point =
+      barrier_point(user, s, cane_angle, length, headings_obj, states.shape(0), held);
   // A few microseconds of work: releasing the GIL would cost more than it saves.
   ellipse_cbf(states.data(), steps, ellipses.data(), count, d_safe, point, h.mutable_data(),
               grad.mutable_data());
@@ -47,7 +68,8 @@ double* output(py::array_t<double>& arr, const char* name, std::size_t size) {
 void mpc_cbf_rows(const py::object& states_obj, const py::object& ellipses_obj, double d_safe,
                   bool user, double s, double cane_angle, double beta, double margin,
                   double infinity, std::size_t slots, py::array_t<double> next,
-                  py::array_t<double> prev, py::array_t<double> lower) {
+                  py::array_t<double> prev, py::array_t<double> lower, double length,
+                  const py::object& headings_obj) {
   auto states = as_double_array(states_obj, "states");
   auto ellipses = as_double_array(ellipses_obj, "ellipses");
   require_shape(states, "states", {-1, 3});
@@ -64,10 +86,9 @@ void mpc_cbf_rows(const py::object& states_obj, const py::object& ellipses_obj, 
   double* next_out = output(next, "next", slots * z * width);
   double* prev_out = output(prev, "prev", slots * (z > 0 ? z - 1 : 0) * width);
   double* lower_out = output(lower, "lower", slots * z);
-  CbfPoint point;
-  point.user = user;
-  point.s = s;
-  point.cane_angle = cane_angle;
+  py::array_t<double, py::array::c_style> held;
+  const CbfPoint point =
+      barrier_point(user, s, cane_angle, length, headings_obj, states.shape(0), held);
   cbf_rows(states.data(), z, ellipses.data(), count, slots, d_safe, point, beta, margin, infinity,
            next_out, prev_out, lower_out);
 }
@@ -84,13 +105,30 @@ py::array_t<double> mpc_rollout(const py::object& state_obj, const py::object& i
   return out;
 }
 
+py::array_t<double> mpc_user_headings(const py::object& states_obj, double psi0,
+                                      double hinge_offset, double cane_length) {
+  auto states = as_double_array(states_obj, "states");
+  require_shape(states, "states", {-1, 3});
+  if (!(cane_length > 0.0)) {
+    throw py::value_error("cane_length must be > 0");
+  }
+  py::array_t<double> out(states.shape(0));
+  trailer_headings(states.data(), static_cast<std::size_t>(states.shape(0)), psi0, hinge_offset,
+                   cane_length, out.mutable_data());
+  return out;
+}
+
 py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj, double dt,
                        const py::object& ellipses_obj, std::size_t agents, double d_safe_robot,
                        double d_safe_user, double s, double cane_angle, double beta,
                        const py::object& weights_obj, const py::object& mu_pow_obj,
                        const py::object& v_tgt_obj, const py::object& reference_obj,
                        const py::object& u_prev_obj, const py::object& bounds_obj,
-                       const py::object& step_obj, double kappa_robot, double kappa_user) {
+                       const py::object& step_obj, double kappa_robot, double kappa_user,
+                       bool trailer, double hinge_offset, double cane_length, double cane_bound) {
+  if (trailer && !(cane_length > 0.0)) {
+    throw py::value_error("cane_length must be > 0 for the trailer");
+  }
   auto state = as_double_array(state_obj, "state");
   require_shape(state, "state", {3});
   auto given = as_double_array(inputs_obj, "inputs");
@@ -134,6 +172,7 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
   py::array_t<double> h({n_agents, count, z + 1});
   py::array_t<double> conditions({n_agents, count, z});
   py::array_t<double> shortfall({static_cast<py::ssize_t>(2), z});
+  py::array_t<double> headings(z + 1);
   PlanBarriers barriers;
   barriers.agents = agents;
   barriers.d_safe_robot = d_safe_robot;
@@ -141,6 +180,10 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
   barriers.s = s;
   barriers.cane_angle = cane_angle;
   barriers.beta = beta;
+  barriers.trailer = trailer;
+  barriers.hinge_offset = hinge_offset;
+  barriers.cane_length = cane_length;
+  barriers.cane_bound = cane_bound;
   PlanWeights w;
   w.q = weights.data();
   w.q_terminal = weights.data() + 9;
@@ -150,7 +193,7 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
       evaluate_plan(state.data(), inputs.data(), static_cast<std::size_t>(z), dt, ellipses.data(),
                     static_cast<std::size_t>(count), barriers, w, mu_pow.data(), v_tgt.data(),
                     reference.data(), u_prev.data(), states.mutable_data(), h.mutable_data(),
-                    conditions.mutable_data(), shortfall.mutable_data());
+                    conditions.mutable_data(), shortfall.mutable_data(), headings.mutable_data());
   // the shortfall's summaries: its largest entry, sum, sum of squares and the soft-mode slack
   // cost kappa_1 ||delta_1||^2 + kappa_2 ||delta_2||^2 with delta = shortfall
   const double* sf = shortfall.data();
@@ -169,7 +212,7 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
     }
   }
   return py::make_tuple(inputs, states, h, conditions, shortfall, tracking,
-                        py::make_tuple(worst, total, squares, slack_cost));
+                        py::make_tuple(worst, total, squares, slack_cost), headings);
 }
 
 void bind_mpc(py::module_& module) {
@@ -178,7 +221,9 @@ void bind_mpc(py::module_& module) {
              py::arg("d_safe_user"), py::arg("s"), py::arg("cane_angle"), py::arg("beta"),
              py::arg("weights"), py::arg("mu_pow"), py::arg("v_tgt"), py::arg("reference"),
              py::arg("u_prev"), py::arg("bounds") = py::none(), py::arg("step") = py::none(),
-             py::arg("kappa_robot") = 0.0, py::arg("kappa_user") = 0.0,
+             py::arg("kappa_robot") = 0.0, py::arg("kappa_user") = 0.0, py::arg("trailer") = false,
+             py::arg("hinge_offset") = 0.0, py::arg("cane_length") = 0.0,
+             py::arg("cane_bound") = 0.0,
              R"doc(A plan evaluated on the exact FC-MPC problem (eqs. 12, 20, 22).
 
 Parameters
@@ -192,12 +237,28 @@ mu_pow : (Z,) mu^k; v_tgt : (3,); reference : (Z+1, 3); u_prev : (3,).
 bounds : (3,) input bounds the inputs are clipped to first, or None (used as given).
 step : (3,) acceleration limits per step (may be inf), applied after the bounds, or None.
 kappa_robot, kappa_user : slack weights of the slack cost below.
+trailer : place the user as a trailer (hinge_offset behind the centre, cane_length behind the
+    hinge, pulled along the cane from the cane angle) instead of on the rigid cane s; with the
+    user's barrier on, |wrap(psi_k - theta_k)| <= cane_bound joins the user's shortfall.
 
 Returns
 -------
 inputs : (Z, 3) as evaluated (a copy, limited when bounds are given); states : (Z+1, 3); h : (agents, m, Z+1); conditions : (agents, m, Z) h_{k+1} - (1-beta) h_k;
 shortfall : (2, Z) max(0, -min_j condition) per agent and step; tracking : eq. 22 without slack;
-(largest shortfall, their sum, their sum of squares, kappa-weighted sum of squares).)doc");
+(largest shortfall, their sum, their sum of squares, kappa-weighted sum of squares);
+headings : (Z+1,) the user's heading psi_k (user to hinge, or to the centre on the rigid cane).)doc");
+  module.def("mpc_user_headings", &mpc_user_headings, py::arg("states"), py::arg("psi0"),
+             py::arg("hinge_offset"), py::arg("cane_length"),
+             R"doc(The trailer user's heading psi_k (user to hinge) along robot states.
+
+Parameters
+----------
+states : (T, 3) robot states; psi0 : heading at states[0] (theta_0 + cane angle).
+hinge_offset : robot centre to hinge (m); cane_length : hinge to user (m), > 0.
+
+Returns
+-------
+(T,) headings, continuous (not wrapped).)doc");
   module.def("mpc_rollout", &mpc_rollout, py::arg("state"), py::arg("inputs"), py::arg("dt"),
              R"doc(States x_0..x_Z of eq. 12 under body-frame inputs.
 
@@ -214,6 +275,7 @@ Returns
              py::arg("d_safe"), py::arg("user"), py::arg("s"), py::arg("cane_angle"),
              py::arg("beta"), py::arg("margin"), py::arg("infinity"), py::arg("slots"),
              py::arg("next").noconvert(), py::arg("prev").noconvert(), py::arg("lower").noconvert(),
+             py::arg("length") = 0.0, py::arg("headings") = py::none(),
              R"doc(The linearised barrier rows of eq. 20 for one agent, written in place.
 
 Parameters
@@ -226,9 +288,11 @@ infinity : the lower bound of the unused slots (-infinity).
 slots : obstacle slots of the QP (m_max).
 next : (slots * Z * w,) coefficients of x_{k+1}, w = 3 for the user, 2 for the robot (output).
 prev : (slots * (Z-1) * w,) coefficients of x_k, k >= 1 (output).
-lower : (slots * Z,) lower bounds (output).)doc");
+lower : (slots * Z,) lower bounds (output).
+length, headings : as in mpc_cbf.)doc");
   module.def("mpc_cbf", &mpc_cbf, py::arg("states"), py::arg("ellipses"), py::arg("d_safe"),
-             py::arg("user"), py::arg("s"), py::arg("cane_angle"),
+             py::arg("user"), py::arg("s"), py::arg("cane_angle"), py::arg("length") = 0.0,
+             py::arg("headings") = py::none(),
              R"doc(Robot or user barrier h (eq. 19) and its gradient w.r.t. the robot state.
 
 Parameters
@@ -239,6 +303,8 @@ d_safe : safety distance.
 user : evaluate at the user's grasp instead of the robot's centre.
 s : cane length (user only).
 cane_angle : cane joint angle phi (user only).
+length : with headings (T,) psi_k, the user sits a further `length` behind along
+    -(cos psi_k, sin psi_k), held (the trailer: s = hinge offset, cane_angle = 0).
 
 Returns
 -------

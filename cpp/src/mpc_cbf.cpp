@@ -21,6 +21,10 @@ void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses
       sh = std::sin(heading);
       px -= point.s * ch;
       py -= point.s * sh;
+      if (point.length != 0.0) {
+        px -= point.length * std::cos(point.headings[k]);
+        py -= point.length * std::sin(point.headings[k]);
+      }
     }
     for (std::size_t j = 0; j < count; ++j) {
       const std::size_t idx = j * steps + k;
@@ -56,8 +60,8 @@ void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses
       double* out = grad + 3 * idx;
       out[0] = gx;
       out[1] = gy;
-      // d p_user / d theta = s (sin, -cos) of heading + cane angle; the robot's centre does not
-      // move
+      // d p_user / d theta = s (sin, -cos) of heading + cane angle; the robot's centre and the
+      // held user heading do not move with it
       out[2] = point.user ? point.s * (gx * sh - gy * ch) : 0.0;
     }
   }

@@ -26,4 +26,34 @@ void rollout(const double* state, const double* inputs, std::size_t steps, doubl
   }
 }
 
+void trailer_headings(const double* states, std::size_t steps, double psi0, double hinge_offset,
+                      double cane_length, double* headings) {
+  if (steps == 0) {
+    return;
+  }
+  headings[0] = psi0;
+  double hx = states[0] - hinge_offset * std::cos(states[2]);
+  double hy = states[1] - hinge_offset * std::sin(states[2]);
+  for (std::size_t k = 1; k < steps; ++k) {
+    const double* st = states + 3 * k;
+    const double nx = st[0] - hinge_offset * std::cos(st[2]);
+    const double ny = st[1] - hinge_offset * std::sin(st[2]);
+    const double dx = nx - hx;
+    const double dy = ny - hy;
+    const double travel = std::hypot(dx, dy);
+    double psi = headings[k - 1];
+    if (travel > 0.0) {
+      const double alpha = std::atan2(dy, dx);
+      const double half = 0.5 * (psi - alpha);
+      // half-angle form: smooth through the unstable equilibrium psi - alpha = pi (backing
+      // straight into the user), where the tangent itself is infinite
+      psi = alpha +
+            2.0 * std::atan2(std::exp(-travel / cane_length) * std::sin(half), std::cos(half));
+    }
+    headings[k] = psi;
+    hx = nx;
+    hy = ny;
+  }
+}
+
 }  // namespace hexguide

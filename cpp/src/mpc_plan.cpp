@@ -36,6 +36,20 @@ double quadratic(const double* w, const double* e) {
 
 }  // namespace
 
+CbfPoint user_point(const PlanBarriers& barriers, const double* headings) {
+  CbfPoint point;
+  point.user = true;
+  if (barriers.trailer) {
+    point.s = barriers.hinge_offset;
+    point.length = barriers.cane_length;
+    point.headings = headings;
+  } else {
+    point.s = barriers.s;
+    point.cane_angle = barriers.cane_angle;
+  }
+  return point;
+}
+
 void limit_inputs(double* inputs, std::size_t z, const double* u_prev, const PlanLimits& limits) {
   const double* before = u_prev;
   for (std::size_t k = 0; k < z; ++k) {
@@ -55,17 +69,22 @@ double evaluate_plan(const double* state, const double* inputs, std::size_t z, d
                      const double* ellipses, std::size_t count, const PlanBarriers& barriers,
                      const PlanWeights& weights, const double* mu_pow, const double* v_tgt,
                      const double* reference, const double* u_prev, double* states, double* h,
-                     double* conditions, double* shortfall) {
+                     double* conditions, double* shortfall, double* headings) {
   const std::size_t steps = z + 1;
   rollout(state, inputs, z, dt, states);
+  if (barriers.trailer) {
+    trailer_headings(states, steps, state[2] + barriers.cane_angle, barriers.hinge_offset,
+                     barriers.cane_length, headings);
+  } else {
+    for (std::size_t k = 0; k < steps; ++k) {
+      headings[k] = states[3 * k + 2] + barriers.cane_angle;
+    }
+  }
 
   std::fill(shortfall, shortfall + 2 * z, 0.0);
   const double keep = 1.0 - barriers.beta;
   for (std::size_t agent = 0; agent < barriers.agents && count > 0; ++agent) {
-    CbfPoint point;
-    point.user = agent == 1;
-    point.s = barriers.s;
-    point.cane_angle = barriers.cane_angle;
+    const CbfPoint point = agent == 1 ? user_point(barriers, headings) : CbfPoint{};
     const double d_safe = point.user ? barriers.d_safe_user : barriers.d_safe_robot;
     double* ha = h + agent * count * steps;
     // the barrier kernel writes gradients too; this evaluation has no use for them
@@ -81,6 +100,13 @@ double evaluate_plan(const double* state, const double* inputs, std::size_t z, d
         cj[k] = hj[k + 1] - keep * hj[k];
         sa[k] = std::max(sa[k], -cj[k]);
       }
+    }
+  }
+  if (barriers.trailer && barriers.agents == 2) {
+    // a plain state constraint, not a decaying barrier: the cane must never fold past the bound
+    for (std::size_t k = 0; k < z; ++k) {
+      const double angle = wrap(headings[k + 1] - states[3 * (k + 1) + 2]);
+      shortfall[z + k] = std::max(shortfall[z + k], std::abs(angle) - barriers.cane_bound);
     }
   }
 

@@ -148,6 +148,8 @@ def mpc_cbf(
     user: bool,
     s: float,
     cane_angle: float,
+    length: float = ...,
+    headings: NDArray[np.float64] | None = ...,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
 # grid_dbscan.cpp
@@ -257,6 +259,8 @@ def mpc_cbf_rows(
     next: NDArray[np.float64],
     prev: NDArray[np.float64],
     lower: NDArray[np.float64],
+    length: float = ...,
+    headings: NDArray[np.float64] | None = ...,
 ) -> None: ...
 def mpc_rollout(
     state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float
@@ -281,6 +285,10 @@ def mpc_evaluate(
     step: NDArray[np.float64] | None = None,
     kappa_robot: float = ...,
     kappa_user: float = ...,
+    trailer: bool = ...,
+    hinge_offset: float = ...,
+    cane_length: float = ...,
+    cane_bound: float = ...,
 ) -> Tuple[
     NDArray[np.float64],
     NDArray[np.float64],
@@ -289,4 +297,8 @@ def mpc_evaluate(
     NDArray[np.float64],
     float,
     Tuple[float, float, float, float],
+    NDArray[np.float64],
 ]: ...
+def mpc_user_headings(
+    states: NDArray[np.float64], psi0: float, hinge_offset: float, cane_length: float
+) -> NDArray[np.float64]: ...

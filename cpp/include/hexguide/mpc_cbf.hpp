@@ -6,12 +6,18 @@
 
 namespace hexguide {
 
-// Where the barrier is evaluated: the robot's centre, or the user's grasp `s` behind it along
-// heading + cane angle (eq. 18 with the measured cane joint angle).
+// Where the barrier is evaluated: the robot's centre, or its user at
+//   (x, y) - s (cos(theta + cane_angle), sin(theta + cane_angle)) - length (cos psi_k, sin psi_k).
+// The rigid cane of eq. 18 is s = cane length, cane_angle = phi, length = 0: the user swings with
+// the heading. The trailer is s = hinge offset, cane_angle = 0, length = hinge-to-user length and
+// psi_k the user's heading (user to hinge) at step k, held: the user point then moves with the
+// heading only through the hinge.
 struct CbfPoint {
   bool user = false;
   double s = 0.0;
   double cane_angle = 0.0;
+  double length = 0.0;
+  const double* headings = nullptr;  // psi_k per step, read when length != 0
 };
 
 // h = ||p - c|| - d(p) - d_safe with d(p) the centre-to-boundary distance along the ray to p, and

@@ -6,6 +6,8 @@
 
 #include <cstddef>
 
+#include "hexguide/mpc_cbf.hpp"
+
 namespace hexguide {
 
 // The quadratic weights of eq. 22, each a row-major symmetric 3x3 matrix.
@@ -17,13 +19,24 @@ struct PlanWeights {
 };
 
 // The barriers of eq. 20: `agents` = 0 (none), 1 (robot) or 2 (robot and user).
+// The user is placed by one of two models (docs/mpc.md, "Where the user is"):
+//   rigid   : on a cane of length `s` pivoting at the robot's centre, at the measured cane angle
+//             held over the horizon (eq. 18 with phi);
+//   trailer : `cane_length` behind a hinge `hinge_offset` behind the robot's centre, pulled along
+//             the cane (`trailer_headings`), starting from the measured cane angle.
+// With the trailer and the user's barrier on, the cane angle wrap(psi_k - theta_k) must also stay
+// within `cane_bound` at k = 1..Z; its shortfall joins the user's.
 struct PlanBarriers {
   std::size_t agents = 0;
   double d_safe_robot = 0.0;
   double d_safe_user = 0.0;
-  double s = 0.0;           // cane length to the user's grasp
-  double cane_angle = 0.0;  // held over the horizon
+  double s = 0.0;           // rigid: cane length to the user's grasp
+  double cane_angle = 0.0;  // measured at the start
   double beta = 1.0;        // decay rate
+  bool trailer = false;
+  double hinge_offset = 0.0;
+  double cane_length = 0.0;
+  double cane_bound = 0.0;  // |cane angle| limit (rad), trailer only
 };
 
 // Input limits of eq. 15 and, optionally, the acceleration limits relative to the previous input.
@@ -45,12 +58,17 @@ void limit_inputs(double* inputs, std::size_t z, const double* u_prev, const Pla
 //   h          : agents x count x (z+1) barrier values
 //   conditions : agents x count x z, h(x_{k+1}) - (1 - beta) h(x_k)
 //   shortfall  : 2 x z, max(0, -min over obstacles of the condition) per agent and step (the
-//                smallest slack meeting the exact conditions); rows of absent agents are zero
+//                smallest slack meeting the exact conditions), the user's also covering the cane
+//                angle bound; rows of absent agents are zero
+//   headings   : z+1 user headings psi_k (user to hinge, or to the centre for the rigid cane)
 // Returns the eq. 22 cost without the slack term, heading errors wrapped to (-pi, pi].
 double evaluate_plan(const double* state, const double* inputs, std::size_t z, double dt,
                      const double* ellipses, std::size_t count, const PlanBarriers& barriers,
                      const PlanWeights& weights, const double* mu_pow, const double* v_tgt,
                      const double* reference, const double* u_prev, double* states, double* h,
-                     double* conditions, double* shortfall);
+                     double* conditions, double* shortfall, double* headings);
+
+// The user point of `barriers`' model for user headings psi_k along the states.
+CbfPoint user_point(const PlanBarriers& barriers, const double* headings);
 
 }  // namespace hexguide

@@ -1,8 +1,11 @@
 """The FC-MPC problem written directly as a nonlinear program in CasADi, solved by IPOPT.
 
 An independent reference for hexguide.FCMPC: exact kinematics (eq. 12) as equality constraints
-and exact barrier expressions (eqs. 19-20), nothing linearised. Used by the tests and by
-`hexguide bench mpc`; CasADi is a test/benchmark dependency only.
+and exact barrier expressions (eqs. 19-20), nothing linearised. The trailer user's heading is a
+function of the whole state trajectory here (the trailer equation integrated by RK4 along each
+straight hinge segment), where the planner's SQP holds it within each linearisation and its
+evaluator uses the equation's closed-form solution. Used by the tests and by `hexguide bench mpc`;
+CasADi is a test/benchmark dependency only.
 """
 
 from __future__ import annotations
@@ -26,6 +29,28 @@ def _cbf(ca: Any, px: Any, py: Any, e: Any, d_safe: float) -> Any:
     return rn * (1 - 1 / g) - d_safe
 
 
+# RK4 sub-steps per hinge segment of the trailer equation; the closed form it approximates is
+# matched to ~(travel / cane / 4)^5, far below the solver tolerances
+_TRAILER_SUBSTEPS = 4
+
+
+def _trailer_step(ca: Any, psi: Any, dx: Any, dy: Any, cane: float) -> Any:
+    """psi after the hinge moves by (dx, dy) along a straight segment: d psi / d tau =
+    (dH . n_psi) / L, n_psi = (-sin psi, cos psi), tau from 0 to 1, by RK4."""
+
+    def rate(p: Any) -> Any:
+        return (-dx * ca.sin(p) + dy * ca.cos(p)) / cane
+
+    h = 1.0 / _TRAILER_SUBSTEPS
+    for _ in range(_TRAILER_SUBSTEPS):
+        k1 = rate(psi)
+        k2 = rate(psi + 0.5 * h * k1)
+        k3 = rate(psi + 0.5 * h * k2)
+        k4 = rate(psi + h * k3)
+        psi = psi + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return psi
+
+
 class IpoptMPC:
     """IPOPT on the exact FC-MPC NLP for `m` obstacles (all of them get constraints)."""
 
@@ -36,7 +61,7 @@ class IpoptMPC:
         self.m = m
         cfg = config
         z = cfg.horizon
-        agents = cfg.agents if m > 0 else 0
+        agents = cfg.agents if m > 0 or cfg.cane_rows else 0
         soft = cfg.cbf_constraint == "soft" and agents > 0
         nd = agents * z if soft else 0
         self.nd = nd
@@ -90,6 +115,41 @@ class IpoptMPC:
             cost += cfg.kappa_robot * ca.sumsqr(d[:z])
             if agents == 2:
                 cost += cfg.kappa_user * ca.sumsqr(d[z:])
+        # the user's position along the trajectory, by the configured user model
+        user_points = []
+        if cfg.trailer:
+            o = cfg.hinge_offset
+            hinges = [
+                (st[0] - o * ca.cos(st[2]), st[1] - o * ca.sin(st[2])) for st in states
+            ]
+            psis = [states[0][2] + phi]
+            for k in range(z):
+                dx = hinges[k + 1][0] - hinges[k][0]
+                dy = hinges[k + 1][1] - hinges[k][1]
+                psis.append(_trailer_step(ca, psis[k], dx, dy, cfg.cane_length))
+            for k in range(z + 1):
+                user_points.append(
+                    (
+                        hinges[k][0] - cfg.cane_length * ca.cos(psis[k]),
+                        hinges[k][1] - cfg.cane_length * ca.sin(psis[k]),
+                    )
+                )
+        else:
+            for st in states:
+                user_points.append(
+                    (st[0] - cfg.s * ca.cos(st[2] + phi), st[1] - cfg.s * ca.sin(st[2] + phi))
+                )
+        if cfg.cane_rows:
+            # |psi_k - theta_k| <= bound, sharing the user's slack
+            for k in range(1, z + 1):
+                angle = psis[k] - states[k][2]
+                for side in (1.0, -1.0):
+                    row = cfg.cane_bound - side * angle
+                    if soft:
+                        row = row + d[z + k - 1]
+                    g_list.append(row)
+                    lbg.append(0.0)
+                    ubg.append(np.inf)
         for agent in range(agents):
             ds = cfg.d_safe_robot if agent == 0 else cfg.d_safe_user
             hs = []
@@ -98,8 +158,7 @@ class IpoptMPC:
                 if agent == 0:
                     px, py = st[0], st[1]
                 else:
-                    px = st[0] - cfg.s * ca.cos(st[2] + phi)
-                    py = st[1] - cfg.s * ca.sin(st[2] + phi)
+                    px, py = user_points[k]
                 hs.append([_cbf(ca, px, py, obs[5 * k : 5 * k + 5, j], ds) for j in range(m)])
             for k in range(z):
                 for j in range(m):

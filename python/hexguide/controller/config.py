@@ -4,7 +4,7 @@ tracking, force, the planner, the route and the watchdogs.
 Every default is written once, in the section that owns it: the stage sections are the stages'
 own configuration classes. Where two stages need the same number, one section owns it and the
 other is derived from it in the tree: the planner's velocity and acceleration limits come from
-`robot`, its cane length `s` from `user`, the compliance's sample period from `estimator`.
+`robot`, its cane geometry (`s`, `hinge_offset`) from `user`, the compliance's sample period from `estimator`.
 Loading rejects a derived key with the path of the key that sets it. See docs/configuration.md.
 """
 
@@ -108,6 +108,7 @@ class GuideConfig:
             "a_max": "robot.a_max",
             "alpha_max": "robot.alpha_max",
             "s": "user.hinge_offset + user.cane_length",
+            "hinge_offset": "user.hinge_offset",
         },
         "force": {"dt": "estimator.dt"},
     }
@@ -146,6 +147,7 @@ class GuideConfig:
                 "a_max": self.robot.a_max,
                 "alpha_max": self.robot.alpha_max,
                 "s": self.user.hinge_offset + self.user.cane_length,
+                "hinge_offset": self.user.hinge_offset,
             },
             "force": {"dt": self.estimator.dt},
         }

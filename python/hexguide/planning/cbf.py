@@ -13,6 +13,12 @@ point exactly at a centre is evaluated along the ellipse's major axis instead of
 The robot sits at `(x, y)` of the state `(x, y, theta)`; the user holds the cane `s` behind it,
 at `(x, y) - s (cos(theta + phi), sin(theta + phi))` with `phi` the measured cane joint angle
 (0 when it is not measured, which is eq. 18). Gradients are with respect to the robot state.
+
+The planner's default user model is a trailer instead (docs/mpc.md, "Where the user is"): the cane
+hinges `o` behind the robot's centre and the user walks `L` behind the hinge, pulled along the
+cane. `trailer_headings` predicts the user's heading psi_k (from the user to the hinge) along a
+robot trajectory; the user point is then `(x, y) - o (cos theta, sin theta) - L (cos psi_k,
+sin psi_k)`, and with psi_k held its gradient in theta comes through the hinge alone.
 """
 
 from __future__ import annotations
@@ -24,7 +30,13 @@ from numpy.typing import NDArray
 
 from .._validation import finite, non_negative, positive, real_array
 
-__all__ = ["cbf_robot", "cbf_user", "ellipse_boundary_distance", "user_position"]
+__all__ = [
+    "cbf_robot",
+    "cbf_user",
+    "ellipse_boundary_distance",
+    "trailer_headings",
+    "user_position",
+]
 
 _TINY = 1e-12
 
@@ -76,17 +88,53 @@ def _robot_cbf(
     return h, grad
 
 
+def _trailer_headings(
+    states: NDArray[np.float64], psi0: float, hinge_offset: float, cane_length: float
+) -> NDArray[np.float64]:
+    """psi_k along states (T, 3): the hinge moves on the straight segment between consecutive
+    positions, over which `d psi / d sigma = -sin(psi - alpha) / L` (sigma the hinge's path,
+    alpha its direction) integrates to `tan((psi - alpha) / 2) = tan((psi_0 - alpha) / 2)
+    exp(-sigma / L)`, written in half angles so that it holds through psi - alpha = pi."""
+    hinge = states[:, :2] - hinge_offset * np.stack(
+        [np.cos(states[:, 2]), np.sin(states[:, 2])], axis=-1
+    )
+    out = np.empty(states.shape[0])
+    if not out.size:
+        return out
+    out[0] = psi0
+    for k in range(1, out.size):
+        dx, dy = hinge[k] - hinge[k - 1]
+        travel = float(np.hypot(dx, dy))
+        psi = out[k - 1]
+        if travel > 0.0:
+            alpha = float(np.arctan2(dy, dx))
+            half = 0.5 * (psi - alpha)
+            psi = alpha + 2.0 * np.arctan2(np.exp(-travel / cane_length) * np.sin(half), np.cos(half))
+        out[k] = psi
+    return out
+
+
 def _user_cbf(
     states: NDArray[np.float64],
     ellipses: NDArray[np.float64],
     d_safe: float,
     s: float,
     cane_angle: float,
+    length: float = 0.0,
+    headings: Optional[NDArray[np.float64]] = None,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The user at `(x, y) - s e(theta + cane_angle) - length e(psi)` with psi = `headings`
+    held (broadcast against the states' leading axes)."""
     heading = states[..., 2] + cane_angle
     ch = np.cos(heading)
     sh = np.sin(heading)
-    h, gx, gy = _point_cbf(states[..., 0] - s * ch, states[..., 1] - s * sh, ellipses, d_safe)
+    px = states[..., 0] - s * ch
+    py = states[..., 1] - s * sh
+    if length:
+        assert headings is not None
+        px = px - length * np.cos(headings)
+        py = py - length * np.sin(headings)
+    h, gx, gy = _point_cbf(px, py, ellipses, d_safe)
     # d p_user / d theta = s (sin, -cos)
     gth = s * (gx * sh - gy * ch)
     grad = np.stack([gx, gy, gth], axis=-1)
@@ -149,6 +197,32 @@ def user_position(states: Any, s: float, cane_angle: Optional[float] = None) -> 
     phi = 0.0 if cane_angle is None else finite(cane_angle, "cane_angle")
     heading = st[..., 2] + phi
     return np.stack([st[..., 0] - s * np.cos(heading), st[..., 1] - s * np.sin(heading)], axis=-1)
+
+
+def trailer_headings(
+    states: Any, hinge_offset: float, cane_length: float, cane_angle: Optional[float] = None
+) -> NDArray[np.float64]:
+    """The trailer user's heading psi_k (the direction from the user to the cane's hinge) along
+    robot states, starting from `theta_0 + cane_angle`.
+
+    Parameters
+    ----------
+    states : (T, 3) robot states `(x, y, theta)`, T >= 1.
+    hinge_offset : robot centre to the hinge (m), >= 0.
+    cane_length : hinge to the user (m), > 0.
+    cane_angle : the cane angle phi at states[0] (rad); None means 0.
+
+    Returns
+    -------
+    (T,) headings, continuous (not wrapped).
+    """
+    st = _check_states(states, "states")
+    if st.ndim != 2 or st.shape[0] < 1:
+        raise ValueError(f"states must have shape (T, 3) with T >= 1, got {st.shape}")
+    o = non_negative(hinge_offset, "hinge_offset")
+    length = positive(cane_length, "cane_length")
+    phi = 0.0 if cane_angle is None else finite(cane_angle, "cane_angle")
+    return _trailer_headings(st, float(st[0, 2]) + phi, o, length)
 
 
 def cbf_robot(

@@ -1,56 +1,120 @@
-"""The barrier values the QP needs each cycle (eqs. 18-20), on the C++ kernels when built."""
+"""The barrier values the QP needs each cycle (eqs. 18-20), on the C++ kernels when built.
+
+Where the user is (the user model: the rigid cane of eq. 18 or the trailer, docs/mpc.md) is kept
+apart from the barrier of a point: `user_point` gives the point's parameters for the kernels, which
+compose the point's location (and its derivative in the robot state) with the point barrier."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Tuple
+from typing import TYPE_CHECKING, Optional, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..cbf import _robot_cbf, _user_cbf
+from ..cbf import _robot_cbf, _trailer_headings, _user_cbf
 from .solver import OSQP_INF
 
 if TYPE_CHECKING:
     from .config import MPCConfig
 
-from ..._core import mpc_cbf, mpc_cbf_rows
+from ..._core import mpc_cbf, mpc_cbf_rows, mpc_user_headings
 
-__all__ = ["barrier", "cbf_rows", "cbf_rows_reference"]
+__all__ = [
+    "barrier",
+    "cane_rows",
+    "cbf_rows",
+    "cbf_rows_reference",
+    "user_headings",
+    "user_headings_reference",
+    "user_point",
+    "user_positions",
+]
+
+UserPoint = Tuple[float, float, float, Optional[NDArray[np.float64]]]
+
+
+def user_headings(
+    cfg: MPCConfig, states: NDArray[np.float64], phi: float
+) -> NDArray[np.float64]:
+    """The user's heading psi_k along states (T, 3), from the cane angle phi at states[0]: the
+    trailer's prediction, or `theta_k + phi` on the rigid cane (the cane angle held)."""
+    if cfg.trailer:
+        return mpc_user_headings(states, float(states[0, 2]) + phi, cfg.hinge_offset, cfg.cane_length)
+    return states[:, 2] + phi
+
+
+def user_headings_reference(
+    cfg: MPCConfig, states: NDArray[np.float64], phi: float
+) -> NDArray[np.float64]:
+    """`user_headings` in numpy (the kernel's reference)."""
+    if cfg.trailer:
+        return _trailer_headings(states, float(states[0, 2]) + phi, cfg.hinge_offset, cfg.cane_length)
+    return states[:, 2] + phi
+
+
+def user_point(cfg: MPCConfig, phi: float, headings: NDArray[np.float64]) -> UserPoint:
+    """(s, cane angle, length, headings) of the kernels' user point `(x, y) - s e(theta + cane
+    angle) - length e(psi_k)`: the rigid cane swings with the heading, the trailer's user hangs
+    from the hinge at the held headings psi_k."""
+    if cfg.trailer:
+        return cfg.hinge_offset, 0.0, cfg.cane_length, headings
+    return cfg.s, phi, 0.0, None
+
+
+def user_positions(
+    cfg: MPCConfig, states: NDArray[np.float64], phi: float, headings: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The user's positions (T, 2) along states at the headings psi_k."""
+    s, angle, length, _ = user_point(cfg, phi, headings)
+    theta = states[:, 2] + angle
+    out = states[:, :2] - s * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    if length:
+        out -= length * np.stack([np.cos(headings), np.sin(headings)], axis=1)
+    return out
 
 
 def barrier(
+    cfg: MPCConfig,
     states: NDArray[np.float64],
     obs: NDArray[np.float64],
-    d_safe: float,
     user: bool,
-    s: float,
     phi: float,
+    headings: Optional[NDArray[np.float64]] = None,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """h (m, T) and its gradient (m, T, 3) for states (T, 3) against obstacles (m, T, 5)."""
-    return mpc_cbf(states, obs, d_safe, user, s, phi)
+    """h (m, T) and its gradient (m, T, 3) of the robot's or the user's barrier for states
+    (T, 3) against obstacles (m, T, 5); the user's headings are predicted along the states
+    unless given (held: the gradient then reaches the user through the hinge only)."""
+    if not user:
+        return mpc_cbf(states, obs, cfg.d_safe_robot, False, 0.0, 0.0)
+    if headings is None:
+        headings = user_headings(cfg, states, phi)
+    s, angle, length, held = user_point(cfg, phi, headings)
+    return mpc_cbf(states, obs, cfg.d_safe_user, True, s, angle, length, held)
 
 
 def cbf_rows(
     x_bar: NDArray[np.float64],
     obs: NDArray[np.float64],
-    d_safe: float,
     user: bool,
     cfg: MPCConfig,
     phi: float,
+    headings: NDArray[np.float64],
     slots: int,
     next_out: NDArray[np.float64],
     prev_out: NDArray[np.float64],
     lower_out: NDArray[np.float64],
 ) -> None:
     """Write one agent's linearised eq. 20 rows (coefficients of x_{k+1} and x_k, lower bounds)
-    for the first obstacles into flat views of the QP data; unused slots get zeros and -inf."""
+    for the first obstacles into flat views of the QP data; unused slots get zeros and -inf.
+    The user's headings psi_k (along x_bar) are held within the linearisation."""
+    s, angle, length, held = user_point(cfg, phi, headings) if user else (0.0, 0.0, 0.0, None)
     mpc_cbf_rows(
         x_bar,
         obs,
-        d_safe,
+        cfg.d_safe_user if user else cfg.d_safe_robot,
         user,
-        cfg.s,
-        phi,
+        s,
+        angle,
         cfg.beta,
         cfg.cbf_margin,
         OSQP_INF,
@@ -58,16 +122,18 @@ def cbf_rows(
         next_out,
         prev_out,
         lower_out,
+        length,
+        held,
     )
 
 
 def cbf_rows_reference(
     x_bar: NDArray[np.float64],
     obs: NDArray[np.float64],
-    d_safe: float,
     user: bool,
     cfg: MPCConfig,
     phi: float,
+    headings: NDArray[np.float64],
     slots: int,
     next_out: NDArray[np.float64],
     prev_out: NDArray[np.float64],
@@ -88,9 +154,10 @@ def cbf_rows_reference(
     if not m_act:
         return
     if user:
-        h, g = _user_cbf(x_bar[None], obs, d_safe, cfg.s, phi)
+        s, angle, length, held = user_point(cfg, phi, headings)
+        h, g = _user_cbf(x_bar[None], obs, cfg.d_safe_user, s, angle, length, held)
     else:
-        h, g = _robot_cbf(x_bar[None], obs, d_safe)
+        h, g = _robot_cbf(x_bar[None], obs, cfg.d_safe_robot)
     g = g[..., :width]
     gx = (g * x_bar[:, :width]).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
     nxt[:m_act] = g[:, 1:]
@@ -99,3 +166,20 @@ def cbf_rows_reference(
     bound[:, 0] += beta1 * h[:, 0]
     bound[:, 1:] += beta1 * (h[:, 1:z] - gx[:, 1:z])
     lo[:m_act] = bound
+
+
+def cane_rows(
+    cfg: MPCConfig,
+    x_bar: NDArray[np.float64],
+    headings: NDArray[np.float64],
+    lower_out: NDArray[np.float64],
+) -> None:
+    """Bounds of the cane angle rows `theta_k >= psi_k - bound` and `-theta_k >= -psi_k -
+    bound`, k = 1..Z, for held headings psi_k taken to the branch nearest to x_bar's theta_k
+    (so that the linear rows mean |wrap(psi_k - theta_k)| <= bound near the linearisation).
+    lower_out (2, Z)."""
+    theta = x_bar[1:, 2]
+    psi = theta + np.remainder(headings[1:] - theta + np.pi, 2.0 * np.pi) - np.pi
+    bound = cfg.cane_bound
+    lower_out[0] = psi - bound
+    lower_out[1] = -psi - bound

@@ -10,11 +10,12 @@ from numpy.typing import NDArray
 
 from ... import _validation as v
 
-__all__ = ["CBF_CONSTRAINTS", "CBF_MODES", "MPCConfig"]
+__all__ = ["CBF_CONSTRAINTS", "CBF_MODES", "USER_MODELS", "MPCConfig"]
 
 _INF = np.inf
 CBF_MODES = ("none", "robot", "robot_user")
 CBF_CONSTRAINTS = ("soft", "hard")
+USER_MODELS = ("trailer", "rigid")
 
 
 def _weight(value: Any, name: str) -> Tuple[Tuple[float, ...], ...]:
@@ -55,7 +56,21 @@ class MPCConfig:
     a_max, alpha_max : optional acceleration bounds (m/s^2 on vx, vy; rad/s^2 on wz); None = off.
     beta : CBF decay rate in (0, 1].
     d_safe_robot, d_safe_user : safety distances (m).
-    s : cane length from the robot's centre to the user's grasp (m).
+    s : distance from the robot's centre to the user along a straight cane (m): the rigid
+        model's cane length, and hinge_offset + cane_length of the trailer.
+    user_model : where the barrier places the user (docs/mpc.md, "Where the user is"):
+        "trailer" (default) pulls the user along the cane from a hinge `hinge_offset` behind the
+        robot's centre, `cane_length = s - hinge_offset` behind it, from the measured cane
+        angle; "rigid" is eq. 18 with the cane angle, the cane pivoting at the centre and the
+        angle held over the horizon.
+    hinge_offset : robot centre to the cane's hinge (m), below s (trailer only).
+    cane_angle_max : trailer only, with the user's barrier on: the largest |cane angle| (rad)
+        a plan may reach, so that the cane never jackknifes.
+    d_user_robot : trailer only, with the user's barrier on: the smallest distance (m) between
+        the robot's centre and its user's (the two footprints' radii and a margin). The
+        trailer's user is at a distance from the centre that depends on the cane angle alone,
+        so this is a further bound on the angle (`cane_bound`); at or beyond s (the distance
+        on a straight cane) no angle meets it and the bound is 0.
     kappa_robot, kappa_user : slack weights kappa_1, kappa_2 of eq. 22 (soft mode).
     cbf : "none" (OA off), "robot" or "robot_user".
     cbf_constraint : "soft" (slack) or "hard" (no slack).
@@ -101,6 +116,10 @@ class MPCConfig:
     d_safe_robot: float = 0.35
     d_safe_user: float = 0.3
     s: float = 0.9
+    user_model: str = "trailer"
+    hinge_offset: float = 0.3
+    cane_angle_max: float = 1.2
+    d_user_robot: float = 0.7
     kappa_robot: float = 1.0e3
     kappa_user: float = 1.0e5
     cbf: str = "robot_user"
@@ -143,6 +162,20 @@ class MPCConfig:
         put(self, "d_safe_robot", v.non_negative(self.d_safe_robot, "d_safe_robot"))
         put(self, "d_safe_user", v.non_negative(self.d_safe_user, "d_safe_user"))
         put(self, "s", v.positive(self.s, "s"))
+        if self.user_model not in USER_MODELS:
+            raise ValueError(f"user_model must be one of {USER_MODELS}, got {self.user_model!r}")
+        put(self, "hinge_offset", v.non_negative(self.hinge_offset, "hinge_offset"))
+        if self.hinge_offset >= self.s:
+            raise ValueError(
+                f"hinge_offset must be below s (the cane is s - hinge_offset), "
+                f"got {self.hinge_offset} >= {self.s}"
+            )
+        put(
+            self,
+            "cane_angle_max",
+            v.in_interval(self.cane_angle_max, "cane_angle_max", 0.0, np.pi, True, False),
+        )
+        put(self, "d_user_robot", v.non_negative(self.d_user_robot, "d_user_robot"))
         put(self, "kappa_robot", v.positive(self.kappa_robot, "kappa_robot"))
         put(self, "kappa_user", v.positive(self.kappa_user, "kappa_user"))
         if self.cbf not in CBF_MODES:
@@ -206,6 +239,33 @@ class MPCConfig:
     def agents(self) -> int:
         """How many barrier families the QP holds: 0, 1 (robot) or 2 (robot and user)."""
         return {"none": 0, "robot": 1, "robot_user": 2}[self.cbf]
+
+    @property
+    def cane_length(self) -> float:
+        """The trailer's hinge-to-user length `s - hinge_offset` (m)."""
+        return self.s - self.hinge_offset
+
+    @property
+    def trailer(self) -> bool:
+        return self.user_model == "trailer"
+
+    @property
+    def cane_bound(self) -> float:
+        """The trailer's |cane angle| limit (rad): `cane_angle_max`, or less where the user
+        would come closer than `d_user_robot` to the robot's centre. That distance is
+        `sqrt(o^2 + L^2 + 2 o L cos phi)` (hinge offset o, cane length L), falling with |phi|."""
+        o, length = self.hinge_offset, self.cane_length
+        if o == 0.0:
+            # the distance is L = s at every angle
+            return self.cane_angle_max if self.d_user_robot < self.s else 0.0
+        cos_min = (self.d_user_robot**2 - o * o - length * length) / (2.0 * o * length)
+        contact = float(np.arccos(np.clip(cos_min, -1.0, 1.0)))
+        return min(self.cane_angle_max, contact)
+
+    @property
+    def cane_rows(self) -> bool:
+        """The QP holds the cane angle rows: the trailer with the user's barrier on."""
+        return self.trailer and self.agents == 2
 
     @property
     def soft(self) -> bool:

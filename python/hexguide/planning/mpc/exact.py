@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from ..._core import mpc_evaluate
 from ..cbf import _robot_cbf, _user_cbf
-from .barrier import barrier
+from .barrier import barrier, user_headings_reference, user_point
 from .config import MPCConfig
 from .kinematics import rollout_reference, wrap
 
@@ -23,6 +23,7 @@ __all__ = [
     "PlanCost",
     "barrier_conditions",
     "barrier_values",
+    "cane_shortfall",
     "evaluate",
     "evaluate_reference",
 ]
@@ -36,13 +37,21 @@ def barrier_values(
     agents: Optional[int] = None,
 ) -> List[NDArray[np.float64]]:
     """Per agent (robot, then user; the configuration's agents unless given), the exact
-    barrier h of every obstacle along the states, shape (m, Z+1)."""
-    out: List[NDArray[np.float64]] = []
-    for agent in range(cfg.agents if agents is None else agents):
-        user = agent == 1
-        d_safe = cfg.d_safe_user if user else cfg.d_safe_robot
-        out.append(barrier(states, obs, d_safe, user, cfg.s, phi)[0])
-    return out
+    barrier h of every obstacle along the states (the user where the user model puts it along
+    them), shape (m, Z+1)."""
+    return [
+        barrier(cfg, states, obs, agent == 1, phi)[0]
+        for agent in range(cfg.agents if agents is None else agents)
+    ]
+
+
+def cane_shortfall(
+    cfg: MPCConfig, states: NDArray[np.float64], headings: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """How far |wrap(psi_k - theta_k)| exceeds the trailer's cane bound at k = 1..Z (0 where it
+    holds), shape (Z,)."""
+    angle = wrap(headings[1:] - states[1:, 2])
+    return np.maximum(np.abs(angle) - cfg.cane_bound, 0.0)
 
 
 def barrier_conditions(cfg: MPCConfig, h: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -112,13 +121,16 @@ class ExactPlan:
     h : per agent (m, Z+1) exact barrier values along the states.
     conditions : per agent (m, Z) exact eq. 20 values without slack.
     shortfall : (2, Z) per agent and step, how far the worst obstacle's condition is below zero
-        (0 where all hold): the smallest slack that meets the exact conditions.
+        (0 where all hold): the smallest slack that meets the exact conditions. The user's
+        includes the trailer's cane angle bound (the cane rows share the user's slack).
     slack : the shortfall in soft mode (the optimal slack of eq. 22 for these inputs), zeros in
         hard mode.
     violation : what is left unmet: in hard mode the largest shortfall, in soft mode 0 (the slack
         absorbs it); violation_sum, violation_sq : the shortfalls and their squares summed in
         hard mode (the merit's terms), 0 in soft mode.
     tracking : the eq. 22 cost without the slack term; cost : with it.
+    headings : (Z+1,) the user's headings psi_k along the states (the trailer's prediction, or
+        theta_k + phi on the rigid cane).
     """
 
     inputs: NDArray[np.float64]
@@ -132,6 +144,7 @@ class ExactPlan:
     violation_sq: float
     tracking: float
     cost: float
+    headings: NDArray[np.float64]
 
     def merit(self, weight: float, curvature: float = 0.0) -> float:
         """The exact merit `cost + weight * violation_sum + curvature * violation_sq`: in soft
@@ -155,10 +168,11 @@ def evaluate(
     """Roll `inputs` out exactly and evaluate them on the exact problem (obstacles `obs`
     (m, Z+1, 5), cane angle `phi`). With `limits` = (bounds, per-step acceleration limits or
     None) the inputs are first clipped to what the robot can execute (as `limit_inputs`)."""
-    agents = cfg.agents if obs.shape[0] else 0
+    # the cane bound needs the user's family even when there is no obstacle
+    agents = cfg.agents if obs.shape[0] or cfg.cane_rows else 0
     bounds, step = limits if limits is not None else (None, None)
     kappa_robot, kappa_user = weights.kappa_slack
-    inputs, states, h, conditions, shortfall, tracking, summary = mpc_evaluate(
+    inputs, states, h, conditions, shortfall, tracking, summary, headings = mpc_evaluate(
         x0,
         inputs,
         cfg.dt,
@@ -178,6 +192,10 @@ def evaluate(
         step,
         kappa_robot,
         kappa_user,
+        cfg.trailer,
+        cfg.hinge_offset,
+        cfg.cane_length,
+        cfg.cane_bound,
     )
     worst, total, squares, slack_cost = summary
     if cfg.soft:
@@ -188,7 +206,7 @@ def evaluate(
         inputs=inputs,
         states=states,
         h=list(h) if agents else weights.no_barrier(obs.shape[0]),
-        conditions=list(conditions),
+        conditions=list(conditions) if obs.shape[0] else [],
         shortfall=shortfall,
         slack=slack,
         violation=violation,
@@ -196,6 +214,7 @@ def evaluate(
         violation_sq=violation_sq,
         tracking=tracking,
         cost=tracking + slack_cost,
+        headings=headings,
     )
 
 
@@ -213,16 +232,20 @@ def evaluate_reference(
     """`evaluate` in numpy on the numpy rollout and barriers (the C++ kernel's reference)."""
     states = rollout_reference(x0, inputs, cfg.dt)
     z = cfg.horizon
+    headings = user_headings_reference(cfg, states, phi)
     h = []
     for agent in range(cfg.agents):
         if agent == 0:
             h.append(_robot_cbf(states[None], obs, cfg.d_safe_robot)[0])
         else:
-            h.append(_user_cbf(states[None], obs, cfg.d_safe_user, cfg.s, phi)[0])
+            s, angle, length, held = user_point(cfg, phi, headings)
+            h.append(_user_cbf(states[None], obs, cfg.d_safe_user, s, angle, length, held)[0])
     conditions = [barrier_conditions(cfg, values) for values in h] if obs.shape[0] else []
     shortfall = np.zeros((2, z))
     for agent, rows in enumerate(conditions):
         np.maximum(-rows.min(axis=0), 0.0, out=shortfall[agent])
+    if cfg.cane_rows:
+        np.maximum(shortfall[1], cane_shortfall(cfg, states, headings), out=shortfall[1])
     if cfg.soft:
         slack, violation, violation_sum, violation_sq = shortfall, 0.0, 0.0, 0.0
     else:
@@ -242,4 +265,5 @@ def evaluate_reference(
         violation_sq=violation_sq,
         tracking=tracking,
         cost=tracking + weights.slack(slack),
+        headings=headings,
     )

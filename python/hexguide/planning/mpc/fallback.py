@@ -8,9 +8,9 @@ from typing import Optional, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .barrier import barrier
+from .barrier import barrier, user_headings
 from .config import MPCConfig
-from .kinematics import limit_inputs, rollout
+from .kinematics import limit_inputs, rollout, wrap
 
 __all__ = ["fallback_plan", "plan_valid"]
 
@@ -50,13 +50,21 @@ def plan_valid(
     obs: NDArray[np.float64],
     phi: float,
 ) -> bool:
-    """A shifted plan is kept if no active barrier along it drops below min(0, its value now)."""
-    if cfg.agents == 0 or obs.shape[0] == 0:
+    """A shifted plan is kept if no active barrier along it drops below min(0, its value now),
+    and (the trailer's cane rows) its cane angle stays within the bound or, when the measured
+    angle is beyond it already, within that."""
+    if cfg.agents == 0:
         return True
     states = rollout(x0, inputs, cfg.dt)
-    checks = [barrier(states, obs, cfg.d_safe_robot, False, cfg.s, phi)[0]]
+    if cfg.cane_rows:
+        angles = np.abs(wrap(user_headings(cfg, states, phi) - states[:, 2]))
+        if np.any(angles[1:] > max(cfg.cane_bound, float(angles[0])) + 1e-9):
+            return False
+    if obs.shape[0] == 0:
+        return True
+    checks = [barrier(cfg, states, obs, False, phi)[0]]
     if cfg.agents == 2:
-        checks.append(barrier(states, obs, cfg.d_safe_user, True, cfg.s, phi)[0])
+        checks.append(barrier(cfg, states, obs, True, phi)[0])
     for h in checks:
         floor = np.minimum(h[:, :1], 0.0) - 1e-9
         if np.any(h[:, 1:] < floor):

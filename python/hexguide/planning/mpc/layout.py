@@ -3,7 +3,9 @@
 that writes new numbers into them.
 
 Variables `z = (u_0..u_{Z-1}, x_1..x_Z, delta)`; rows, in order: dynamics (equalities), input
-bounds, acceleration bounds (if set), slack >= 0 (soft mode), CBF rows ordered (agent, obstacle, k).
+bounds, acceleration bounds (if set), slack >= 0 (soft mode), cane angle rows (the trailer with the
+user's barrier: `theta_k + delta_2,k >= psi_k - bound` and `-theta_k + delta_2,k >= -psi_k - bound`,
+sharing the user's slack), CBF rows ordered (agent, obstacle, k).
 
 The *elastic* layout of a hard-mode configuration has the soft layout's slack, one per agent and
 step, priced linearly (`elastic_weight` per metre, an exact l1 penalty) instead of quadratically:
@@ -18,7 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from .barrier import cbf_rows
+from .barrier import cane_rows, cbf_rows
 from .config import MPCConfig
 from .kinematics import wrap
 from .solver import OSQP_INF
@@ -96,10 +98,13 @@ class QPLayout:
         r_acc = r_ub + 3 * z
         n_acc = 3 * z if accel is not None else 0
         r_slk = r_acc + n_acc
-        r_cbf = r_slk + nd
+        r_cane = r_slk + nd
+        n_cane = 2 * z if cfg.cane_rows else 0
+        r_cbf = r_cane + n_cane
         n_cbf = n_agents * m * z
         n_rows = r_cbf + n_cbf
-        self.rows = dict(dyn=r_dyn, ub=r_ub, acc=r_acc, slk=r_slk, cbf=r_cbf, n=n_rows)
+        self.rows = dict(dyn=r_dyn, ub=r_ub, acc=r_acc, slk=r_slk, cane=r_cane, cbf=r_cbf, n=n_rows)
+        self.n_cane = n_cane
         self.m = m
         pat = Pattern((n_rows, n))
 
@@ -129,6 +134,13 @@ class QPLayout:
         # slack >= 0
         if nd:
             self.s_slk = pat.add(r_slk + np.arange(nd), od + np.arange(nd))
+
+        # cane angle rows on theta_k, k = 1..Z, with the user's slack
+        if n_cane:
+            cane_row = r_cane + np.arange(2 * z).reshape(2, z)
+            self.s_cane = pat.add(cane_row, np.broadcast_to(ox + 3 * ks + 2, (2, z)))
+            if nd:
+                self.s_cane_slack = pat.add(cane_row, np.broadcast_to(od + z + ks, (2, z)))
 
         # CBF rows, ordered (agent, obstacle, k)
         self.cbf_slots: List[Dict[str, NDArray[np.int64]]] = []
@@ -170,6 +182,11 @@ class QPLayout:
             self.a_values[self.s_slk] = 1.0
             for slots in self.cbf_slots:
                 self.a_values[slots["slack"]] = 1.0
+        if n_cane:
+            self.a_values[self.s_cane[0]] = 1.0
+            self.a_values[self.s_cane[1]] = -1.0
+            if nd:
+                self.a_values[self.s_cane_slack] = 1.0
 
         # bounds (constant parts)
         self.lower = np.zeros(n_rows)
@@ -184,8 +201,8 @@ class QPLayout:
         if nd:
             self.lower[r_slk : r_slk + nd] = 0.0
             self.upper[r_slk : r_slk + nd] = OSQP_INF
-        self.lower[r_cbf:] = -OSQP_INF
-        self.upper[r_cbf:] = OSQP_INF
+        self.lower[r_cane:] = -OSQP_INF
+        self.upper[r_cane:] = OSQP_INF
         np.clip(self.lower, -OSQP_INF, OSQP_INF, out=self.lower)
         np.clip(self.upper, -OSQP_INF, OSQP_INF, out=self.upper)
         # per-cycle work buffers (the cycle allocates as little as it can)
@@ -247,6 +264,8 @@ class QPLayout:
         if self.nd:
             for agent in range(self.nd // z):
                 per_k(r["slk"] + agent * z, z, 1)
+        for side in range(self.n_cane // max(z, 1)):
+            per_k(r["cane"] + side * z, z, 1)
         if self.m:
             for block in range(self.config.agents * self.m):
                 per_k(r["cbf"] + block * z, z, 1)
@@ -273,11 +292,13 @@ class QPLayout:
         ref: NDArray[np.float64],
         obs: NDArray[np.float64],
         phi: float,
+        headings: NDArray[np.float64],
         up: NDArray[np.float64],
         margins: Optional[NDArray[np.float64]],
     ) -> NDArray[np.float64]:
         """Write this cycle's numbers into `q`, `lower`, `upper` and the value slots; returns the
-        values of A in CSC order (OSQP's `Ax`). `margins` (agents * m_max * Z,) backs each CBF
+        values of A in CSC order (OSQP's `Ax`). `headings` (Z+1,) are the user's headings psi_k
+        along x_bar, held in this linearisation. `margins` (agents * m_max * Z,) backs each CBF
         row off (ordered agent, obstacle slot, k) on top of the configured `cbf_margin`; None
         for none."""
         cfg = self.config
@@ -317,6 +338,9 @@ class QPLayout:
             lower[r["acc"] : r["acc"] + 3] = up - self.acc_step
             upper[r["acc"] : r["acc"] + 3] = up + self.acc_step
 
+        if self.n_cane:
+            cane_rows(cfg, x_bar, headings, lower[r["cane"] : r["cbf"]].reshape(2, z))
+
         # CBF rows
         if self.m:
             for agent, (sl_next, sl_prev) in enumerate(self.sl_cbf):
@@ -324,10 +348,10 @@ class QPLayout:
                 cbf_rows(
                     x_bar,
                     obs,
-                    cfg.d_safe_user if agent else cfg.d_safe_robot,
                     agent == 1,
                     cfg,
                     phi,
+                    headings,
                     self.m,
                     vals[sl_next],
                     vals[sl_prev],

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ... import _validation as v
-from .barrier import barrier
+from .barrier import barrier, user_positions
 from .config import MPCConfig
 from .fallback import fallback_plan
 from .kinematics import from_frame, limit_inputs, rollout, to_frame
@@ -228,18 +228,12 @@ class FCMPC:
         else:
             exact = self._sqp.evaluate(CycleProblem(x0, vt, ref, obs_all, phi, up), inputs)
         # both agents' barriers are reported whichever the QP protects
-        h_r = (
-            exact.h[0]
-            if cfg.agents
-            else barrier(states, obs_all, cfg.d_safe_robot, False, cfg.s, phi)[0]
-        )
+        h_r = exact.h[0] if cfg.agents else barrier(cfg, states, obs_all, False, phi)[0]
         if cfg.agents == 2:
             h_u = exact.h[1]
         else:
-            h_u = barrier(states, obs_all, cfg.d_safe_user, True, cfg.s, phi)[0]
-        users = states[:, :2] - cfg.s * np.stack(
-            [np.cos(states[:, 2] + phi), np.sin(states[:, 2] + phi)], axis=1
-        )
+            h_u = barrier(cfg, states, obs_all, True, phi, exact.headings)[0]
+        users = user_positions(cfg, states, phi, exact.headings)
         if cfg.soft:
             slack_out = exact.slack.copy()
             violation = 0.0
@@ -309,10 +303,10 @@ class FCMPC:
             return np.zeros(0, dtype=np.int64), count
         cfg = self.config
         x_bar = rollout(x0, self._limit(nominal, u_prev), cfg.dt)
-        h_r, _ = barrier(x_bar, obs, cfg.d_safe_robot, False, cfg.s, phi)
+        h_r, _ = barrier(cfg, x_bar, obs, False, phi)
         ranks = [np.argsort(h_r.min(axis=1), kind="stable")]
         if cfg.agents == 2:
-            h_u, _ = barrier(x_bar, obs, cfg.d_safe_user, True, cfg.s, phi)
+            h_u, _ = barrier(cfg, x_bar, obs, True, phi)
             ranks.append(np.argsort(h_u.min(axis=1), kind="stable"))
         turns = np.stack(ranks, axis=1).ravel()  # robot's 1st, user's 1st, robot's 2nd, ...
         _, first = np.unique(turns, return_index=True)

@@ -191,6 +191,7 @@ class SQP:
                 pb.reference,
                 pb.obstacles,
                 pb.cane_angle,
+                current.headings,
                 pb.u_prev,
                 self.margins,
             )
