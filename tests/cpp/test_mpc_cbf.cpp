@@ -50,6 +50,24 @@ TEST(MpcCbf, GradientMatchesFiniteDifferences) {
   }
 }
 
+TEST(MpcCbf, TrailerUserHangsFromTheHingeAtTheHeldHeading) {
+  // hinge 0.3 behind the centre at (1, 0) facing +x, user 0.6 further along psi = pi/2 (user to
+  // hinge), so the user is at (0.7, -0.6); a circle of radius 0.1 at (0.7, -1.6) is 0.9 away
+  const double psi = M_PI / 2;
+  CbfPoint user;
+  user.user = true;
+  user.s = 0.3;
+  user.length = 0.6;
+  user.headings = &psi;
+  double grad[3];
+  const double h = eval({1.0, 0.0, 0.0}, {0.7, -1.6, 0.1, 0.1, 0.0}, 0.0, user, grad);
+  EXPECT_NEAR(h, 0.9, 1e-12);
+  EXPECT_NEAR(grad[0], 0.0, 1e-12);
+  EXPECT_NEAR(grad[1], 1.0, 1e-12);
+  // turning the robot swings the hinge only: d user / d theta = 0.3 (sin 0, -cos 0) = (0, -0.3)
+  EXPECT_NEAR(grad[2], -0.3, 1e-12);
+}
+
 TEST(MpcCbf, CentreIsFinite) {
   double grad[3];
   const double h = eval({1.0, 1.0, 0.0}, {1.0, 1.0, 2.0, 1.0, 0.4}, 0.3, CbfPoint{}, grad);

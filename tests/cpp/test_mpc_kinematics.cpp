@@ -27,6 +27,26 @@ TEST(MpcKinematics, QuarterTurnThenStraight) {
   EXPECT_NEAR(out[3 * 7 + 1], -2.0 + 0.2, 1e-12);
 }
 
+TEST(MpcKinematics, TrailerFollowsATractrixBehindASidewaysHinge) {
+  // the hinge (on the centre) moves 0.3 m sideways, across a straight cane of length 0.6: the
+  // tractrix tan(beta / 2) = tan(beta_0 / 2) exp(-travel / L), beta the angle from the direction
+  // of travel, beta_0 = -pi/2
+  const double states[6] = {0.0, 0.0, 0.0, 0.0, 0.3, 0.0};
+  double psi[2];
+  trailer_headings(states, 2, 0.0, 0.0, 0.6, psi);
+  EXPECT_EQ(psi[0], 0.0);
+  const double beta = 2.0 * std::atan(-std::exp(-0.5));
+  EXPECT_NEAR(psi[1], M_PI / 2 + beta, 1e-12);
+}
+
+TEST(MpcKinematics, TrailerHoldsAStraightCaneWhenBackingUp) {
+  const double states[9] = {0.0, 0.0, 0.0, -0.1, 0.0, 0.0, -0.2, 0.0, 0.0};
+  double psi[3];
+  trailer_headings(states, 3, 0.0, 0.3, 0.6, psi);
+  EXPECT_NEAR(psi[1], 0.0, 1e-12);
+  EXPECT_NEAR(psi[2], 0.0, 1e-12);
+}
+
 TEST(MpcKinematics, SidewaysInputMovesAlongTheLeftOfTheHeading) {
   const double start[3] = {0.0, 0.0, 0.3};
   const double inputs[3] = {0.0, 0.5, 0.0};

@@ -37,9 +37,10 @@ TEST(MpcPlan, StraightAtACircleGivesTheDistanceConditions) {
   std::vector<double> h(z + 1);
   std::vector<double> conditions(z);
   std::vector<double> shortfall(2 * z);
+  std::vector<double> headings(z + 1);
   const double cost = evaluate_plan(state, inputs.data(), z, dt, ellipses.data(), 1, barriers,
                                     weights, mu_pow, zeros, reference.data(), zeros, states.data(),
-                                    h.data(), conditions.data(), shortfall.data());
+                                    h.data(), conditions.data(), shortfall.data(), headings.data());
   EXPECT_EQ(cost, 0.0);
   for (std::size_t k = 0; k <= z; ++k) {
     EXPECT_NEAR(h[k], 2.2 - 0.05 * static_cast<double>(k), 1e-12);
@@ -75,9 +76,10 @@ TEST(MpcPlan, ShortfallIsTheWorstObstaclesConditionBelowZero) {
   std::vector<double> h(2 * (z + 1));
   std::vector<double> conditions(2 * z);
   std::vector<double> shortfall(2 * z);
+  std::vector<double> headings(z + 1);
   evaluate_plan(state, inputs.data(), z, 0.1, ellipses.data(), 2, barriers, weights, mu_pow, zeros,
                 reference.data(), zeros, states.data(), h.data(), conditions.data(),
-                shortfall.data());
+                shortfall.data(), headings.data());
   // fast circle: h = 1, 0.4, -0.2; conditions 0.4 - 0.5 = -0.1, -0.2 - 0.2 = -0.4
   EXPECT_NEAR(h[z + 1 + 1], 0.4, 1e-12);
   EXPECT_NEAR(shortfall[0], 0.1, 1e-12);
@@ -100,11 +102,49 @@ TEST(MpcPlan, TrackingCostWrapsTheHeadingAndWeighsEachTerm) {
   PlanBarriers barriers;
   std::vector<double> states(3 * (z + 1));
   std::vector<double> shortfall(2 * z);
+  std::vector<double> headings(z + 1);
   const double cost =
       evaluate_plan(state, inputs, z, dt, nullptr, 0, barriers, weights, mu_pow, v_tgt, reference,
-                    u_prev, states.data(), nullptr, nullptr, shortfall.data());
+                    u_prev, states.data(), nullptr, nullptr, shortfall.data(), headings.data());
   // force compliance: (1 - 2)^2 + (0 - 1)^2; smoothness 3 (1^2 + 1^2)
   EXPECT_NEAR(cost, 2.0 + 6.0, 1e-12);
+}
+
+TEST(MpcPlan, TrailerUserBehindTheHingeAndItsCaneBound) {
+  // the robot turns in place at 1 rad/s with the hinge on its centre: the trailer's user stays
+  // where it is, so the cane angle grows by 0.1 rad a step from 0.5; past the 0.65 rad bound it
+  // joins the user's shortfall, with no obstacle at all
+  const std::size_t z = 3;
+  std::vector<double> inputs;
+  for (std::size_t k = 0; k < z; ++k) {
+    inputs.insert(inputs.end(), {0.0, 0.0, 1.0});
+  }
+  PlanBarriers barriers;
+  barriers.agents = 2;
+  barriers.beta = 0.5;
+  barriers.trailer = true;
+  barriers.hinge_offset = 0.0;
+  barriers.cane_length = 0.9;
+  barriers.cane_angle = -0.5;
+  barriers.cane_bound = 0.65;
+  PlanWeights weights{kZero, kZero, kZero, kZero};
+  const double state[3] = {0.0, 0.0, 0.0};
+  const double mu_pow[3] = {1, 1, 1};
+  const double zeros[3] = {0, 0, 0};
+  std::vector<double> reference(3 * (z + 1), 0.0);
+  std::vector<double> states(3 * (z + 1));
+  std::vector<double> shortfall(2 * z);
+  std::vector<double> headings(z + 1);
+  evaluate_plan(state, inputs.data(), z, 0.1, nullptr, 0, barriers, weights, mu_pow, zeros,
+                reference.data(), zeros, states.data(), nullptr, nullptr, shortfall.data(),
+                headings.data());
+  for (std::size_t k = 0; k <= z; ++k) {
+    EXPECT_NEAR(headings[k], -0.5, 1e-12);
+  }
+  EXPECT_NEAR(shortfall[z + 0], 0.0, 1e-12);
+  EXPECT_NEAR(shortfall[z + 1], 0.05, 1e-12);
+  EXPECT_NEAR(shortfall[z + 2], 0.15, 1e-12);
+  EXPECT_EQ(shortfall[0], 0.0);
 }
 
 TEST(MpcPlan, LimitsClipToTheBoundsThenStepByStep) {

@@ -249,14 +249,17 @@ def test_config_validation():
         FCMPC({"horizon": 3})
 
 
-def test_cane_angle_moves_the_user_barrier():
-    cfg = MPCConfig(horizon=Z, cbf="robot_user")
+@pytest.mark.parametrize("model", ["trailer", "rigid"])
+def test_cane_angle_moves_the_user_barrier(model):
+    cfg = MPCConfig(horizon=Z, cbf="robot_user", user_model=model)
     obs = np.array([[-0.9, -0.9, 0.3, 0.3, 0.0]])  # where the user is when the cane points left
     straight = FCMPC(cfg).solve([0, 0, 0], [0, 0, 0], np.zeros((Z + 1, 3)), obs)
     angled = FCMPC(cfg).solve(
         [0, 0, 0], [0, 0, 0], np.zeros((Z + 1, 3)), obs, cane_angle=math.pi / 4
     )
-    user = np.array([-0.9 * math.cos(math.pi / 4), -0.9 * math.sin(math.pi / 4)])
+    # the rigid cane pivots at the centre; the trailer's at the hinge 0.3 m behind it
+    pivot, cane = (0.0, 0.9) if model == "rigid" else (0.3, 0.6)
+    user = np.array([-pivot - cane * math.cos(math.pi / 4), -cane * math.sin(math.pi / 4)])
     np.testing.assert_allclose(angled.user[0], user)
     assert angled.h_user[0, 0] < straight.h_user[0, 0]
     h, _ = cbf_robot(np.array([*user, 0.0]), obs[0], cfg.d_safe_user)
@@ -300,15 +303,29 @@ def test_in_place_updates_match_a_fresh_set_up():
         np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-5)
 
 
-@settings(max_examples=20, deadline=None)
-@given(st.integers(0, 10_000), st.booleans(), st.integers(1, 12), st.integers(0, 4))
-def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(0, 10_000),
+    st.booleans(),
+    st.integers(1, 12),
+    st.integers(0, 4),
+    st.sampled_from(["trailer", "rigid"]),
+)
+def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act, model):
     """The C++ kernel of the linearised eq. 20 rows against the numpy version of the same rows,
     unused slots included (stale values in the output buffers must be overwritten)."""
     from hexguide.planning.mpc.barrier import cbf_rows, cbf_rows_reference
 
     rng = np.random.default_rng(seed)
-    cfg = MPCConfig(horizon=z, beta=rng.uniform(0.05, 1.0), cbf_margin=rng.uniform(0, 0.01))
+    cfg = MPCConfig(
+        horizon=z,
+        beta=rng.uniform(0.05, 1.0),
+        cbf_margin=rng.uniform(0, 0.01),
+        d_safe_user=0.3,
+        d_safe_robot=0.3,
+        user_model=model,
+        hinge_offset=rng.uniform(0.0, 0.6),
+    )
     slots = 4
     x_bar = np.cumsum(rng.normal(0, 0.1, (z + 1, 3)), axis=0)
     obs = np.concatenate(
@@ -321,6 +338,7 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
     )
     width = 3 if user else 2
     phi = rng.uniform(-0.5, 0.5)
+    headings = x_bar[:, 2] + rng.uniform(-1.0, 1.0, z + 1)  # held, whatever they are
     outs = []
     for rows in (cbf_rows, cbf_rows_reference):
         buffers = [
@@ -328,14 +346,23 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
             rng.normal(size=slots * (z - 1) * width),
             rng.normal(size=slots * z),
         ]
-        rows(x_bar, obs, 0.3, user, cfg, phi, slots, *buffers)
+        rows(x_bar, obs, user, cfg, phi, headings, slots, *buffers)
         outs.append(buffers)
     for a, b in zip(*outs):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
     lower = outs[0][2].reshape(slots, z)
     assert np.all(lower[m_act:] <= -1e29) and np.all(np.isfinite(lower[:m_act]))
     # the row is the linearisation: at x = x_bar it reads h_{k+1} - (1-beta) h_k >= margin
-    h = cbf_user(x_bar, obs, 0.3, cfg.s, phi)[0] if user else cbf_robot(x_bar, obs, 0.3)[0]
+    if not user:
+        h = cbf_robot(x_bar, obs, 0.3)[0]
+    elif model == "rigid":
+        h = cbf_user(x_bar, obs, 0.3, cfg.s, phi)[0]
+    else:
+        hinge = x_bar[:, :2] - cfg.hinge_offset * np.stack(
+            [np.cos(x_bar[:, 2]), np.sin(x_bar[:, 2])], axis=1
+        )
+        point = hinge - cfg.cane_length * np.stack([np.cos(headings), np.sin(headings)], axis=1)
+        h = cbf_robot(np.column_stack([point, x_bar[:, 2]]), obs, 0.3)[0]
     nxt = outs[0][0].reshape(slots, z, width)[:m_act]
     prv = outs[0][1].reshape(slots, z - 1, width)[:m_act]
     lhs = np.einsum("mkc,kc->mk", nxt, x_bar[1:, :width])
@@ -343,6 +370,18 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act):
     np.testing.assert_allclose(
         lhs - lower[:m_act], h[:, 1:] - (1 - cfg.beta) * h[:, :-1] - cfg.cbf_margin, atol=1e-10
     )
+    if user and m_act and model == "trailer":
+        # with the headings held the user point moves with theta through the hinge alone:
+        # the theta coefficient is the finite difference of h at fixed headings
+        eps = 1e-6
+        moved = x_bar.copy()
+        moved[:, 2] += eps
+        hinge = moved[:, :2] - cfg.hinge_offset * np.stack(
+            [np.cos(moved[:, 2]), np.sin(moved[:, 2])], axis=1
+        )
+        point = hinge - cfg.cane_length * np.stack([np.cos(headings), np.sin(headings)], axis=1)
+        h2 = cbf_robot(np.column_stack([point, moved[:, 2]]), obs, 0.3)[0]
+        np.testing.assert_allclose(nxt[:, :, 2], (h2 - h)[:, 1:] / eps, atol=1e-4)
 
 
 @settings(max_examples=30, deadline=None)

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hexguide.planning.cbf import cbf_robot, cbf_user
+from hexguide.planning.cbf import cbf_robot, cbf_user, trailer_headings
 from hexguide.planning.mpc import MPCConfig
 from hexguide.planning.mpc.exact import PlanCost, evaluate, evaluate_reference
 from hexguide.planning.mpc.kinematics import limit_inputs, rollout_reference
@@ -35,9 +35,11 @@ def _obstacles(rng: np.random.Generator, m: int, z: int) -> np.ndarray:
     st.sampled_from(["none", "robot", "robot_user"]),
     st.sampled_from(["soft", "hard"]),
     st.booleans(),
+    st.sampled_from(["trailer", "rigid"]),
 )
-def test_kernel_matches_numpy(seed, z, m, cbf, constraint, with_accel):
+def test_kernel_matches_numpy(seed, z, m, cbf, constraint, with_accel, model):
     rng = np.random.default_rng(seed)
+    s = rng.uniform(0.3, 1.5)
     cfg = MPCConfig(
         horizon=z,
         cbf=cbf,
@@ -50,7 +52,11 @@ def test_kernel_matches_numpy(seed, z, m, cbf, constraint, with_accel):
         beta=rng.uniform(0.05, 1.0),
         d_safe_robot=rng.uniform(0, 0.5),
         d_safe_user=rng.uniform(0, 0.5),
-        s=rng.uniform(0.3, 1.5),
+        s=s,
+        user_model=model,
+        hinge_offset=rng.uniform(0.0, 0.8 * s),
+        cane_angle_max=rng.uniform(0.2, 2.0),
+        d_user_robot=rng.uniform(0.0, s),
         a_max=rng.uniform(0.2, 2.0) if with_accel else None,
         alpha_max=rng.uniform(0.2, 3.0) if with_accel else None,
     )
@@ -73,6 +79,7 @@ def test_kernel_matches_numpy(seed, z, m, cbf, constraint, with_accel):
     for a, b in zip(ours.h, ref.h):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-10)
     np.testing.assert_allclose(ours.shortfall, ref.shortfall, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(ours.headings, ref.headings, rtol=0, atol=1e-10)
     assert ours.cost == pytest.approx(ref.cost, rel=1e-10, abs=1e-12)
     assert ours.violation == pytest.approx(ref.violation, abs=1e-10)
     # the limits applied by the kernel are the numpy `limit_inputs`
@@ -87,11 +94,15 @@ def test_kernel_matches_numpy(seed, z, m, cbf, constraint, with_accel):
     assert np.array_equal(ours.inputs, inputs)  # unlimited: evaluated as given
 
 
-def test_conditions_of_the_user_against_the_numpy_barrier():
-    """Every obstacle at every step against the public numpy barrier functions."""
+@pytest.mark.parametrize("model", ["trailer", "rigid"])
+def test_conditions_of_the_user_against_the_numpy_barrier(model):
+    """Every obstacle at every step against the public numpy barrier functions, the trailer's
+    user where the public `trailer_headings` puts it along the exact rollout."""
     rng = np.random.default_rng(4)
     z, m = 12, 3
-    cfg = MPCConfig(horizon=z, cbf="robot_user", cbf_constraint="hard", beta=0.25)
+    cfg = MPCConfig(
+        horizon=z, cbf="robot_user", cbf_constraint="hard", beta=0.25, user_model=model
+    )
     inputs = rng.uniform(-0.5, 0.5, (z, 3))
     obs = _obstacles(rng, m, z)
     x0 = np.array([0.3, -0.2, 0.7])
@@ -100,12 +111,22 @@ def test_conditions_of_the_user_against_the_numpy_barrier():
     )
     states = rollout_reference(x0, inputs, cfg.dt)
     h_r = cbf_robot(states[None], obs, cfg.d_safe_robot)[0]
-    h_u = cbf_user(states[None], obs, cfg.d_safe_user, cfg.s, 0.4)[0]
+    cane = np.zeros(z)
+    if model == "rigid":
+        h_u = cbf_user(states[None], obs, cfg.d_safe_user, cfg.s, 0.4)[0]
+    else:
+        psi = trailer_headings(states, cfg.hinge_offset, cfg.cane_length, 0.4)
+        theta = states[:, 2]
+        hinge = states[:, :2] - 0.3 * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+        user = hinge - 0.6 * np.stack([np.cos(psi), np.sin(psi)], axis=1)
+        h_u = cbf_robot(np.column_stack([user, theta])[None], obs, cfg.d_safe_user)[0]
+        angle = np.abs(np.remainder(psi[1:] - theta[1:] + math.pi, 2 * math.pi) - math.pi)
+        cane = np.maximum(angle - cfg.cane_bound, 0.0)
     for h, conditions in zip((h_r, h_u), plan.conditions):
         np.testing.assert_allclose(conditions, h[:, 1:] - 0.75 * h[:, :-1], atol=1e-12)
     worst = np.maximum(
         -np.minimum((h_r[:, 1:] - 0.75 * h_r[:, :-1]).min(0), 0.0),
-        -np.minimum((h_u[:, 1:] - 0.75 * h_u[:, :-1]).min(0), 0.0),
+        np.maximum(-np.minimum((h_u[:, 1:] - 0.75 * h_u[:, :-1]).min(0), 0.0), cane),
     )
     assert plan.violation == pytest.approx(float(worst.max()), abs=1e-12)
     assert plan.violation_sum == pytest.approx(float(plan.shortfall.sum()), abs=1e-12)
