@@ -100,9 +100,7 @@ def test_conditions_of_the_user_against_the_numpy_barrier(model):
     user where the public `trailer_headings` puts it along the exact rollout."""
     rng = np.random.default_rng(4)
     z, m = 12, 3
-    cfg = MPCConfig(
-        horizon=z, cbf="robot_user", cbf_constraint="hard", beta=0.25, user_model=model
-    )
+    cfg = MPCConfig(horizon=z, cbf="robot_user", cbf_constraint="hard", beta=0.25, user_model=model)
     inputs = rng.uniform(-0.5, 0.5, (z, 3))
     obs = _obstacles(rng, m, z)
     x0 = np.array([0.3, -0.2, 0.7])

@@ -119,9 +119,7 @@ class IpoptMPC:
         user_points = []
         if cfg.trailer:
             o = cfg.hinge_offset
-            hinges = [
-                (st[0] - o * ca.cos(st[2]), st[1] - o * ca.sin(st[2])) for st in states
-            ]
+            hinges = [(st[0] - o * ca.cos(st[2]), st[1] - o * ca.sin(st[2])) for st in states]
             psis = [states[0][2] + phi]
             for k in range(z):
                 dx = hinges[k + 1][0] - hinges[k][0]

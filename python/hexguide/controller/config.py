@@ -4,7 +4,8 @@ tracking, force, the planner, the route and the watchdogs.
 Every default is written once, in the section that owns it: the stage sections are the stages'
 own configuration classes. Where two stages need the same number, one section owns it and the
 other is derived from it in the tree: the planner's velocity and acceleration limits come from
-`robot`, its cane geometry (`s`, `hinge_offset`) from `user`, the compliance's sample period from `estimator`.
+`robot`, its cane geometry (`s`, `hinge_offset`) from `user`, the compliance's sample period
+from `estimator`.
 Loading rejects a derived key with the path of the key that sets it. See docs/configuration.md.
 """
 

@@ -109,7 +109,9 @@ def _trailer_headings(
         if travel > 0.0:
             alpha = float(np.arctan2(dy, dx))
             half = 0.5 * (psi - alpha)
-            psi = alpha + 2.0 * np.arctan2(np.exp(-travel / cane_length) * np.sin(half), np.cos(half))
+            psi = alpha + 2.0 * np.arctan2(
+                np.exp(-travel / cane_length) * np.sin(half), np.cos(half)
+            )
         out[k] = psi
     return out
 

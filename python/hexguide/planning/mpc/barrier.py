@@ -33,13 +33,13 @@ __all__ = [
 UserPoint = Tuple[float, float, float, Optional[NDArray[np.float64]]]
 
 
-def user_headings(
-    cfg: MPCConfig, states: NDArray[np.float64], phi: float
-) -> NDArray[np.float64]:
+def user_headings(cfg: MPCConfig, states: NDArray[np.float64], phi: float) -> NDArray[np.float64]:
     """The user's heading psi_k along states (T, 3), from the cane angle phi at states[0]: the
     trailer's prediction, or `theta_k + phi` on the rigid cane (the cane angle held)."""
     if cfg.trailer:
-        return mpc_user_headings(states, float(states[0, 2]) + phi, cfg.hinge_offset, cfg.cane_length)
+        return mpc_user_headings(
+            states, float(states[0, 2]) + phi, cfg.hinge_offset, cfg.cane_length
+        )
     return states[:, 2] + phi
 
 
@@ -48,7 +48,9 @@ def user_headings_reference(
 ) -> NDArray[np.float64]:
     """`user_headings` in numpy (the kernel's reference)."""
     if cfg.trailer:
-        return _trailer_headings(states, float(states[0, 2]) + phi, cfg.hinge_offset, cfg.cane_length)
+        return _trailer_headings(
+            states, float(states[0, 2]) + phi, cfg.hinge_offset, cfg.cane_length
+        )
     return states[:, 2] + phi
 
 
