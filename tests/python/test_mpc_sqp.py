@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hexguide.bench import mpc_quality
-from hexguide.planning.cbf import cbf_robot, cbf_user
+from hexguide.planning.cbf import cbf_robot, cbf_user, trailer_user_positions
 from hexguide.planning.mpc import FCMPC, MPCConfig, rollout
 from hexguide.planning.mpc.exact import PlanCost, evaluate
 from hexguide.planning.mpc.layout import ELASTIC_CURVATURE
@@ -42,7 +42,13 @@ def _exact_worst(cfg: MPCConfig, sol, pb) -> float:
     states = sol.states[None]
     worst = np.inf
     hs = [cbf_robot(states, pb.obstacles, cfg.d_safe_robot)[0]]
-    if cfg.agents == 2:
+    if cfg.agents == 2 and cfg.trailer:
+        # the user where the trailer puts them along the returned plan, and its cane bound
+        users, angles = trailer_user_positions(sol.states, cfg.hinge_offset, cfg.cane_length, phi)
+        point = np.column_stack([users, sol.states[:, 2]])[None]
+        hs.append(cbf_robot(point, pb.obstacles, cfg.d_safe_user)[0])
+        worst = min(worst, float(np.min(cfg.cane_bound - np.abs(angles[1:]))))
+    elif cfg.agents == 2:
         hs.append(cbf_user(states, pb.obstacles, cfg.d_safe_user, cfg.s, phi)[0])
     for h in hs:
         worst = min(worst, float(np.min(h[:, 1:] - (1 - cfg.beta) * h[:, :-1])))

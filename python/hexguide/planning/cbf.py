@@ -35,6 +35,7 @@ __all__ = [
     "cbf_user",
     "ellipse_boundary_distance",
     "trailer_headings",
+    "trailer_user_positions",
     "user_position",
 ]
 
@@ -225,6 +226,26 @@ def trailer_headings(
     length = positive(cane_length, "cane_length")
     phi = 0.0 if cane_angle is None else finite(cane_angle, "cane_angle")
     return _trailer_headings(st, float(st[0, 2]) + phi, o, length)
+
+
+def trailer_user_positions(
+    states: Any, hinge_offset: float, cane_length: float, cane_angle: Optional[float] = None
+) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The trailer user's positions along robot states and the cane angles there.
+
+    Parameters are those of `trailer_headings`.
+
+    Returns
+    -------
+    users : (T, 2) `hinge - cane_length (cos psi, sin psi)`; angles : (T,) the cane angles
+    `wrap(psi - theta)` in [-pi, pi).
+    """
+    st = _check_states(states, "states")
+    psi = trailer_headings(st, hinge_offset, cane_length, cane_angle)
+    theta = st[:, 2]
+    hinge = st[:, :2] - hinge_offset * np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+    users = hinge - cane_length * np.stack([np.cos(psi), np.sin(psi)], axis=-1)
+    return users, np.remainder(psi - theta + np.pi, 2.0 * np.pi) - np.pi
 
 
 def cbf_robot(
