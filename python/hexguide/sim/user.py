@@ -2,9 +2,10 @@
 
 The cane is rigid and pivots at its hinge on the robot's rear; the user walks at its far end and
 is pulled along it, like a trailer: each step the user moves towards the hinge's new position
-until the cane's length is restored. The user therefore cuts corners, which the planner's user
-barrier only approximates (it places the user on the cane at the measured angle, held over the
-horizon). The cane angle phi, measured at the hinge, is reported as the robot's encoder would.
+until the cane's length is restored. The user therefore cuts corners. The planner's trailer
+model predicts that with the continuous trailer equation instead (docs/mpc.md): two models of
+the same physics, not one copied into the other. The cane angle phi, measured at the hinge, is
+reported as the robot's encoder would.
 """
 
 from __future__ import annotations

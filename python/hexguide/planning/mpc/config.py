@@ -103,9 +103,10 @@ class MPCConfig:
     Q: Any = (1.0, 1.0, 0.2)
     Q_terminal: Any = (5.0, 5.0, 1.0)
     R: Any = (1.0, 1.0, 1.0)
-    # The yaw rate's smoothness weight is ten times the others': the barrier's user sits on a
-    # rigid cane, so a quick turn swings the predicted user aside at once while the real user,
-    # trailing on the hinge, does not follow (docs/simulation.md).
+    # The yaw rate's smoothness weight is ten times the others': it was raised for the rigid
+    # cane, on which a quick turn swings the predicted user aside at once while the real user,
+    # trailing on the hinge, does not follow; kept with the trailer model, whose tables were
+    # measured with it (docs/results.md, "What limits q3", has the even weight's figures).
     S: Any = (0.2, 0.2, 2.0)
     mu: float = 0.9
     v_max: float = 0.6
