@@ -16,6 +16,7 @@ from hexguide.bench.mpc_conflict import posts
 from hexguide.planning.cbf import cbf_robot, cbf_user
 from hexguide.planning.mpc import FCMPC, MPCConfig, rollout
 from hexguide.planning.route import Route
+from hexguide.sim.user import CaneUser, CaneUserConfig
 
 DT = 0.1
 
@@ -31,22 +32,34 @@ def _run(
     v_tgt: Callable[[int], np.ndarray],
     obstacles: Optional[Callable[[int], np.ndarray]] = None,
     reference: Optional[Callable[[np.ndarray], np.ndarray]] = None,
+    rigid_user: bool = False,
 ) -> Dict[str, np.ndarray]:
-    """Closed loop; h of robot and user (min over obstacles) on the true trajectory."""
+    """Closed loop; h of robot and user (min over obstacles) on the true trajectory. The true
+    user is the simulator's (`CaneUser`: pulled along the cane from the hinge, a model the
+    planner does not share), and its cane angle is what the planner is given each cycle;
+    `rigid_user` instead fixes the user straight behind the robot at `s` (the rigid cane's own
+    world, where that model is exact)."""
     cfg = mpc.config
     x = np.asarray(x0, dtype=float)
+    user = CaneUser(x, CaneUserConfig(hinge_offset=cfg.hinge_offset, cane_length=cfg.cane_length))
     log: Dict[str, List] = {"x": [x], "u": [], "h_r": [], "h_u": [], "status": [], "plan": []}
     for i in range(steps):
         obs = obstacles(i) if obstacles else None
         ref = reference(x) if reference else None
-        sol = mpc.solve(x, v_tgt(i), ref, obs)
+        phi = 0.0 if rigid_user else user.cane_angle(x)
+        sol = mpc.solve(x, v_tgt(i), ref, obs, phi)
         log["u"].append(sol.command)
         log["status"].append(sol.status)
         log["plan"].append(sol.inputs)
         if obs is not None and len(obs):
             log["h_r"].append(float(np.min(cbf_robot(x, obs[:, 0], cfg.d_safe_robot)[0])))
-            log["h_u"].append(float(np.min(cbf_user(x, obs[:, 0], cfg.d_safe_user, cfg.s)[0])))
+            if rigid_user:
+                h_u = cbf_user(x, obs[:, 0], cfg.d_safe_user, cfg.s)[0]
+            else:
+                h_u = cbf_robot(np.array([*user.position, x[2]]), obs[:, 0], cfg.d_safe_user)[0]
+            log["h_u"].append(float(np.min(h_u)))
         x = _step(x, sol.command)
+        user.follow(x)
         log["x"].append(x)
     return {k: np.array(v) for k, v in log.items()}
 
@@ -109,27 +122,41 @@ def test_global_navigation_only_follows_a_curved_route_and_stops_at_its_end():
     assert abs(xs[-1, 2] - math.pi / 2) < 0.1  # faces along the last segment
 
 
-def _crossing(cbf: str):
+def _crossing(cbf: str, model: str = "trailer"):
     """Robot pushed along +x at 0.5 m/s; a pedestrian crosses y at 1 m/s timed to pass behind
     the robot, through the user."""
     cfg = MPCConfig.for_functions(
-        fc=True, gn=False, oa=True, horizon=20, cbf=cbf, cbf_constraint="soft", m_max=2, s=0.9
+        fc=True,
+        gn=False,
+        oa=True,
+        horizon=20,
+        cbf=cbf,
+        cbf_constraint="soft",
+        m_max=2,
+        s=0.9,
+        user_model=model,
     )
     mpc = FCMPC(cfg)
     obstacles = _moving(
         np.array([[3.0, -7.8 + 0.0]]), np.array([[0.0, 1.0]]), np.array([[0.3, 0.25, 0.0]]), 20
     )
-    return _run(mpc, [0, 0, 0], 110, lambda i: np.array([0.5, 0.0, 0.0]), obstacles)
+    return _run(mpc, [0, 0, 0], 140, lambda i: np.array([0.5, 0.0, 0.0]), obstacles)
 
 
-def test_pedestrian_crossing_robot_user_keeps_both_safe_where_robot_only_does_not():
+def test_pedestrian_crossing_robot_user_keeps_the_user_safe_where_robot_only_does_not():
     robot_only = _crossing("robot")
     both = _crossing("robot_user")
     assert np.min(robot_only["h_r"]) >= -1e-3
     assert np.min(robot_only["h_u"]) < -0.1  # the user is walked into the pedestrian
-    assert np.min(both["h_r"]) >= -1e-3
     assert np.min(both["h_u"]) >= -1e-3
+    # the user's slack is priced a hundred times the robot's: the robot gives up a little of
+    # its own margin (1 cm when measured) to keep the user's
+    assert np.min(both["h_r"]) >= -0.02
     assert both["x"][-1][0] > 3.5  # and the pair still gets past the crossing
+    # the rigid cane's planner believes it swings the user aside; the real user is walked into
+    # the pedestrian
+    rigid = _crossing("robot_user", "rigid")
+    assert np.min(rigid["h_u"]) < -0.1
 
 
 def _squeeze(kappa_robot: float, kappa_user: float):
@@ -185,6 +212,9 @@ def test_hard_barriers_keep_h_positive(seed, cbf):
         m_max=4,
         a_max=1.0,
         alpha_max=2.0,
+        # forward invariance is a property of the model: run it where the model is exact, the
+        # rigid cane's world (the true user straight behind)
+        user_model="rigid",
     )
     mpc = FCMPC(cfg)
     m = 4
@@ -201,7 +231,7 @@ def test_hard_barriers_keep_h_positive(seed, cbf):
     obstacles = _moving(centres, vel, axes, cfg.horizon)
     direction = rng.uniform(-math.pi, math.pi)
     push = np.array([0.6 * math.cos(direction), 0.6 * math.sin(direction), rng.uniform(-0.5, 0.5)])
-    log = _run(mpc, [0, 0, 0], 50, lambda i: push, obstacles)
+    log = _run(mpc, [0, 0, 0], 50, lambda i: push, obstacles, rigid_user=True)
     fallbacks = [i for i, s in enumerate(log["status"]) if s.startswith("fallback")]
     feasible = fallbacks[0] if fallbacks else len(log["status"])
     assert feasible >= 20  # the runs exercise the barriers for a while before any squeeze
