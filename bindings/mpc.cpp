@@ -13,8 +13,18 @@
 namespace hexguide::bindings {
 namespace {
 
+BarrierKind barrier_kind(const std::string& name) {
+  if (name == "distance") {
+    return BarrierKind::kDistance;
+  }
+  if (name == "paper") {
+    return BarrierKind::kPaper;
+  }
+  throw py::value_error("barrier must be 'distance' or 'paper', got '" + name + "'");
+}
+
 py::tuple mpc_cbf(const py::object& states_obj, const py::object& ellipses_obj, double d_safe,
-                  bool user, double s, double cane_angle) {
+                  bool user, double s, double cane_angle, const std::string& barrier) {
   auto states = as_double_array(states_obj, "states");
   auto ellipses = as_double_array(ellipses_obj, "ellipses");
   require_shape(states, "states", {-1, 3});
@@ -27,6 +37,7 @@ py::tuple mpc_cbf(const py::object& states_obj, const py::object& ellipses_obj, 
   point.user = user;
   point.s = s;
   point.cane_angle = cane_angle;
+  point.barrier = barrier_kind(barrier);
   // A few microseconds of work: releasing the GIL would cost more than it saves.
   ellipse_cbf(states.data(), steps, ellipses.data(), count, d_safe, point, h.mutable_data(),
               grad.mutable_data());
@@ -46,7 +57,7 @@ double* output(py::array_t<double>& arr, const char* name, std::size_t size) {
 void mpc_cbf_rows(const py::object& states_obj, const py::object& ellipses_obj, double d_safe,
                   bool user, double s, double cane_angle, double beta, double margin,
                   double infinity, std::size_t slots, py::array_t<double> next,
-                  py::array_t<double> prev, py::array_t<double> lower) {
+                  py::array_t<double> prev, py::array_t<double> lower, const std::string& barrier) {
   auto states = as_double_array(states_obj, "states");
   auto ellipses = as_double_array(ellipses_obj, "ellipses");
   require_shape(states, "states", {-1, 3});
@@ -67,6 +78,7 @@ void mpc_cbf_rows(const py::object& states_obj, const py::object& ellipses_obj, 
   point.user = user;
   point.s = s;
   point.cane_angle = cane_angle;
+  point.barrier = barrier_kind(barrier);
   cbf_rows(states.data(), z, ellipses.data(), count, slots, d_safe, point, beta, margin, infinity,
            next_out, prev_out, lower_out);
 }
@@ -100,6 +112,7 @@ Returns
              py::arg("d_safe"), py::arg("user"), py::arg("s"), py::arg("cane_angle"),
              py::arg("beta"), py::arg("margin"), py::arg("infinity"), py::arg("slots"),
              py::arg("next").noconvert(), py::arg("prev").noconvert(), py::arg("lower").noconvert(),
+             py::arg("barrier") = "distance",
              R"doc(The linearised barrier rows of eq. 20 for one agent, written in place.
 
 Parameters
@@ -112,10 +125,11 @@ infinity : the lower bound of the unused slots (-infinity).
 slots : obstacle slots of the QP (m_max).
 next : (slots * Z * w,) coefficients of x_{k+1}, w = 3 for the user, 2 for the robot (output).
 prev : (slots * (Z-1) * w,) coefficients of x_k, k >= 1 (output).
-lower : (slots * Z,) lower bounds (output).)doc");
+lower : (slots * Z,) lower bounds (output).
+barrier : "distance" (default) or "paper" (eq. 19), as in mpc_cbf.)doc");
   module.def("mpc_cbf", &mpc_cbf, py::arg("states"), py::arg("ellipses"), py::arg("d_safe"),
-             py::arg("user"), py::arg("s"), py::arg("cane_angle"),
-             R"doc(Robot or user barrier h (eq. 19) and its gradient w.r.t. the robot state.
+             py::arg("user"), py::arg("s"), py::arg("cane_angle"), py::arg("barrier") = "distance",
+             R"doc(Robot or user barrier h and its gradient w.r.t. the robot state.
 
 Parameters
 ----------
@@ -125,6 +139,8 @@ d_safe : safety distance.
 user : evaluate at the user's grasp instead of the robot's centre.
 s : cane length (user only).
 cane_angle : cane joint angle phi (user only).
+barrier : "distance" (default): h = signed distance to the ellipse - d_safe, never above the
+    true clearance; "paper": eq. 19, ||p - c|| - d(p) - d_safe with d(p) along the ray.
 
 Returns
 -------

@@ -4,7 +4,41 @@
 #include <cmath>
 #include <vector>
 
+#include "hexguide/ellipse_distance.hpp"
+
 namespace hexguide {
+namespace {
+
+// Eq. 19 and its gradient with respect to the point.
+void paper_barrier(double px, double py, const double* e, double d_safe, double tiny, double& value,
+                   double& gx, double& gy) {
+  const double c = std::cos(e[4]);
+  const double s = std::sin(e[4]);
+  const double rx = px - e[0];
+  const double ry = py - e[1];
+  const double rn = std::hypot(rx, ry);
+  if (rn < tiny) {
+    value = -e[2] - d_safe;
+    gx = c;
+    gy = s;
+    return;
+  }
+  const double xi = c * rx + s * ry;
+  const double eta = c * ry - s * rx;
+  const double ia2 = 1.0 / (e[2] * e[2]);
+  const double ib2 = 1.0 / (e[3] * e[3]);
+  const double g = std::sqrt(xi * xi * ia2 + eta * eta * ib2);
+  const double inv_g = 1.0 / g;
+  value = rn * (1.0 - inv_g) - d_safe;
+  const double mx = xi * ia2;
+  const double my = eta * ib2;
+  const double scale = rn * inv_g * inv_g * inv_g;
+  const double radial = (1.0 - inv_g) / rn;
+  gx = radial * rx + scale * (c * mx - s * my);
+  gy = radial * ry + scale * (s * mx + c * my);
+}
+
+}  // namespace
 
 void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses, std::size_t count,
                  double d_safe, const CbfPoint& point, double* h, double* grad) {
@@ -25,32 +59,16 @@ void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses
     for (std::size_t j = 0; j < count; ++j) {
       const std::size_t idx = j * steps + k;
       const double* e = ellipses + 5 * idx;
-      const double c = std::cos(e[4]);
-      const double s = std::sin(e[4]);
-      const double rx = px - e[0];
-      const double ry = py - e[1];
-      const double rn = std::hypot(rx, ry);
       double value = 0.0;
       double gx = 0.0;
       double gy = 0.0;
-      if (rn < kTiny) {
-        value = -e[2] - d_safe;
-        gx = c;
-        gy = s;
+      if (point.barrier == BarrierKind::kDistance) {
+        const EllipseDistance d = ellipse_distance(px, py, e[0], e[1], e[2], e[3], e[4]);
+        value = d.distance - d_safe;
+        gx = d.normal_x;
+        gy = d.normal_y;
       } else {
-        const double xi = c * rx + s * ry;
-        const double eta = c * ry - s * rx;
-        const double ia2 = 1.0 / (e[2] * e[2]);
-        const double ib2 = 1.0 / (e[3] * e[3]);
-        const double g = std::sqrt(xi * xi * ia2 + eta * eta * ib2);
-        const double inv_g = 1.0 / g;
-        value = rn * (1.0 - inv_g) - d_safe;
-        const double mx = xi * ia2;
-        const double my = eta * ib2;
-        const double scale = rn * inv_g * inv_g * inv_g;
-        const double radial = (1.0 - inv_g) / rn;
-        gx = radial * rx + scale * (c * mx - s * my);
-        gy = radial * ry + scale * (s * mx + c * my);
+        paper_barrier(px, py, e, d_safe, kTiny, value, gx, gy);
       }
       h[idx] = value;
       double* out = grad + 3 * idx;

@@ -148,6 +148,7 @@ def mpc_cbf(
     user: bool,
     s: float,
     cane_angle: float,
+    barrier: str = ...,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
 # grid_dbscan.cpp
@@ -257,6 +258,7 @@ def mpc_cbf_rows(
     next: NDArray[np.float64],
     prev: NDArray[np.float64],
     lower: NDArray[np.float64],
+    barrier: str = ...,
 ) -> None: ...
 def mpc_rollout(
     state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float

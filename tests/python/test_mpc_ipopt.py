@@ -37,6 +37,7 @@ def _config(cbf: str, constraint: str, z: int = Z, m: int = M) -> MPCConfig:
         osqp_time_limit=0.0,
         osqp_polish=True,
         cbf_margin=0.0,  # the NLP has no back-off
+        barrier="paper",  # the NLP writes out eq. 19
     )
 
 
@@ -75,9 +76,9 @@ def _violation(cfg: MPCConfig, x0, inputs, slack, obstacles, u_prev) -> float:
     worst = float(np.max(np.abs(inputs) - cfg.input_bounds()))
     du = np.diff(np.concatenate([u_prev[None], inputs]), axis=0)
     worst = max(worst, float(np.max(np.abs(du) - cfg.accel_bounds() * cfg.dt)))
-    hs = [cbf_robot(states[None], obstacles, cfg.d_safe_robot)[0]]
+    hs = [cbf_robot(states[None], obstacles, cfg.d_safe_robot, cfg.barrier)[0]]
     if cfg.agents == 2:
-        hs.append(cbf_user(states[None], obstacles, cfg.d_safe_user, cfg.s)[0])
+        hs.append(cbf_user(states[None], obstacles, cfg.d_safe_user, cfg.s, None, cfg.barrier)[0])
     for i, h in enumerate(hs):
         rows = h[:, 1:] - (1 - cfg.beta) * h[:, :-1] + slack[i][None, :]
         worst = max(worst, float(np.max(-rows)))
@@ -120,7 +121,7 @@ def test_sqp_matches_ipopt(cbf: str, constraint: str, z: int, m: int, count: int
         assert _violation(cfg, x0, sol.inputs, sol.slack, obstacles, u_prev) < 1e-3
         assert abs(sol.cost - cost_ip) <= 0.01 * cost_ip, (sol.cost, cost_ip)
         states = rollout(x0, sol.inputs, cfg.dt)
-        h = cbf_robot(states[None], obstacles, cfg.d_safe_robot)[0]
+        h = cbf_robot(states[None], obstacles, cfg.d_safe_robot, cfg.barrier)[0]
         rows = h[:, 1:] - (1 - cfg.beta) * h[:, :-1] + sol.slack[0][None, :]
         active += int(np.min(rows) < 1e-4)
         compared += 1

@@ -6,22 +6,32 @@
 
 namespace hexguide {
 
+// Which clearance the barrier measures.
+//   kDistance: the signed Euclidean distance from the point to the ellipse (negative inside),
+//              so h(p) = dist(p, E) - d_safe; it never over-estimates the clearance.
+//   kPaper:    eq. 19, ||p - c|| - d(p) with d(p) the centre-to-boundary distance along the
+//              ray to p; exact for circles and on the axes, but off the axes of an elongated
+//              ellipse it exceeds the true clearance. Kept for the ablation.
+enum class BarrierKind : int { kDistance = 0, kPaper = 1 };
+
 // Where the barrier is evaluated: the robot's centre, or the user's grasp `s` behind it along
 // heading + cane angle (eq. 18 with the measured cane joint angle).
 struct CbfPoint {
   bool user = false;
   double s = 0.0;
   double cane_angle = 0.0;
+  BarrierKind barrier = BarrierKind::kDistance;
 };
 
-// h = ||p - c|| - d(p) - d_safe with d(p) the centre-to-boundary distance along the ray to p, and
-// dh/d(x, y, theta) of the robot state, for every ellipse at every step.
+// h = clearance(p, E) - d_safe (see BarrierKind) and dh/d(x, y, theta) of the robot state, for
+// every ellipse at every step.
 //   states   : steps x 3 robot states (x, y, theta), row-major
 //   ellipses : count x steps x 5 (cx, cy, a, b, theta), row-major, a, b > 0
 //   h        : count x steps (output)
 //   grad     : count x steps x 3 (output)
-// A point exactly at a centre is evaluated along the major axis, where h and its gradient have
-// finite limits.
+// For eq. 19 a point exactly at a centre is evaluated along the major axis, where h and its
+// gradient have finite limits; the distance barrier is defined everywhere (at the centre of a
+// non-circular ellipse the gradient takes one of the two minor-axis directions).
 void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses, std::size_t count,
                  double d_safe, const CbfPoint& point, double* h, double* grad);
 

@@ -1,18 +1,24 @@
 """Robot-user control barrier functions against elliptical obstacles (paper eqs. 18-19).
 
-For an ellipse `(cx, cy, a, b, theta)` and a point `p`, with `r = p - c` and `r_e` its
-coordinates in the ellipse frame, the centre-to-boundary distance along the ray towards `p` is
-`d(p) = ||r|| / g(r)` with the ellipse norm `g(r) = sqrt((r_e,x / a)^2 + (r_e,y / b)^2)`, so
+Two clearances are implemented, chosen by `barrier`:
 
-    h(p) = ||p - c|| - d(p) - d_safe = ||r|| (1 - 1 / g(r)) - d_safe.
-
-Its gradient is `(1 - 1/g) r / ||r|| + ||r|| M r / g^3` with `M = R diag(a^-2, b^-2) R^T`; both
-stay bounded as `p -> c` (there `h -> -d - d_safe` and the gradient tends to the unit ray), so a
-point exactly at a centre is evaluated along the ellipse's major axis instead of dividing by zero.
+- ``"distance"`` (the default): the signed Euclidean distance from the point to the ellipse,
+  negative inside, so ``h(p) = dist(p, E) - d_safe``. It never over-estimates the clearance. Its
+  gradient is the unit outward normal at the nearest boundary point.
+- ``"paper"``: eq. 19. With ``r = p - c`` and ``r_e`` its coordinates in the ellipse frame, the
+  centre-to-boundary distance along the ray towards ``p`` is ``d(p) = ||r|| / g(r)`` with the
+  ellipse norm ``g(r) = sqrt((r_e,x / a)^2 + (r_e,y / b)^2)``, so
+  ``h(p) = ||r|| (1 - 1 / g(r)) - d_safe``. It is exact for circles and on the axes, but the
+  boundary point on the ray is not the nearest one: beside a long thin ellipse, off its axes, it
+  reads more clearance than there is (docs/perception.md has a worked case). Its gradient is
+  ``(1 - 1/g) r / ||r|| + ||r|| M r / g^3`` with ``M = R diag(a^-2, b^-2) R^T``; a point exactly
+  at a centre is evaluated along the ellipse's major axis.
 
 The robot sits at `(x, y)` of the state `(x, y, theta)`; the user holds the cane `s` behind it,
 at `(x, y) - s (cos(theta + phi), sin(theta + phi))` with `phi` the measured cane joint angle
 (0 when it is not measured, which is eq. 18). Gradients are with respect to the robot state.
+The planner calls the C++ kernels (cpp/src/mpc_cbf.cpp); these numpy versions are the
+references they are tested against.
 """
 
 from __future__ import annotations
@@ -24,9 +30,105 @@ from numpy.typing import NDArray
 
 from .._validation import finite, non_negative, positive, real_array
 
-__all__ = ["cbf_robot", "cbf_user", "ellipse_boundary_distance", "user_position"]
+__all__ = [
+    "BARRIERS",
+    "cbf_robot",
+    "cbf_user",
+    "ellipse_boundary_distance",
+    "ellipse_signed_distance",
+    "user_position",
+]
+
+#: The barrier variants: the Euclidean clearance (default) and eq. 19 (the paper's).
+BARRIERS = ("distance", "paper")
 
 _TINY = 1e-12
+_NEWTON_ITERATIONS = 200
+_CONVERGED = 1e-15
+
+
+def _distance_cbf(
+    px: NDArray[np.float64],
+    py: NDArray[np.float64],
+    ellipses: NDArray[np.float64],
+    d_safe: float,
+) -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Signed distance - d_safe and its gradient (the outward normal), broadcasting points (...)
+    against ellipses (..., 5); the numpy form of cpp/src/ellipse_distance.cpp."""
+    cx, cy, a0, b0, th = (ellipses[..., i] for i in range(5))
+    c = np.cos(th)
+    s = np.sin(th)
+    rx = px - cx
+    ry = py - cy
+    xi0 = c * rx + s * ry
+    eta0 = c * ry - s * rx
+    # Work with a >= b: swap the axes (and the coordinates) of ellipses labelled the other way.
+    swapped = a0 < b0
+    a = np.where(swapped, b0, a0)
+    b = np.where(swapped, a0, b0)
+    xi = np.where(swapped, eta0, xi0)
+    eta = np.where(swapped, xi0, eta0)
+    # Coordinates within 1e-12 of an axis are put on it (as the C++ kernel does).
+    u = np.abs(xi)
+    v = np.abs(eta)
+    u = np.where(u <= 1e-12 * a, 0.0, u)
+    v = np.where(v <= 1e-12 * b, 0.0, v)
+    a2 = a * a
+    b2 = b * b
+    au = a * u
+    bv = b * v
+    # Newton on F(t) = (au / (t + a^2))^2 + (bv / (t + b^2))^2 - 1 from below its root: F is
+    # convex and decreasing, so the iterates rise to the root without passing it.
+    t = np.maximum(bv - b2, au - a2)
+    active = (u > 0.0) & (v > 0.0) & (a != b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(_NEWTON_ITERATIONS):
+            if not active.any():
+                break
+            p = au / (t + a2)
+            q = bv / (t + b2)
+            f = p * p + q * q - 1.0
+            active = active & (f > _CONVERGED)
+            df = -2.0 * (p * p / (t + a2) + q * q / (t + b2))
+            step = np.where(active, -f / df, 0.0)
+            active = active & (step > 0.0)
+            t = np.where(active, t + step, t)
+        x = a2 * u / (t + a2)
+        y = b2 * v / (t + b2)
+    gap = np.hypot(u - x, v - y)
+    dist = np.where(t >= 0.0, gap, -gap)
+    nx = x / a2
+    ny = y / b2
+    # The special cases of the C++ kernel: circles, the axes and, inside, the major axis near
+    # the centre, where the nearest points leave the axis.
+    r = np.hypot(u, v)
+    circle = a == b
+    on_minor = ~circle & (u == 0.0)
+    on_major = ~circle & (v == 0.0) & (u > 0.0)
+    cusp = a - b2 / a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xm = a2 * u / (a2 - b2)
+        ym = b * np.sqrt(np.maximum(0.0, 1.0 - (xm / a) ** 2))
+    near_centre = on_major & (u < cusp)
+    dist = np.where(circle, r - a, dist)
+    dist = np.where(on_minor, v - b, dist)
+    dist = np.where(on_major & ~near_centre, u - a, dist)
+    dist = np.where(near_centre, -np.hypot(u - xm, ym), dist)
+    nx = np.where(circle, np.where(r > 0.0, u, 0.0), nx)
+    ny = np.where(circle, np.where(r > 0.0, v, 1.0), ny)
+    nx = np.where(on_minor, 0.0, nx)
+    ny = np.where(on_minor, 1.0, ny)
+    nx = np.where(on_major & ~near_centre, 1.0, nx)
+    ny = np.where(on_major & ~near_centre, 0.0, ny)
+    nx = np.where(near_centre, xm / a2, nx)
+    ny = np.where(near_centre, ym / b2, ny)
+    norm = np.hypot(nx, ny)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        nx = np.copysign(nx / norm, xi)
+        ny = np.where(eta < 0.0, -ny / norm, ny / norm)
+    nxi = np.where(swapped, ny, nx)
+    neta = np.where(swapped, nx, ny)
+    return dist - d_safe, c * nxi - s * neta, s * nxi + c * neta
 
 
 def _point_cbf(
@@ -34,8 +136,21 @@ def _point_cbf(
     py: NDArray[np.float64],
     ellipses: NDArray[np.float64],
     d_safe: float,
+    barrier: str = "distance",
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """h and its gradient w.r.t. the point, broadcasting points (...) against ellipses (..., 5)."""
+    if barrier == "distance":
+        return _distance_cbf(px, py, ellipses, d_safe)
+    return _paper_cbf(px, py, ellipses, d_safe)
+
+
+def _paper_cbf(
+    px: NDArray[np.float64],
+    py: NDArray[np.float64],
+    ellipses: NDArray[np.float64],
+    d_safe: float,
+) -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Eq. 19 and its gradient w.r.t. the point."""
     cx, cy, a, b, th = (ellipses[..., i] for i in range(5))
     c = np.cos(th)
     s = np.sin(th)
@@ -69,9 +184,12 @@ def _point_cbf(
 
 
 def _robot_cbf(
-    states: NDArray[np.float64], ellipses: NDArray[np.float64], d_safe: float
+    states: NDArray[np.float64],
+    ellipses: NDArray[np.float64],
+    d_safe: float,
+    barrier: str = "distance",
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
-    h, gx, gy = _point_cbf(states[..., 0], states[..., 1], ellipses, d_safe)
+    h, gx, gy = _point_cbf(states[..., 0], states[..., 1], ellipses, d_safe, barrier)
     grad = np.stack([gx, gy, np.zeros_like(gx)], axis=-1)
     return h, grad
 
@@ -82,11 +200,14 @@ def _user_cbf(
     d_safe: float,
     s: float,
     cane_angle: float,
+    barrier: str = "distance",
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     heading = states[..., 2] + cane_angle
     ch = np.cos(heading)
     sh = np.sin(heading)
-    h, gx, gy = _point_cbf(states[..., 0] - s * ch, states[..., 1] - s * sh, ellipses, d_safe)
+    h, gx, gy = _point_cbf(
+        states[..., 0] - s * ch, states[..., 1] - s * sh, ellipses, d_safe, barrier
+    )
     # d p_user / d theta = s (sin, -cos)
     gth = s * (gx * sh - gy * ch)
     grad = np.stack([gx, gy, gth], axis=-1)
@@ -109,6 +230,13 @@ def _check_states(states: Any, name: str) -> NDArray[np.float64]:
     if array.ndim < 1 or array.shape[-1] != 3:
         raise ValueError(f"{name} must have shape (..., 3) = (x, y, theta), got {array.shape}")
     return array
+
+
+def check_barrier(barrier: Any) -> str:
+    """One of BARRIERS."""
+    if not isinstance(barrier, str) or barrier not in BARRIERS:
+        raise ValueError(f"barrier must be one of {BARRIERS}, got {barrier!r}")
+    return barrier
 
 
 def _broadcastable(states: NDArray[np.float64], ellipses: NDArray[np.float64]) -> None:
@@ -136,10 +264,35 @@ def ellipse_boundary_distance(points: Any, ellipses: Any) -> NDArray[np.float64]
     if pts.ndim < 1 or pts.shape[-1] != 2:
         raise ValueError(f"points must have shape (..., 2), got {pts.shape}")
     ell = _check_ellipses(ellipses, "ellipses")
-    h, _, _ = _point_cbf(pts[..., 0], pts[..., 1], ell, 0.0)
+    h, _, _ = _paper_cbf(pts[..., 0], pts[..., 1], ell, 0.0)
     dist = np.hypot(pts[..., 0] - ell[..., 0], pts[..., 1] - ell[..., 1])
     centre = dist < _TINY
     return np.where(centre, ell[..., 2] + 0.0 * dist, dist - h)
+
+
+def ellipse_signed_distance(points: Any, ellipses: Any) -> NDArray[np.float64]:
+    """Signed Euclidean distance from each point to each ellipse: > 0 outside, < 0 inside.
+
+    Parameters
+    ----------
+    points : (..., 2) array
+    ellipses : (..., 5) array of `(cx, cy, a, b, theta)` (any labelling, a, b > 0), broadcast
+        against `points`.
+
+    Returns
+    -------
+    (...) array of distances (m).
+    """
+    pts = real_array(points, "points", allow_nonfinite=False)
+    if pts.ndim < 1 or pts.shape[-1] != 2:
+        raise ValueError(f"points must have shape (..., 2), got {pts.shape}")
+    ell = _check_ellipses(ellipses, "ellipses")
+    try:
+        np.broadcast_shapes(pts.shape[:-1], ell.shape[:-1])
+    except ValueError:
+        raise ValueError(f"points {pts.shape} and ellipses {ell.shape} do not broadcast") from None
+    h, _, _ = _distance_cbf(pts[..., 0], pts[..., 1], ell, 0.0)
+    return h
 
 
 def user_position(states: Any, s: float, cane_angle: Optional[float] = None) -> NDArray[np.float64]:
@@ -152,9 +305,9 @@ def user_position(states: Any, s: float, cane_angle: Optional[float] = None) -> 
 
 
 def cbf_robot(
-    states: Any, ellipses: Any, d_safe: float
+    states: Any, ellipses: Any, d_safe: float, barrier: str = "distance"
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The robot's barrier `h_1` (eq. 19) and its gradient w.r.t. the state `(x, y, theta)`.
+    """The robot's barrier `h_1` and its gradient w.r.t. the state `(x, y, theta)`.
 
     Parameters
     ----------
@@ -162,6 +315,7 @@ def cbf_robot(
         (m, Z+1, 5) gives every obstacle at every horizon step.
     ellipses : (..., 5) `(cx, cy, a, b, theta)` with a, b > 0.
     d_safe : safety distance >= 0.
+    barrier : "distance" (the Euclidean clearance, default) or "paper" (eq. 19).
 
     Returns
     -------
@@ -170,7 +324,7 @@ def cbf_robot(
     st = _check_states(states, "states")
     ell = _check_ellipses(ellipses, "ellipses")
     _broadcastable(st, ell)
-    return _robot_cbf(st, ell, non_negative(d_safe, "d_safe"))
+    return _robot_cbf(st, ell, non_negative(d_safe, "d_safe"), check_barrier(barrier))
 
 
 def cbf_user(
@@ -179,8 +333,9 @@ def cbf_user(
     d_safe: float,
     s: float,
     cane_angle: Optional[float] = None,
+    barrier: str = "distance",
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The user's barrier `h_2` (eq. 19, user from eq. 18) and its gradient w.r.t. the robot state.
+    """The user's barrier `h_2` (user from eq. 18) and its gradient w.r.t. the robot state.
 
     Parameters
     ----------
@@ -189,6 +344,7 @@ def cbf_user(
     d_safe : the user's safety distance >= 0.
     s : distance from the robot's centre to the user's grasp along the cane, > 0.
     cane_angle : measured cane joint angle phi (rad); None means 0 (user straight behind).
+    barrier : "distance" (the Euclidean clearance, default) or "paper" (eq. 19).
 
     Returns
     -------
@@ -198,4 +354,6 @@ def cbf_user(
     ell = _check_ellipses(ellipses, "ellipses")
     _broadcastable(st, ell)
     phi = 0.0 if cane_angle is None else finite(cane_angle, "cane_angle")
-    return _user_cbf(st, ell, non_negative(d_safe, "d_safe"), positive(s, "s"), phi)
+    return _user_cbf(
+        st, ell, non_negative(d_safe, "d_safe"), positive(s, "s"), phi, check_barrier(barrier)
+    )

@@ -1,4 +1,10 @@
-"""The barrier values the QP needs each cycle (eqs. 18-20), on the C++ kernels when built."""
+"""The barrier values the QP needs each cycle (eqs. 18-20), on the C++ kernels.
+
+`barrier` chooses the clearance: "distance" (the Euclidean distance to the ellipse, the
+default) or "paper" (eq. 19); see hexguide.planning.cbf. `cbf_rows` follows
+`MPCConfig.barrier`; `barrier()` defaults to the distance, so the values the planner reports and
+ranks obstacles by are the true clearances whichever variant the QP's rows use.
+"""
 
 from __future__ import annotations
 
@@ -25,9 +31,10 @@ def barrier(
     user: bool,
     s: float,
     phi: float,
+    variant: str = "distance",
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """h (m, T) and its gradient (m, T, 3) for states (T, 3) against obstacles (m, T, 5)."""
-    return mpc_cbf(states, obs, d_safe, user, s, phi)
+    return mpc_cbf(states, obs, d_safe, user, s, phi, variant)
 
 
 def cbf_rows(
@@ -58,6 +65,7 @@ def cbf_rows(
         next_out,
         prev_out,
         lower_out,
+        cfg.barrier,
     )
 
 
@@ -88,9 +96,9 @@ def cbf_rows_reference(
     if not m_act:
         return
     if user:
-        h, g = _user_cbf(x_bar[None], obs, d_safe, cfg.s, phi)
+        h, g = _user_cbf(x_bar[None], obs, d_safe, cfg.s, phi, cfg.barrier)
     else:
-        h, g = _robot_cbf(x_bar[None], obs, d_safe)
+        h, g = _robot_cbf(x_bar[None], obs, d_safe, cfg.barrier)
     g = g[..., :width]
     gx = (g * x_bar[:, :width]).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
     nxt[:m_act] = g[:, 1:]

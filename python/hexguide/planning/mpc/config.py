@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ... import _validation as v
+from ..cbf import BARRIERS
 
 __all__ = ["CBF_CONSTRAINTS", "CBF_MODES", "MPCConfig"]
 
@@ -59,6 +60,8 @@ class MPCConfig:
     kappa_robot, kappa_user : slack weights kappa_1, kappa_2 of eq. 22 (soft mode).
     cbf : "none" (OA off), "robot" or "robot_user".
     cbf_constraint : "soft" (slack) or "hard" (no slack).
+    barrier : the clearance the barrier rows measure: "distance" (the Euclidean distance to the
+        ellipse, never more than the true clearance) or "paper" (eq. 19, for the ablation).
     m_max : obstacles the QP has rows for; the nearest are kept when more are given.
     cbf_margin : every linearised CBF row is tightened by this (m), a back-off that absorbs the
         solver tolerance and the linearisation error of one step.
@@ -90,6 +93,7 @@ class MPCConfig:
     kappa_user: float = 1.0e5
     cbf: str = "robot_user"
     cbf_constraint: str = "soft"
+    barrier: str = "distance"
     m_max: int = 10
     cbf_margin: float = 2e-3
     sqp_passes: int = 1
@@ -126,6 +130,8 @@ class MPCConfig:
         put(self, "kappa_user", v.positive(self.kappa_user, "kappa_user"))
         if self.cbf not in CBF_MODES:
             raise ValueError(f"cbf must be one of {CBF_MODES}, got {self.cbf!r}")
+        if self.barrier not in BARRIERS:
+            raise ValueError(f"barrier must be one of {BARRIERS}, got {self.barrier!r}")
         if self.cbf_constraint not in CBF_CONSTRAINTS:
             raise ValueError(
                 f"cbf_constraint must be one of {CBF_CONSTRAINTS}, got {self.cbf_constraint!r}"
