@@ -52,9 +52,23 @@ TEST(MpcCbf, GradientMatchesFiniteDifferences) {
 
 TEST(MpcCbf, CentreIsFinite) {
   double grad[3];
-  const double h = eval({1.0, 1.0, 0.0}, {1.0, 1.0, 2.0, 1.0, 0.4}, 0.3, CbfPoint{}, grad);
-  EXPECT_NEAR(h, -2.3, 1e-12);
+  CbfPoint paper;
+  paper.barrier = BarrierKind::kPaper;
+  // eq. 19 along the major axis, the distance towards the nearer minor-axis vertex
+  EXPECT_NEAR(eval({1.0, 1.0, 0.0}, {1.0, 1.0, 2.0, 1.0, 0.4}, 0.3, paper, grad), -2.3, 1e-12);
   EXPECT_NEAR(std::hypot(grad[0], grad[1]), 1.0, 1e-12);
+  EXPECT_NEAR(eval({1.0, 1.0, 0.0}, {1.0, 1.0, 2.0, 1.0, 0.4}, 0.3, CbfPoint{}, grad), -1.3, 1e-12);
+  EXPECT_NEAR(std::hypot(grad[0], grad[1]), 1.0, 1e-12);
+}
+
+TEST(MpcCbf, LongThinEllipseEq19OverEstimatesTheDistanceDoesNot) {
+  // docs/perception.md: a = 6, b = 0.2, the point 0.9 m along the wall and 0.35 m off its face
+  double grad[3];
+  CbfPoint paper;
+  paper.barrier = BarrierKind::kPaper;
+  const std::vector<double> wall{0.0, 0.0, 6.0, 0.2, 0.0};
+  EXPECT_NEAR(eval({0.9, 0.55, 0.0}, wall, 0.0, paper, grad), 0.67177, 1e-5);
+  EXPECT_NEAR(eval({0.9, 0.55, 0.0}, wall, 0.0, CbfPoint{}, grad), 0.35226, 1e-5);
 }
 
 TEST(MpcCbf, LinearisedRowsOfACircle) {
