@@ -46,7 +46,7 @@ std::vector<int> as_rows(const py::handle& obj, const char* name) {
 }
 
 py::tuple predict_tracks(const ObstacleTrackSet& set, int steps, double dt, double inflate_sigmas,
-                         bool include_tentative) {
+                         bool include_tentative, double growth_sigmas) {
   if (steps < 0) {
     throw py::value_error("steps must be >= 0");
   }
@@ -65,7 +65,8 @@ py::tuple predict_tracks(const ObstacleTrackSet& set, int steps, double dt, doub
     for (py::ssize_t i = 0; i < m; ++i) {
       const int r = rows[static_cast<std::size_t>(i)];
       const ObstacleFilter& filter = set.filter(r);
-      filter.predict_horizon(steps, dt, inflate_sigmas, out + i * (steps + 1) * kEllipseDim);
+      filter.predict_horizon(steps, dt, inflate_sigmas, out + i * (steps + 1) * kEllipseDim,
+                             growth_sigmas);
       const ObstacleState x = filter.state();
       id(i) = set.id(r);
       vel(i, 0) = x(2);
@@ -151,16 +152,18 @@ void bind_tracking(py::module_& m) {
                              "Std (m) of the next measured centre, worst direction.")
       .def(
           "predict_horizon",
-          [](const ObstacleFilter& f, int steps, double dt, double inflate_sigmas) {
+          [](const ObstacleFilter& f, int steps, double dt, double inflate_sigmas,
+             double growth_sigmas) {
             if (steps < 0) {
               throw py::value_error("steps must be >= 0");
             }
             py::array_t<double> out(
                 {static_cast<py::ssize_t>(steps + 1), py::ssize_t{kEllipseDim}});
-            f.predict_horizon(steps, dt, inflate_sigmas, out.mutable_data());
+            f.predict_horizon(steps, dt, inflate_sigmas, out.mutable_data(), growth_sigmas);
             return out;
           },
           py::arg("steps"), py::arg("dt"), py::arg("inflate_sigmas") = 0.0,
+          py::arg("growth_sigmas") = 0.0,
           "Ellipses (steps + 1, 5) at 0, dt, ..., steps * dt ahead.");
 
   py::class_<ObstacleTrackSet>(m, "ObstacleTrackSet", "All tracks of the scene in one container.")
@@ -243,7 +246,7 @@ void bind_tracking(py::module_& m) {
           "probabilities (n, 3)) of every track.")
       // No defaults for inflate_sigmas and include_tentative: hexguide.TrackerConfig holds them.
       .def("predict", &predict_tracks, py::arg("steps"), py::arg("dt"), py::arg("inflate_sigmas"),
-           py::arg("include_tentative"),
+           py::arg("include_tentative"), py::arg("growth_sigmas"),
            "(ids (m,), ellipses (m, steps + 1, 5), velocities (m, 2), status (m,)) of the "
            "reported tracks.");
 }

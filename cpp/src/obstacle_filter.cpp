@@ -395,12 +395,14 @@ double ObstacleFilter::centre_sigma() const {
   return largest_sigma(S);
 }
 
-void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas,
-                                     double* out) const {
+void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas, double* out,
+                                     double growth_sigmas) const {
   require(steps >= 0, "steps must be >= 0");
   require(std::isfinite(dt) && dt > 0.0, "dt must be finite and > 0");
   require(std::isfinite(inflate_sigmas) && inflate_sigmas >= 0.0,
           "inflate_sigmas must be finite and >= 0");
+  require(std::isfinite(growth_sigmas) && growth_sigmas >= 0.0,
+          "growth_sigmas must be finite and >= 0");
   const EllipseVector shape = ellipse();
   // Per model, the (p, v, a) blocks of one axis and the cross-axis block, gathered once.
   Eigen::Matrix3d Pxx[kMotionModels], Pxy[kMotionModels], Pyy[kMotionModels];
@@ -418,6 +420,13 @@ void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas
       }
     }
   }
+  // Only what moves grows with the horizon: full growth once the static model is at most 0.1
+  // likely, none from 0.5 up (a box settles near 0.9), linear in between so the ellipses never
+  // jump when the probability crosses a threshold.
+  const double moving = std::clamp((0.5 - probability_[0]) / 0.4, 0.0, 1.0);
+  growth_sigmas *= moving;
+  const bool spread = inflate_sigmas > 0.0 || growth_sigmas > 0.0;
+  double variance_now = 0.0;
   for (int k = 0; k <= steps; ++k) {
     const double T = k * dt;
     // Row of A(T) acting on (p, v, a) of one axis; the transition is exact for any T, so the
@@ -434,7 +443,7 @@ void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas
       mean += probability_[j] * mean_j[j];
     }
     double grow = 0.0;
-    if (inflate_sigmas > 0.0) {
+    if (spread) {
       Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
       for (int j = 0; j < kMotionModels; ++j) {
         const Eigen::Vector2d d = mean_j[j] - mean;
@@ -446,7 +455,14 @@ void ObstacleFilter::predict_horizon(int steps, double dt, double inflate_sigmas
         S(1, 1) += probability_[j] * (syy + d(1) * d(1));
       }
       S(1, 0) = S(0, 1);
-      grow = inflate_sigmas * largest_sigma(S);
+      const double sigma = largest_sigma(S);
+      if (k == 0) {
+        variance_now = sigma * sigma;
+      }
+      // The uncertainty the prediction adds since the last frame: the step-0 ellipse is the
+      // fitted one, which already holds the obstacle's cells.
+      const double added = std::sqrt(std::max(sigma * sigma - variance_now, 0.0));
+      grow = inflate_sigmas * sigma + growth_sigmas * added;
     }
     double* row = out + static_cast<std::ptrdiff_t>(k) * kEllipseDim;
     row[0] = mean(0);

@@ -102,7 +102,7 @@ class ObstacleFilter:
     @property
     def centre_sigma(self) -> float: ...
     def predict_horizon(
-        self, steps: int, dt: float, inflate_sigmas: float = ...
+        self, steps: int, dt: float, inflate_sigmas: float = ..., growth_sigmas: float = ...
     ) -> NDArray[np.float64]: ...
 
 class ObstacleTrackSet:
@@ -138,7 +138,12 @@ class ObstacleTrackSet:
         NDArray[np.float64],
     ]: ...
     def predict(
-        self, steps: int, dt: float, inflate_sigmas: float, include_tentative: bool
+        self,
+        steps: int,
+        dt: float,
+        inflate_sigmas: float,
+        include_tentative: bool,
+        growth_sigmas: float,
     ) -> Tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int8]]: ...
 
 def mpc_cbf(

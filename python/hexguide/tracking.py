@@ -92,6 +92,13 @@ class TrackerConfig:
     """A confirmed track coasts (is predicted) without hits for at most this long."""
     inflate_sigmas: float = 0.0
     """Default number of position standard deviations added to predicted semi-axes."""
+    growth_sigmas: float = 1.0
+    """Default number of standard deviations of the uncertainty the prediction adds over the
+    horizon, sqrt(sigma(T)^2 - sigma(0)^2) of the centre along its worst direction, added to the
+    predicted semi-axes of moving obstacles: fully when the static model's probability is at
+    most 0.1, not at all from 0.5 up (a box settles near 0.9), linearly in between. A walker's
+    ellipses widen as the prediction reaches further; a static obstacle's and every step-0
+    ellipse stay the fitted ones."""
     include_tentative: bool = False
     """Default of :meth:`ObstacleTracker.predict`: report tentative tracks too."""
     sigma_position: float = _FILTER_DEFAULTS.sigma_position
@@ -120,6 +127,7 @@ class TrackerConfig:
         non_negative(self.tentative_timeout, "tentative_timeout")
         non_negative(self.coast_timeout, "coast_timeout")
         non_negative(self.inflate_sigmas, "inflate_sigmas")
+        non_negative(self.growth_sigmas, "growth_sigmas")
         if not isinstance(self.include_tentative, bool):
             raise TypeError("include_tentative must be a bool")
         for name in _FILTER_POSITIVE:
@@ -326,6 +334,7 @@ class ObstacleTracker:
         dt: float,
         inflate_sigmas: Optional[float] = None,
         include_tentative: Optional[bool] = None,
+        growth_sigmas: Optional[float] = None,
     ) -> Prediction:
         """Predicted ellipses of the reported tracks at 0, dt, ..., steps * dt after the last frame.
 
@@ -340,6 +349,9 @@ class ObstacleTracker:
             (largest principal direction); default ``config.inflate_sigmas``.
         include_tentative : bool, optional
             Also report tentative tracks; default ``config.include_tentative``.
+        growth_sigmas : float, optional
+            Semi-axes also grow by this many standard deviations of the position uncertainty
+            the prediction adds since the last frame; default ``config.growth_sigmas``.
 
         Returns
         -------
@@ -352,12 +364,15 @@ class ObstacleTracker:
         if inflate_sigmas is None:
             inflate_sigmas = self._config.inflate_sigmas
         inflate_sigmas = non_negative(inflate_sigmas, "inflate_sigmas")
+        if growth_sigmas is None:
+            growth_sigmas = self._config.growth_sigmas
+        growth_sigmas = non_negative(growth_sigmas, "growth_sigmas")
         if include_tentative is None:
             include_tentative = self._config.include_tentative
         if not isinstance(include_tentative, (bool, np.bool_)):
             raise TypeError("include_tentative must be a bool")
         ids, ellipses, velocities, status = self._set.predict(
-            steps, dt, inflate_sigmas, bool(include_tentative)
+            steps, dt, inflate_sigmas, bool(include_tentative), growth_sigmas
         )
         return Prediction(ids, ellipses, velocities, status)
 

@@ -295,8 +295,8 @@ def test_inflation_grows_with_uncertainty_and_horizon():
     tracker = ObstacleTracker()
     for k in range(10):
         tracker.update(0.1 * k, [[0.15 * k, 0.0, 0.3, 0.2, 0.0]])
-    _, plain = tracker.predict(20, 0.1)
-    pred = tracker.predict(20, 0.1, inflate_sigmas=2.0)
+    _, plain = tracker.predict(20, 0.1, growth_sigmas=0.0)
+    pred = tracker.predict(20, 0.1, inflate_sigmas=2.0, growth_sigmas=0.0)
     grow = pred.ellipses[0, :, 2] - plain[0, :, 2]
     assert np.all(grow > 0) and np.all(np.diff(grow) > 0)
     np.testing.assert_allclose(pred.ellipses[0, :, 2] - pred.ellipses[0, :, 3], 0.1, atol=0.02)

@@ -98,9 +98,14 @@ class ObstacleFilter {
   double centre_sigma() const;
 
   // Writes steps + 1 ellipses (row-major (steps+1, 5)) at times 0, dt, ..., steps*dt ahead, each
-  // the model mixture with the current probabilities held fixed over the horizon, its semi-axes
-  // grown by `inflate_sigmas` standard deviations of the position along its worst direction.
-  void predict_horizon(int steps, double dt, double inflate_sigmas, double* out) const;
+  // the model mixture with the current probabilities held fixed over the horizon. Both semi-axes
+  // grow by `inflate_sigmas` standard deviations sigma(T) of the predicted position along its
+  // worst direction, plus `growth_sigmas` times sqrt(sigma(T)^2 - sigma(0)^2), the uncertainty
+  // the prediction adds over the horizon, scaled by how likely the obstacle moves: fully when
+  // the static model's probability is <= 0.1, not at all from 0.5 up, linearly in between. A
+  // walker's ellipse widens with T; a static obstacle's stays the fitted one.
+  void predict_horizon(int steps, double dt, double inflate_sigmas, double* out,
+                       double growth_sigmas = 0.0) const;
 
  private:
   using Kinematics = Eigen::Matrix<double, 6, 1>;
