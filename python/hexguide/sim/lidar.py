@@ -1,7 +1,10 @@
 """A simulated 32-line spinning LiDAR (RoboSense-like) mounted on the robot.
 
-Rays are cast, vectorised over the whole scan, against the ground plane z = 0 and the world's
-upright boxes and cylinders (hexguide.sim.world). Each scan is one instant: the rotation of the
+Rays are cast, vectorised over the whole scan, against the ground (the plane z = 0, or the
+world's terrain: slopes, ramps, curbs, drop-offs, rough ground; hexguide.sim.terrain) and the
+world's upright boxes and cylinders (hexguide.sim.world). On a terrain the sensor stands
+`mount_height` above the ground below the robot, and z in the body frame is measured from that
+ground. Each scan is one instant: the rotation of the
 head during the 0.1 s sweep is not simulated (no motion distortion), which matches clouds that
 the driver has already de-skewed. Returns are reported in the robot's body frame: x forward,
 y left, z up, origin on the ground below the robot centre, the sensor at (0, 0, mount_height).
@@ -125,15 +128,19 @@ class Lidar:
             raise TypeError(f"world must be a World, got {type(world).__name__}")
         x, y, theta = _pose(pose)
         t = finite(t, "t")
-        h = self.config.mount_height
+        # The sensor's world height: shapes stand on z = 0 in the world frame.
+        h = self.config.mount_height + world.ground_height(x, y)
         c, s = math.cos(theta), math.sin(theta)
         d = self._directions
         dx = c * d[:, 0] - s * d[:, 1]
         dy = s * d[:, 0] + c * d[:, 1]
         dz = d[:, 2]
-        best = np.full(self.n_rays, np.inf)
-        down = dz < 0.0
-        best[down] = -h / dz[down]
+        if world.terrain is None:
+            best = np.full(self.n_rays, np.inf)
+            down = dz < 0.0
+            best[down] = -h / dz[down]
+        else:
+            best = world.terrain.cast((x, y, h), dx, dy, dz, self.config.max_range)
         for shape in world.shapes_at(t):
             rays = self._candidate_rays(shape, x, y, theta)
             if rays is None:
@@ -177,6 +184,7 @@ class Lidar:
             px = c * points[:, 0] - s * points[:, 1] + x
             py = s * points[:, 0] + c * points[:, 1] + y
             points[:, 0], points[:, 1] = px, py
+            points[:, 2] += world.ground_height(x, y)
         points[~valid] = np.nan
         return points.astype(np.float32)
 

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Union
+from typing import Optional, Union
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .._validation import finite, finite_tuple, grid_shape, integer_at_least, non_negative, positive
+from .terrain import Terrain
 
 
 def _pair(value: object, name: str, fields: tuple[str, str] = ("x", "y")) -> tuple[float, float]:
@@ -126,10 +127,12 @@ class Pedestrian:
 
 @dataclass(frozen=True)
 class World:
-    """Static shapes plus moving pedestrians."""
+    """Static shapes plus moving pedestrians, on flat ground (z = 0) or on a `terrain`
+    (hexguide.sim.terrain.Terrain: slopes, ramps, curbs, drop-offs, rough ground)."""
 
     statics: tuple[Shape, ...] = ()
     pedestrians: tuple[Pedestrian, ...] = ()
+    terrain: Optional[Terrain] = None
 
     def __post_init__(self) -> None:
         statics = tuple(self.statics)
@@ -146,6 +149,14 @@ class World:
                 )
         object.__setattr__(self, "statics", statics)
         object.__setattr__(self, "pedestrians", pedestrians)
+        if self.terrain is not None and not isinstance(self.terrain, Terrain):
+            raise TypeError(f"terrain must be a Terrain or None, got {type(self.terrain).__name__}")
+
+    def ground_height(self, x: float, y: float) -> float:
+        """Height of the ground at (x, y): 0 without a terrain."""
+        if self.terrain is None:
+            return 0.0
+        return float(self.terrain.height(np.array(x), np.array(y)))
 
     def shapes_at(self, t: float) -> list[Shape]:
         """The static shapes followed by the pedestrians' cylinders at time `t`."""
