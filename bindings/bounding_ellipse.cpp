@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "arrays.hpp"
+#include "hexguide/obstacle_cover.hpp"
 #include "registry.hpp"
 
 namespace hexguide::bindings {
@@ -63,7 +64,81 @@ py::array_t<double> cluster_ellipses_py(const py::handle& labels, double x0, dou
   return out;
 }
 
+py::tuple cover_clusters_py(const py::handle& labels, const py::handle& cells_obj, double x0,
+                            double y0, double resolution, const CoverOptions& options) {
+  if (!py::isinstance<py::array>(labels) || !py::isinstance<py::array>(cells_obj)) {
+    throw py::type_error("labels and cells must be numpy int32 arrays");
+  }
+  auto arr = py::reinterpret_borrow<py::array>(labels);
+  auto cells_arr = py::reinterpret_borrow<py::array>(cells_obj);
+  if (!arr.dtype().is(py::dtype::of<std::int32_t>()) ||
+      !cells_arr.dtype().is(py::dtype::of<std::int32_t>())) {
+    throw py::type_error("labels and cells must have dtype int32");
+  }
+  if (arr.ndim() != 2 || cells_arr.ndim() != 1) {
+    throw py::value_error("labels must be a 2-D grid and cells a 1-D array of flat indices");
+  }
+  const auto grid = py::array_t<std::int32_t, py::array::c_style>::ensure(arr);
+  const auto cells = py::array_t<std::int32_t, py::array::c_style>::ensure(cells_arr);
+  std::vector<CoveredEllipse> covered;
+  CoverStats stats;
+  {
+    py::gil_scoped_release release;
+    covered = cover_clusters(grid.data(), grid.shape(0), grid.shape(1), cells.data(),
+                             static_cast<std::size_t>(cells.shape(0)), x0, y0, resolution, options,
+                             &stats);
+  }
+  const auto m = static_cast<py::ssize_t>(covered.size());
+  py::array_t<double> ellipses({m, py::ssize_t{5}});
+  py::array_t<std::int32_t> cluster(m);
+  py::array_t<std::int32_t> count(m);
+  auto e = ellipses.mutable_unchecked<2>();
+  for (py::ssize_t i = 0; i < m; ++i) {
+    const CoveredEllipse& c = covered[static_cast<std::size_t>(i)];
+    e(i, 0) = c.ellipse.cx;
+    e(i, 1) = c.ellipse.cy;
+    e(i, 2) = c.ellipse.a;
+    e(i, 3) = c.ellipse.b;
+    e(i, 4) = c.ellipse.theta;
+    cluster.mutable_at(i) = c.cluster;
+    count.mutable_at(i) = c.cells;
+  }
+  py::dict info;
+  info["clusters"] = stats.clusters;
+  info["splits"] = stats.splits;
+  info["footprint_splits"] = stats.footprint_splits;
+  info["over_ratio"] = stats.over_ratio;
+  info["dropped"] = stats.dropped;
+  info["cap_reached"] = stats.cap_reached;
+  return py::make_tuple(ellipses, cluster, count, info);
+}
+
 void bind_bounding_ellipse(py::module_& m) {
+  // Read by hexguide.PerceptionConfig for its defaults of max_area_ratio and max_ellipses.
+  py::class_<CoverOptions>(m, "CoverOptions", "How clusters are covered by ellipses.")
+      .def(py::init<>())
+      .def_readwrite("max_area_ratio", &CoverOptions::max_area_ratio)
+      .def_readwrite("max_ellipses", &CoverOptions::max_ellipses)
+      .def_readwrite("footprint_x", &CoverOptions::footprint_x)
+      .def_readwrite("footprint_y", &CoverOptions::footprint_y)
+      .def_readwrite("footprint_radius", &CoverOptions::footprint_radius);
+  m.def("cover_clusters", &cover_clusters_py, py::arg("labels"), py::arg("cells"), py::arg("x0"),
+        py::arg("y0"), py::arg("resolution"), py::arg("options"),
+        R"doc(Ellipses covering the clusters of a label grid, splitting long and non-convex ones.
+
+Parameters
+----------
+labels : (rows, cols) int32 cluster labels (-1 free/noise).
+cells : (n,) int32 flat indices of the occupied cells (only these are read).
+x0, y0, resolution : the grid's outer corner and cell side (world frame).
+options : CoverOptions: max_area_ratio (a piece is split while its ellipse's area exceeds this
+    times its cells' area), max_ellipses (the cap), and the robot's footprint disc, which no
+    ellipse may reach.
+
+Returns
+-------
+(ellipses (m, 5), cluster (m,) int32, cells (m,) int32, info dict) with the counters clusters,
+splits, footprint_splits, over_ratio, dropped and cap_reached.)doc");
   m.def("min_bounding_ellipse", &min_bounding_ellipse_py, py::arg("points"),
         R"doc(Minimum-area ellipse containing every point.
 

@@ -548,4 +548,68 @@ std::vector<Ellipse> cluster_ellipses(const std::int32_t* labels, std::ptrdiff_t
   return ellipses;
 }
 
+Ellipse cells_ellipse(const std::int32_t* cells, std::size_t n, double x0, double y0,
+                      double resolution, const EllipseOptions& options) {
+  check_options(options);
+  if (!(resolution > 0.0) || !std::isfinite(resolution)) {
+    throw std::invalid_argument("resolution must be a finite number > 0");
+  }
+  if (n == 0 || cells == nullptr) {
+    throw std::invalid_argument("cells must hold at least one cell");
+  }
+  // As for whole clusters: only each row's extreme cells can put corners on the hull.
+  std::int32_t y_low = cells[1];
+  std::int32_t y_high = cells[1];
+  for (std::size_t i = 0; i < n; ++i) {
+    y_low = std::min(y_low, cells[2 * i + 1]);
+    y_high = std::max(y_high, cells[2 * i + 1]);
+  }
+  const auto span = static_cast<std::size_t>(static_cast<std::int64_t>(y_high) - y_low + 1);
+  constexpr std::int32_t kEmpty = std::numeric_limits<std::int32_t>::max();
+  std::vector<std::int32_t> first(span, kEmpty);
+  std::vector<std::int32_t> last(span, std::numeric_limits<std::int32_t>::min());
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto row = static_cast<std::size_t>(cells[2 * i + 1] - y_low);
+    first[row] = std::min(first[row], cells[2 * i]);
+    last[row] = std::max(last[row], cells[2 * i]);
+  }
+  // Corners as (y, x), relative to the lowest row so they stay small integers, in the
+  // lexicographic order the hull needs; per grid line only the two extreme corners are kept.
+  std::vector<Point<std::int32_t>> corners;
+  corners.reserve(4 * span);
+  for (std::size_t row = 0; row < span; ++row) {
+    if (first[row] == kEmpty) {
+      continue;
+    }
+    const auto y = static_cast<std::int32_t>(row);
+    const std::int32_t left = first[row];
+    const std::int32_t right = last[row] + 1;
+    if (!corners.empty() && corners.back()[0] == y) {
+      Point<std::int32_t>& low = corners[corners.size() - 2];
+      low[1] = std::min(low[1], left);
+      corners.back()[1] = std::max(corners.back()[1], right);
+    } else {
+      corners.push_back({y, left});
+      corners.push_back({y, right});
+    }
+    corners.push_back({y + 1, left});
+    corners.push_back({y + 1, right});
+  }
+  const auto hull = convex_hull_of_sorted(corners);
+  std::vector<Eigen::Vector2d> vertices;
+  vertices.reserve(hull.size());
+  for (const auto& h : hull) {
+    vertices.emplace_back(static_cast<double>(h[1]), static_cast<double>(h[0]));
+  }
+  Ellipse e = ellipse_of_hull(vertices, options);
+  e.cx = x0 + resolution * e.cx;
+  e.cy = y0 + resolution * (e.cy + static_cast<double>(y_low));
+  e.a *= resolution;
+  e.b *= resolution;
+  if (!std::isfinite(e.cx) || !std::isfinite(e.cy) || !std::isfinite(e.a)) {
+    throw std::invalid_argument("the cells' ellipse overflows a double");
+  }
+  return e;
+}
+
 }  // namespace hexguide

@@ -53,4 +53,10 @@ std::vector<Ellipse> cluster_ellipses(const std::int32_t* labels, std::ptrdiff_t
                                       std::ptrdiff_t cols, double x0, double y0, double resolution,
                                       const EllipseOptions& options = {});
 
+// The ellipse of one set of cells: `n` cells given as interleaved (ix, iy) index pairs (any
+// order, duplicates allowed) on the grid with outer corner (x0, y0) and cell side `resolution`;
+// it contains all four corners of every cell. Throws std::invalid_argument for n == 0.
+Ellipse cells_ellipse(const std::int32_t* cells, std::size_t n, double x0, double y0,
+                      double resolution, const EllipseOptions& options = {});
+
 }  // namespace hexguide

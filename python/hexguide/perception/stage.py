@@ -1,68 +1,91 @@
 """The perception stage: LiDAR cloud + robot pose -> obstacle ellipses in the world frame.
 
-Per frame (paper Sec. III.B(2)-(3)): crop the cloud to the local map around the robot, build
-the elevation grid (highest z per cell), its Sobel slope, the binary obstacle grid of eq. 24,
-grid DBSCAN clusters and one minimum bounding ellipse per cluster.
-
-A single 32-line scan is sparse, so the elevation grid is built from a short sliding window of
-pose-compensated scans, but the older scans only contribute ground: their points at or below
-`history_max_height`. Obstacles (by height) therefore come from the newest scan alone and a
-moving obstacle never smears, while the remembered ground makes unknown cells rarer and gives the
-gradient stencil known neighbours. See docs/perception.md.
+Per frame (paper Sec. III.B(2)-(3), with the changes docs/perception.md explains): crop the cloud
+to the local map around the robot; update the local obstacle map (C++ `LocalMap`: highest and
+lowest return per cell over a short window of ground, the ground reference of every cell on any
+terrain, obstacle cells as steps above it, and the memory of static structure kept until rays
+pass through it); cluster the obstacle cells by grid DBSCAN with a reach in metres; cover each
+cluster by one or more minimum bounding ellipses, splitting long and non-convex ones, none
+reaching the robot's footprint, at most `max_ellipses` in all.
 """
 
 from __future__ import annotations
 
 import time
-from collections import deque
 from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from typing import Any, Dict, Optional, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from .._validation import finite, integer_at_least, non_negative, positive, real
+from .._validation import finite, integer_at_least, non_negative, positive
 from .clustering import GridDbscan
 from .point_cloud import as_cloud, as_pose
 
 #: Grids larger than this a side are refused (900 x 900 is the paper's finest).
 MAX_GRID_CELLS = 4096
 
-# The window and height band default to the C++ crop box's, so each is written once
-# (cpp/include/hexguide/point_cloud.hpp).
+# The window and height band default to the C++ crop box's, the local map's and the ellipse
+# cover's fields to their C++ structs, so each is written once (cpp/include/hexguide/
+# point_cloud.hpp, local_map.hpp, obstacle_cover.hpp).
 _CROP_DEFAULTS = _core.CropBox()
+_MAP_DEFAULTS = _core.LocalMapConfig()
+_COVER_DEFAULTS = _core.CoverOptions()
 
 
 @dataclass(frozen=True)
 class PerceptionConfig:
-    """Parameters of the perception stage (SI units; heights are world z, ground at 0).
+    """Parameters of the perception stage (SI units; z is measured from the ground below the
+    robot).
 
     window_size: side of the square local map centred on the robot.
     resolution: cell side; the grid has round(window_size / resolution) cells a side.
     z_min, z_max: band of point heights kept. z_max cuts ceilings but stays above the user's
-        head; z_min is low enough that the floor beyond a drop-off (stairs down, a platform
-        edge) is still seen, so the slope at its edge can mark it.
-    q_th: height threshold of eq. 24: a cell higher than this is an obstacle.
-    s_th: slope threshold of eq. 24 (m/m): a cell whose Sobel slope exceeds it is an obstacle.
-    k, min_pts: grid DBSCAN neighbourhood reach (cells) and core count.
+        head; z_min is low enough that the ground beyond a drop-off (stairs down, a platform
+        edge) is still seen.
+    sensor_height: the LiDAR's height above the ground below the robot.
+    step_height: a cell whose highest return stands more than this above the local ground
+        reference is an obstacle (curbs and steps from 0.10 m; rough ground of +-2 cm is not).
+    max_slope: the steepest the ground may slope (m/m); ramps up to it are not obstacles
+        (1:12 ramps are 0.083).
+    ground_cell: cell of the ground reference (rounded to a multiple of `resolution`).
+    cluster_reach: grid DBSCAN reach in metres, k = max(1, round(cluster_reach / resolution))
+        cells, so the same scene gives the same obstacles at every resolution.
+    min_pts: grid DBSCAN core count (cells in the (2k+1)^2 block, itself included).
     voxel_size: optional pcl::VoxelGrid leaf applied to the cropped newest scan (None: off).
-    n_scans: scans in the sliding window (1: the newest scan only).
-    history_max_height: older scans contribute only their points with z <= this (ground).
-        math.inf keeps whole scans, which densifies everything but smears moving obstacles.
+    n_scans: scans whose ground is kept, the newest included (1: the newest scan only).
+    memory_scans: an obstacle cell seen before stays an obstacle until rays pass through it,
+        it leaves the window, or it has not been seen again for this many scans (0: no memory).
+    free_scans: a newly seen obstacle cell is remembered only if none of this many earlier
+        scans saw through it (it did not move in).
+    clear_margin: how far beyond a cell a ray must reach to count as passing through it (m).
+    footprint_radius: the robot's own footprint: no obstacle cell within it (grown by half a
+        cell diagonal), no ellipse reaching into it.
+    max_area_ratio: a cluster's piece is split while its ellipse's area exceeds this many times
+        the area of the piece's own cells.
+    max_ellipses: at most this many ellipses per frame (splitting stops there; beyond it the
+        farthest are dropped); every result reports the cap and whether it was reached.
     """
 
     window_size: float = _CROP_DEFAULTS.size
-    resolution: float = 0.05
+    resolution: float = _MAP_DEFAULTS.resolution
     z_min: float = _CROP_DEFAULTS.z_min
     z_max: float = _CROP_DEFAULTS.z_max
-    q_th: float = 0.15
-    s_th: float = 1.0
-    k: int = 1
+    sensor_height: float = _MAP_DEFAULTS.sensor_height
+    step_height: float = _MAP_DEFAULTS.step_height
+    max_slope: float = _MAP_DEFAULTS.max_slope
+    ground_cell: float = _MAP_DEFAULTS.ground_cell
+    cluster_reach: float = 0.1
     min_pts: int = 3
-    voxel_size: float | None = None
-    n_scans: int = 5
-    history_max_height: float = 0.05
+    voxel_size: Optional[float] = None
+    n_scans: int = _MAP_DEFAULTS.ground_scans
+    memory_scans: int = _MAP_DEFAULTS.memory_scans
+    free_scans: int = _MAP_DEFAULTS.free_scans
+    clear_margin: float = _MAP_DEFAULTS.clear_margin
+    footprint_radius: float = _MAP_DEFAULTS.footprint_radius
+    max_area_ratio: float = _COVER_DEFAULTS.max_area_ratio
+    max_ellipses: int = _COVER_DEFAULTS.max_ellipses
 
     def __post_init__(self) -> None:
         positive(self.window_size, "window_size")
@@ -75,39 +98,78 @@ class PerceptionConfig:
             )
         if finite(self.z_min, "z_min") >= finite(self.z_max, "z_max"):
             raise ValueError(f"z_min must be < z_max, got {self.z_min} and {self.z_max}")
-        finite(self.q_th, "q_th")
-        non_negative(self.s_th, "s_th")
-        integer_at_least(self.k, "k", 1)
+        positive(self.sensor_height, "sensor_height")
+        positive(self.step_height, "step_height")
+        non_negative(self.max_slope, "max_slope")
+        positive(self.ground_cell, "ground_cell")
+        positive(self.cluster_reach, "cluster_reach")
         integer_at_least(self.min_pts, "min_pts", 1)
         if self.voxel_size is not None:
             positive(self.voxel_size, "voxel_size")
         integer_at_least(self.n_scans, "n_scans", 1)
-        real(self.history_max_height, "history_max_height")
+        integer_at_least(self.memory_scans, "memory_scans", 0)
+        integer_at_least(self.free_scans, "free_scans", 0)
+        non_negative(self.clear_margin, "clear_margin")
+        non_negative(self.footprint_radius, "footprint_radius")
+        positive(self.max_area_ratio, "max_area_ratio")
+        integer_at_least(self.max_ellipses, "max_ellipses", 1)
 
     @property
     def grid_cells(self) -> int:
         """Cells a side of the (square) grid."""
         return round(self.window_size / self.resolution)
 
+    @property
+    def k(self) -> int:
+        """The grid DBSCAN reach in cells at this resolution."""
+        return max(1, round(self.cluster_reach / self.resolution))
+
+    def map_config(self) -> Any:
+        """The C++ local map's parameters (``_core.LocalMapConfig``)."""
+        config = _core.LocalMapConfig()
+        config.size = float(self.window_size)
+        config.resolution = float(self.resolution)
+        config.sensor_height = float(self.sensor_height)
+        config.step_height = float(self.step_height)
+        config.max_slope = float(self.max_slope)
+        config.ground_cell = float(self.ground_cell)
+        config.ground_scans = int(self.n_scans)
+        config.memory_scans = int(self.memory_scans)
+        config.free_scans = int(self.free_scans)
+        config.clear_margin = float(self.clear_margin)
+        config.footprint_radius = float(self.footprint_radius)
+        config.validate()
+        return config
+
 
 @dataclass(frozen=True)
 class PerceptionResult:
     """One frame of the perception stage.
 
-    ellipses: (m, 5) float64 (cx, cy, a, b, theta), world frame, one per cluster.
-    elevation, gradient: (n, n) float32 grids (NaN = unknown); binary: (n, n) bool; labels:
-    (n, n) int32 (-1 free/noise). The grids are read-only views of the stage's buffers, valid
-    until its next `process` call; `copy()` keeps them.
+    ellipses: (m, 5) float64 (cx, cy, a, b, theta), world frame; one or more per cluster.
+    ellipse_clusters: (m,) int32 the cluster (label) each ellipse covers part of.
+    ellipse_cells: (m,) int32 how many cells of that cluster it covers.
+    elevation: (n, n) float32 highest return per cell (NaN = unknown); height: (n, n) float32
+    height of that return above the local ground reference (NaN = unknown); binary: (n, n)
+    bool obstacle cells; labels: (n, n) int32 (-1 free/noise). The grids are read-only views of
+    the stage's buffers, valid until its next `process` call; `copy()` keeps them.
     origin: world (x0, y0) of the grid's outer corner; resolution: cell side.
     n_points: rows of the input cloud; n_non_finite: its NaN/inf rows (no-returns, dropped);
     n_kept: points of the newest scan inside the window and band; n_history: remembered ground
-    records (one per run of returns in a cell) of older scans binned into this frame.
+    records of earlier scans binned into this frame.
+    n_clusters: grid DBSCAN clusters; max_ellipses: the cap on the ellipses; cap_reached:
+    whether it was reached (splitting stopped there); n_dropped: ellipses dropped beyond it
+    (the farthest); n_over_ratio: ellipses left above max_area_ratio for want of room.
+    map_stats: the local map's counters (remembered cells, cells cleared by rays, new cells
+    refused as moving, ...).
     stage_seconds: wall time of each stage.
     """
 
     ellipses: NDArray[np.float64]
+    ellipse_clusters: NDArray[np.int32]
+    ellipse_cells: NDArray[np.int32]
     elevation: NDArray[np.float32]
-    gradient: NDArray[np.float32]
+    height: NDArray[np.float32]
     binary: NDArray[np.bool_]
     labels: NDArray[np.int32]
     origin: tuple[float, float]
@@ -116,10 +178,16 @@ class PerceptionResult:
     n_non_finite: int
     n_kept: int
     n_history: int
-    stage_seconds: dict[str, float] = field(default_factory=dict)
+    n_clusters: int
+    max_ellipses: int
+    cap_reached: bool
+    n_dropped: int
+    n_over_ratio: int
+    map_stats: Dict[str, float] = field(default_factory=dict)
+    stage_seconds: Dict[str, float] = field(default_factory=dict)
 
     @property
-    def n_clusters(self) -> int:
+    def n_ellipses(self) -> int:
         return int(self.ellipses.shape[0])
 
     def copy(self) -> PerceptionResult:
@@ -127,14 +195,15 @@ class PerceptionResult:
         return replace(
             self,
             elevation=self.elevation.copy(),
-            gradient=self.gradient.copy(),
+            height=self.height.copy(),
             binary=self.binary.copy(),
             labels=self.labels.copy(),
+            map_stats=dict(self.map_stats),
             stage_seconds=dict(self.stage_seconds),
         )
 
 
-STAGES = ("crop", "elevation", "gradient_binary", "clustering", "ellipses")
+STAGES = ("crop", "local_map", "clustering", "ellipses")
 
 
 def _read_only(array: NDArray[Any]) -> NDArray[Any]:
@@ -144,9 +213,10 @@ def _read_only(array: NDArray[Any]) -> NDArray[Any]:
 
 
 class Perception:
-    """The perception stage; keeps its grids and the sliding window of ground between frames."""
+    """The perception stage; keeps its local map (remembered ground and obstacles) between
+    frames."""
 
-    def __init__(self, config: PerceptionConfig | None = None) -> None:
+    def __init__(self, config: Optional[PerceptionConfig] = None) -> None:
         if config is None:
             config = PerceptionConfig()
         if not isinstance(config, PerceptionConfig):
@@ -155,17 +225,18 @@ class Perception:
             raise NotImplementedError("voxel_size needs hexguide built with PCL")
         self.config = config
         n = config.grid_cells
-        self._elevation = np.full((n, n), np.nan, dtype=np.float32)
-        self._gradient = np.full((n, n), np.nan, dtype=np.float32)
-        self._binary = np.zeros((n, n), dtype=bool)
+        self._map = _core.LocalMap(config.map_config())
         self._labels = np.full((n, n), -1, dtype=np.int32)
         self._crop_buffer = np.empty((0, 3), dtype=np.float32)
-        self._history: deque[NDArray[np.float32]] = deque(maxlen=max(config.n_scans - 1, 0))
         self._clusterer = GridDbscan(config.k, config.min_pts)
+        self._cover = _core.CoverOptions()
+        self._cover.max_area_ratio = float(config.max_area_ratio)
+        self._cover.max_ellipses = int(config.max_ellipses)
+        self._cover.footprint_radius = float(config.footprint_radius)
 
     def reset(self) -> None:
-        """Forget the sliding window (after a relocalisation or a pose jump)."""
-        self._history.clear()
+        """Forget the remembered ground and obstacles (after a relocalisation or a pose jump)."""
+        self._map.reset()
 
     def process(self, cloud: Any, pose: Sequence[float]) -> PerceptionResult:
         """One frame: `cloud` (n, 3) float32/float64 in the robot's body frame (x forward, z up,
@@ -205,43 +276,38 @@ class Perception:
             kept = _core.voxel_downsample(kept, cfg.voxel_size)
         t1 = clock()
 
-        elevation = self._elevation
-        elevation.fill(np.nan)
-        _core.accumulate_max(kept, (ox, oy), res, elevation)
-        n_history = 0
-        for ground in self._history:
-            n_history += _core.accumulate_max(
-                ground, (ox, oy), res, elevation, cfg.history_max_height
-            )
-        if cfg.n_scans > 1:
-            # The newest scan's ground, already in the world frame, one record per run of
-            # points in a cell (the same maxima from far fewer points on coarse grids). An
-            # empty scan is remembered too, so the window always spans n_scans scans.
-            self._history.append(
-                _core.compact_ground(kept, (ox, oy), res, (n, n), cfg.history_max_height)
-            )
+        stats = self._map.update(kept, x, y)
+        binary = self._map.binary
         t2 = clock()
-
-        _core.gradient_and_binarize(
-            elevation, res, cfg.q_th, cfg.s_th, self._gradient, self._binary
-        )
+        self._clusterer(binary, self._labels)
         t3 = clock()
-        self._clusterer(self._binary, self._labels)
+        cover = self._cover
+        cover.footprint_x = x
+        cover.footprint_y = y
+        ellipses, clusters, cells, info = _core.cover_clusters(
+            self._labels, self._map.obstacle_cells, ox, oy, res, cover
+        )
         t4 = clock()
-        ellipses = _core.cluster_ellipses(self._labels, ox, oy, res)
-        t5 = clock()
 
         return PerceptionResult(
             ellipses=ellipses,
-            elevation=_read_only(elevation),
-            gradient=_read_only(self._gradient),
-            binary=_read_only(self._binary),
+            ellipse_clusters=clusters,
+            ellipse_cells=cells,
+            elevation=self._map.elevation,
+            height=self._map.height,
+            binary=binary,
             labels=_read_only(self._labels),
             origin=(float(ox), float(oy)),
             resolution=res,
             n_points=n_points,
             n_non_finite=int(n_non_finite),
             n_kept=int(n_kept),
-            n_history=int(n_history),
-            stage_seconds=dict(zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4))),
+            n_history=int(stats["ground_records"]),
+            n_clusters=int(info["clusters"]),
+            max_ellipses=int(cfg.max_ellipses),
+            cap_reached=bool(info["cap_reached"]),
+            n_dropped=int(info["dropped"]),
+            n_over_ratio=int(info["over_ratio"]),
+            map_stats=dict(stats),
+            stage_seconds=dict(zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3))),
         )

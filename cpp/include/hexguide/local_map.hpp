@@ -1,0 +1,159 @@
+// The local obstacle map of the perception front end: one update per LiDAR scan turns the
+// scan's world-frame points into the obstacle cells the clustering reads.
+//
+// The defaults of these fields are written here only: hexguide.PerceptionConfig reads them
+// through the bindings.
+//
+// Per scan:
+//   1. Elevation: the highest and lowest return of the newest scan per cell.
+//   2. Ground: the reference below every cell, the lower envelope of cones of slope
+//      `max_slope` on the lowest returns (hexguide/ground_reference.hpp), so that ramps up to
+//      that slope and rough ground are not obstacles. It is built on the coarse cells of
+//      `ground_cell` from the newest scan and the ground of the last `ground_scans - 1` scans,
+//      kept in world cells (so the robot's motion is compensated) and re-levelled against the
+//      newest scan (z is measured from the ground below the robot, which rises and falls as it
+//      walks a slope).
+//   3. Obstacles: a cell whose highest return stands more than `step_height` above that ground.
+//      A curb or a step up stands above the street next to it, a drop-off's lip above the lower
+//      ground beyond it, an upright surface by its own vertical extent.
+//   4. Memory: obstacle cells of earlier scans stay, in world cells, until a later scan's rays
+//      pass through them below their top (hexguide/range_image.hpp), they leave the window, or
+//      they have not been seen for `memory_scans` scans. A new obstacle cell is only remembered
+//      if none of the last `free_scans` scans saw through it: a pedestrian walks into space that
+//      was just seen free, so moving things are obstacles in the scan that sees them and leave
+//      no trail, while sparse returns of static things (a wall at a grazing angle, a distant
+//      curb) accumulate.
+// The robot's own footprint (a disc of `footprint_radius`, grown by half a cell diagonal) never
+// holds an obstacle cell.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <vector>
+
+#include "hexguide/elevation_grid.hpp"
+#include "hexguide/ground_reference.hpp"
+#include "hexguide/point_cloud.hpp"
+#include "hexguide/range_image.hpp"
+
+namespace hexguide {
+
+struct LocalMapConfig {
+  double size = CropBox{}.size;   // m, side of the square window
+  double resolution = 0.05;       // m, cell side
+  double sensor_height = 0.5;     // m, the LiDAR above the ground below the robot
+  double step_height = 0.07;      // m, obstacle above the local ground reference
+  double max_slope = 0.1;         // m/m, steepest ground (ramps of 1:12 are 0.083)
+  double ground_cell = 0.1;       // m, cell of the ground reference (a multiple of resolution)
+  int ground_scans = 5;           // scans whose ground is kept, the newest included
+  int memory_scans = 300;         // an obstacle cell not seen for this many scans is forgotten;
+                                  // 0: no memory
+  int free_scans = 5;             // earlier scans that must not have seen through a new cell
+  double clear_margin = 0.1;      // m a ray must reach beyond a cell's far side to clear it
+  double footprint_radius = 0.3;  // m, the robot's own footprint: never an obstacle
+
+  // Throws std::invalid_argument naming the first bad field.
+  void validate() const;
+};
+
+struct LocalMapStats {
+  std::size_t known_cells = 0;      // cells with a return of the newest scan
+  std::size_t obstacle_cells = 0;   // cells of the binary grid
+  std::size_t ground_records = 0;   // remembered ground cells (coarse) binned this scan
+  std::size_t remembered = 0;       // remembered obstacle cells after this scan
+  std::size_t remembered_new = 0;   // of which added by this scan
+  std::size_t cleared = 0;          // remembered cells this scan's rays passed through
+  std::size_t refused_moving = 0;   // new obstacle cells seen through by an earlier scan
+  std::size_t footprint_cells = 0;  // obstacle cells left out in the robot's footprint
+  double ground_offset = 0.0;       // median re-levelling of the previous scan's ground (m)
+};
+
+class LocalMap {
+ public:
+  explicit LocalMap(const LocalMapConfig& config);
+
+  // Forgets the remembered ground and obstacles (after a relocalisation or a pose jump).
+  void reset();
+
+  // One scan: `n` world-frame points (x, y, z at xyz[3 i + 0..2], z measured from the ground
+  // below the robot) seen by the sensor above the robot's position (robot_x, robot_y).
+  LocalMapStats update(const float* xyz, std::size_t n, double robot_x, double robot_y);
+
+  const LocalMapConfig& config() const { return config_; }
+  const GridGeometry& geometry() const { return geometry_; }
+  Eigen::Index cells_per_side() const { return n_; }
+  // Row-major n x n grids of the last update: highest return (NaN unknown), height above the
+  // ground reference (NaN unknown), and the obstacle cells (0/1).
+  const float* elevation() const { return zmax_.data(); }
+  const float* height() const { return height_.data(); }
+  const std::uint8_t* binary() const { return binary_.data(); }
+  // Flat indices of the obstacle cells of the last update.
+  const std::vector<std::int32_t>& obstacle_cells() const { return obstacles_; }
+
+ private:
+  struct Sample {
+    std::int32_t cell;
+    float zmin;
+    float zmax;
+  };
+  struct GroundRecord {
+    std::int32_t cx;  // world lattice cell of the ground reference
+    std::int32_t cy;
+    float z;  // lowest ground return in it
+  };
+  struct Remembered {
+    std::int32_t gx;
+    std::int32_t gy;
+    float height;  // above the ground reference when last seen
+    std::int64_t seen;
+  };
+
+  void clear_last();
+  // Row and column of a flat cell index without an integer division.
+  void locate(std::int32_t cell, Eigen::Index& ix, Eigen::Index& iy) const {
+    iy = static_cast<Eigen::Index>((static_cast<double>(cell) + 0.5) * inv_n_);
+    ix = cell - iy * n_;
+  }
+  bool in_footprint(Eigen::Index ix, Eigen::Index iy) const;
+  double centre_x(Eigen::Index ix) const;
+  double centre_y(Eigen::Index iy) const;
+  float ground_at(std::int32_t cell, Eigen::Index ix, Eigen::Index iy) const;
+  void place_reference();
+
+  LocalMapConfig config_;
+  Eigen::Index n_ = 0;
+  GridGeometry geometry_;
+  std::int64_t origin_ix_ = 0;  // the grid's outer corner in world lattice cells
+  std::int64_t origin_iy_ = 0;
+  double robot_x_ = 0.0;
+  double robot_y_ = 0.0;
+  std::int64_t scan_ = 0;
+  int coarse_ = 1;  // fine cells per ground-reference cell
+  double inv_n_ = 1.0;
+  std::int64_t coarse_x0_ = 0;  // the ground reference's first cell in the world lattice
+  std::int64_t coarse_y0_ = 0;
+  Eigen::Index nc_ = 1;
+  std::vector<std::int32_t> coarse_col_;  // fine column -> ground-reference column
+  std::vector<std::int32_t> coarse_row_;  // fine row -> ground-reference row
+  std::vector<float> coarse_ground_;      // per ground-reference cell: this scan's lowest ground
+
+  std::vector<float> zmax_;
+  std::vector<float> zmin_;
+  std::vector<float> height_;
+  std::vector<std::uint8_t> binary_;
+  std::vector<std::int32_t> slot_;       // per cell: index into samples_, -1 if none
+  std::vector<std::int32_t> memory_at_;  // per cell: index into memory_, -1 if none
+  std::vector<std::int32_t> touched_;    // cells with data this scan
+  std::vector<std::int32_t> obstacles_;
+  std::vector<std::int32_t> marked_;  // cells with a memory_at_ entry
+  std::vector<Sample> samples_;
+  std::deque<std::vector<GroundRecord>> ground_;
+  std::vector<Remembered> memory_;
+  std::vector<RangeImage> images_;  // ring: the newest and the free_scans before it
+  std::size_t newest_image_ = 0;
+  std::size_t images_filled_ = 0;
+  GroundReference reference_;
+};
+
+}  // namespace hexguide

@@ -1,0 +1,57 @@
+// The free-space evidence of one scan: how far the rays reached, by direction from the sensor.
+//
+// Returns are binned by azimuth and by the tangent of their elevation as seen from the sensor
+// (any beam layout: the bins are not the beams), keeping the shortest horizontal range per bin.
+// A vertical column of space (a grid cell from one height to another) was seen through when a
+// bin whose rays cross the column below its top reached clearly beyond it: those rays would have
+// stopped at the column had anything filled it. This is the 2.5-D form of the ray clearing of
+// costmap voxel layers, at a cost that depends on the columns asked about, not on the rays.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace hexguide {
+
+struct RangeImageLayout {
+  int azimuth_bins = 1024;  // over the full turn
+  double min_tan = -0.75;   // tan(elevation) range covered (about -37 to +37 degrees)
+  double max_tan = 0.75;
+  int elevation_bins = 160;  // about 0.5 degrees each near the horizon
+};
+
+class RangeImage {
+ public:
+  explicit RangeImage(const RangeImageLayout& layout = {});
+
+  // Rebins a scan: `n` world points (x, y, z at xyz[3 i + 0..2]) seen from the sensor at
+  // (sx, sy, sz). Non-finite points are skipped.
+  void build(const float* xyz, std::size_t n, double sx, double sy, double sz);
+
+  // Whether the column over the cell centred at (x, y), of half-diagonal `half`, from height
+  // `bottom` to `top`, was seen through: some bin of rays crossing it between those heights
+  // reached `margin` beyond its far side, and none of them ended inside it.
+  bool seen_through(double x, double y, double half, double bottom, double top,
+                    double margin) const;
+
+  double sensor_x() const { return sx_; }
+  double sensor_y() const { return sy_; }
+  double sensor_z() const { return sz_; }
+  bool empty() const { return empty_; }
+  void clear();
+
+ private:
+  int azimuth_bin(double dx, double dy) const;
+  RangeImageLayout layout_;
+  double tan_scale_;
+  std::vector<float> shortest_;     // [elevation bin][azimuth bin], 0 where no return fell
+  std::vector<std::int32_t> bins_;  // per return of the last build (workspace)
+  std::vector<float> ranges_;
+  double sx_ = 0.0;
+  double sy_ = 0.0;
+  double sz_ = 0.0;
+  bool empty_ = true;
+};
+
+}  // namespace hexguide

@@ -1,0 +1,370 @@
+#include "hexguide/local_map.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace hexguide {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+void require(bool ok, const char* message) {
+  if (!ok) {
+    throw std::invalid_argument(message);
+  }
+}
+
+bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
+
+std::int64_t floor_div(std::int64_t a, std::int64_t b) {
+  const std::int64_t q = a / b;
+  return (a % b != 0 && (a < 0) != (b < 0)) ? q - 1 : q;
+}
+
+double median(std::vector<float>& values) {
+  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), mid, values.end());
+  return *mid;
+}
+
+}  // namespace
+
+void LocalMapConfig::validate() const {
+  require(finite_positive(size), "size must be finite and > 0");
+  require(finite_positive(resolution), "resolution must be finite and > 0");
+  require(finite_positive(sensor_height), "sensor_height must be finite and > 0");
+  require(finite_positive(step_height), "step_height must be finite and > 0");
+  require(std::isfinite(max_slope) && max_slope >= 0.0, "max_slope must be finite and >= 0");
+  require(finite_positive(ground_cell), "ground_cell must be finite and > 0");
+  require(ground_scans >= 1, "ground_scans must be >= 1");
+  require(memory_scans >= 0, "memory_scans must be >= 0");
+  require(free_scans >= 0, "free_scans must be >= 0");
+  require(std::isfinite(clear_margin) && clear_margin >= 0.0,
+          "clear_margin must be finite and >= 0");
+  require(std::isfinite(footprint_radius) && footprint_radius >= 0.0,
+          "footprint_radius must be finite and >= 0");
+  const double cells = std::round(size / resolution);
+  require(cells >= 3.0 && cells <= 8192.0, "size / resolution must give 3..8192 cells a side");
+}
+
+LocalMap::LocalMap(const LocalMapConfig& config) : config_(config) {
+  config_.validate();
+  n_ = static_cast<Eigen::Index>(std::round(config_.size / config_.resolution));
+  const auto cells = static_cast<std::size_t>(n_ * n_);
+  zmax_.assign(cells, kNaN);
+  zmin_.assign(cells, kNaN);
+  height_.assign(cells, kNaN);
+  binary_.assign(cells, 0);
+  slot_.assign(cells, -1);
+  memory_at_.assign(cells, -1);
+  coarse_ = std::max(1, static_cast<int>(std::lround(config_.ground_cell / config_.resolution)));
+  inv_n_ = 1.0 / static_cast<double>(n_);
+  // One more coarse cell than n / coarse: the coarse lattice is aligned with the world, not
+  // with the window.
+  nc_ = (n_ + coarse_ - 1) / coarse_ + 1;
+  coarse_col_.resize(static_cast<std::size_t>(n_));
+  coarse_row_.resize(static_cast<std::size_t>(n_));
+  coarse_ground_.assign(static_cast<std::size_t>(nc_ * nc_), kInf);
+  images_.resize(static_cast<std::size_t>(config_.free_scans) + 1);
+  geometry_ = centered_grid(0.0, 0.0, config_.size, config_.resolution);
+}
+
+void LocalMap::reset() {
+  clear_last();
+  ground_.clear();
+  memory_.clear();
+  for (RangeImage& image : images_) {
+    image.clear();
+  }
+  images_filled_ = 0;
+}
+
+void LocalMap::clear_last() {
+  for (const std::int32_t cell : touched_) {
+    zmax_[cell] = kNaN;
+    zmin_[cell] = kNaN;
+    height_[cell] = kNaN;
+    slot_[cell] = -1;
+  }
+  for (const std::int32_t cell : obstacles_) {
+    binary_[cell] = 0;
+  }
+  for (const std::int32_t cell : marked_) {
+    memory_at_[cell] = -1;
+  }
+  touched_.clear();
+  obstacles_.clear();
+  marked_.clear();
+  samples_.clear();
+}
+
+double LocalMap::centre_x(Eigen::Index ix) const {
+  return geometry_.origin_x + (static_cast<double>(ix) + 0.5) * config_.resolution;
+}
+
+double LocalMap::centre_y(Eigen::Index iy) const {
+  return geometry_.origin_y + (static_cast<double>(iy) + 0.5) * config_.resolution;
+}
+
+bool LocalMap::in_footprint(Eigen::Index ix, Eigen::Index iy) const {
+  if (config_.footprint_radius <= 0.0) {
+    return false;
+  }
+  // A cell whose circumcircle reaches the footprint could not be covered without an ellipse
+  // reaching it too.
+  const double reach = config_.footprint_radius + config_.resolution * std::sqrt(0.5);
+  const double dx = centre_x(ix) - robot_x_;
+  const double dy = centre_y(iy) - robot_y_;
+  return dx * dx + dy * dy < reach * reach;
+}
+
+float LocalMap::ground_at(std::int32_t cell, Eigen::Index ix, Eigen::Index iy) const {
+  const float coarse = reference_.at(coarse_col_[static_cast<std::size_t>(ix)],
+                                     coarse_row_[static_cast<std::size_t>(iy)]);
+  const float own = zmin_[cell];
+  return own < coarse ? own : coarse;  // NaN (no return in the cell) compares false
+}
+
+void LocalMap::place_reference() {
+  coarse_x0_ = floor_div(origin_ix_, coarse_);
+  coarse_y0_ = floor_div(origin_iy_, coarse_);
+  for (Eigen::Index i = 0; i < n_; ++i) {
+    coarse_col_[static_cast<std::size_t>(i)] =
+        static_cast<std::int32_t>(floor_div(origin_ix_ + i, coarse_) - coarse_x0_);
+    coarse_row_[static_cast<std::size_t>(i)] =
+        static_cast<std::int32_t>(floor_div(origin_iy_ + i, coarse_) - coarse_y0_);
+  }
+  reference_.reset(nc_, nc_, config_.resolution * coarse_);
+}
+
+LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, double robot_y) {
+  require(n == 0 || xyz != nullptr, "points must not be null");
+  require(std::isfinite(robot_x) && std::isfinite(robot_y), "the robot's position must be finite");
+  LocalMapStats stats;
+  clear_last();
+  ++scan_;
+  robot_x_ = robot_x;
+  robot_y_ = robot_y;
+  geometry_ = centered_grid(robot_x, robot_y, config_.size, config_.resolution);
+  const double res = config_.resolution;
+  origin_ix_ = std::llround(geometry_.origin_x / res);
+  origin_iy_ = std::llround(geometry_.origin_y / res);
+  place_reference();
+  const double inv_res = 1.0 / res;
+  const auto nd = static_cast<double>(n_);
+  const double half = res * std::sqrt(0.5);
+  const double sensor_z = config_.sensor_height;
+
+  // The newest scan's free-space evidence.
+  newest_image_ = (newest_image_ + 1) % images_.size();
+  images_[newest_image_].build(xyz, n, robot_x, robot_y, sensor_z);
+  images_filled_ = std::min(images_filled_ + 1, images_.size());
+
+  // 1. The newest scan's highest and lowest return per cell.
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = xyz + 3 * i;
+    const double fx = (static_cast<double>(p[0]) - geometry_.origin_x) * inv_res;
+    const double fy = (static_cast<double>(p[1]) - geometry_.origin_y) * inv_res;
+    const float z = p[2];
+    if (!(fx >= 0.0 && fx < nd && fy >= 0.0 && fy < nd) || !std::isfinite(z)) {
+      continue;
+    }
+    const auto cell = static_cast<std::int32_t>(static_cast<Eigen::Index>(fy) * n_ +
+                                                static_cast<Eigen::Index>(fx));
+    std::int32_t& slot = slot_[cell];
+    if (slot < 0) {
+      slot = static_cast<std::int32_t>(samples_.size());
+      samples_.push_back({cell, z, z});
+    } else {
+      Sample& s = samples_[slot];
+      s.zmin = std::min(s.zmin, z);
+      s.zmax = std::max(s.zmax, z);
+    }
+  }
+  for (const Sample& s : samples_) {
+    zmin_[s.cell] = s.zmin;
+    zmax_[s.cell] = s.zmax;
+    touched_.push_back(s.cell);
+    Eigen::Index ix = 0;
+    Eigen::Index iy = 0;
+    locate(s.cell, ix, iy);
+    reference_.add(coarse_col_[static_cast<std::size_t>(ix)],
+                   coarse_row_[static_cast<std::size_t>(iy)], s.zmin);
+  }
+  stats.known_cells = samples_.size();
+
+  // 2. The remembered ground joins the reference, re-levelled against the newest scan where
+  // both have a return.
+  std::vector<float> differences;
+  for (std::size_t j = 0; j < ground_.size(); ++j) {
+    const auto& records = ground_[j];
+    differences.clear();
+    for (const GroundRecord& g : records) {
+      const std::int64_t cx = g.cx - coarse_x0_;
+      const std::int64_t cy = g.cy - coarse_y0_;
+      if (cx < 0 || cy < 0 || cx >= nc_ || cy >= nc_) {
+        continue;
+      }
+      const float newest = reference_.lowest(cx, cy);
+      if (newest < kInf && differences.size() < 512) {
+        differences.push_back(newest - g.z);
+      }
+    }
+    // The newest cells' lowest returns include obstacles; the median is the ground's shift.
+    const double offset =
+        differences.size() >= 8 ? std::clamp(median(differences), -0.2, 0.2) : 0.0;
+    if (j + 1 == ground_.size()) {
+      stats.ground_offset = offset;
+    }
+    const auto shift = static_cast<float>(offset);
+    for (const GroundRecord& g : records) {
+      const std::int64_t cx = g.cx - coarse_x0_;
+      const std::int64_t cy = g.cy - coarse_y0_;
+      if (cx < 0 || cy < 0 || cx >= nc_ || cy >= nc_) {
+        continue;
+      }
+      reference_.add(cx, cy, g.z + shift);
+      ++stats.ground_records;
+    }
+  }
+  // The ground below the robot is z = 0 by definition.
+  {
+    const double fx = std::clamp((robot_x - geometry_.origin_x) * inv_res, 0.0, nd - 1.0);
+    const double fy = std::clamp((robot_y - geometry_.origin_y) * inv_res, 0.0, nd - 1.0);
+    reference_.add(coarse_col_[static_cast<std::size_t>(fx)],
+                   coarse_row_[static_cast<std::size_t>(fy)], 0.0f);
+  }
+  reference_.solve(config_.max_slope);
+
+  // 3. Heights above the ground and the obstacle cells; the rest of the newest scan's cells
+  // are ground, remembered per coarse cell for the next scans.
+  const auto step = static_cast<float>(config_.step_height);
+  const bool keep_ground = config_.ground_scans > 1;
+  for (const Sample& s : samples_) {
+    Eigen::Index ix = 0;
+    Eigen::Index iy = 0;
+    locate(s.cell, ix, iy);
+    const float h = s.zmax - ground_at(s.cell, ix, iy);
+    height_[s.cell] = h;
+    if (h > step) {
+      if (in_footprint(ix, iy)) {
+        ++stats.footprint_cells;
+        continue;
+      }
+      binary_[s.cell] = 1;
+      obstacles_.push_back(s.cell);
+    } else if (keep_ground) {
+      float& lowest =
+          coarse_ground_[static_cast<std::size_t>(coarse_row_[static_cast<std::size_t>(iy)] * nc_ +
+                                                  coarse_col_[static_cast<std::size_t>(ix)])];
+      lowest = std::min(lowest, s.zmin);
+    }
+  }
+  if (keep_ground) {
+    std::vector<GroundRecord> records;
+    for (Eigen::Index cy = 0; cy < nc_; ++cy) {
+      float* row = coarse_ground_.data() + cy * nc_;
+      for (Eigen::Index cx = 0; cx < nc_; ++cx) {
+        if (row[cx] < kInf) {
+          records.push_back({static_cast<std::int32_t>(coarse_x0_ + cx),
+                             static_cast<std::int32_t>(coarse_y0_ + cy), row[cx]});
+          row[cx] = kInf;
+        }
+      }
+    }
+    ground_.push_back(std::move(records));
+    while (ground_.size() > static_cast<std::size_t>(config_.ground_scans - 1)) {
+      ground_.pop_front();
+    }
+  }
+
+  // 4. The memory of obstacle cells.
+  if (config_.memory_scans > 0) {
+    const RangeImage& newest = images_[newest_image_];
+    const double bottom_lift = 0.25 * config_.step_height;
+    std::size_t kept = 0;
+    for (std::size_t r = 0; r < memory_.size(); ++r) {
+      const Remembered m = memory_[r];
+      const std::int64_t ix = m.gx - origin_ix_;
+      const std::int64_t iy = m.gy - origin_iy_;
+      if (ix < 0 || iy < 0 || ix >= n_ || iy >= n_ || scan_ - m.seen > config_.memory_scans) {
+        continue;
+      }
+      const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
+      // A cell this scan sees as an obstacle stands; others are cleared when rays pass
+      // through them below their remembered top.
+      if (binary_[cell] == 0) {
+        const double ground = ground_at(cell, ix, iy);
+        if (newest.seen_through(centre_x(ix), centre_y(iy), half, ground + bottom_lift,
+                                ground + m.height, config_.clear_margin)) {
+          ++stats.cleared;
+          continue;
+        }
+      }
+      memory_[kept] = m;
+      memory_at_[cell] = static_cast<std::int32_t>(kept);
+      marked_.push_back(cell);
+      ++kept;
+    }
+    memory_.resize(kept);
+    // This scan's obstacle cells: refresh the remembered ones, remember the new ones unless an
+    // earlier scan saw through them (they moved in).
+    for (const std::int32_t cell : obstacles_) {
+      Eigen::Index ix = 0;
+      Eigen::Index iy = 0;
+      locate(cell, ix, iy);
+      const std::int32_t at = memory_at_[cell];
+      if (at >= 0) {
+        memory_[at].height = height_[cell];
+        memory_[at].seen = scan_;
+        continue;
+      }
+      const double ground = ground_at(cell, ix, iy);
+      const double top = ground + height_[cell];
+      bool moving = false;
+      for (std::size_t back = 1; back < images_filled_ && !moving; ++back) {
+        const RangeImage& earlier =
+            images_[(newest_image_ + images_.size() - back) % images_.size()];
+        moving = earlier.seen_through(centre_x(ix), centre_y(iy), half, ground + bottom_lift, top,
+                                      config_.clear_margin);
+      }
+      if (moving) {
+        ++stats.refused_moving;
+        continue;
+      }
+      memory_at_[cell] = static_cast<std::int32_t>(memory_.size());
+      marked_.push_back(cell);
+      memory_.push_back({static_cast<std::int32_t>(origin_ix_ + ix),
+                         static_cast<std::int32_t>(origin_iy_ + iy), height_[cell], scan_});
+      ++stats.remembered_new;
+    }
+    // Remembered cells this scan did not see as obstacles are obstacles too.
+    for (const Remembered& m : memory_) {
+      const Eigen::Index ix = m.gx - origin_ix_;
+      const Eigen::Index iy = m.gy - origin_iy_;
+      const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
+      if (binary_[cell] != 0) {
+        continue;
+      }
+      if (in_footprint(ix, iy)) {
+        ++stats.footprint_cells;
+        continue;
+      }
+      binary_[cell] = 1;
+      obstacles_.push_back(cell);
+      if (std::isnan(height_[cell])) {
+        height_[cell] = m.height;
+        touched_.push_back(cell);
+      }
+    }
+    stats.remembered = memory_.size();
+  }
+  stats.obstacle_cells = obstacles_.size();
+  return stats;
+}
+
+}  // namespace hexguide

@@ -1,0 +1,156 @@
+#include "hexguide/range_image.hpp"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace hexguide {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A monotone stand-in for the azimuth, the "diamond angle" in [0, 4): one division and no
+// trigonometry per return. Bins uniform in it are at most 1.42x wider than the mean (at the
+// diagonals) and 0.71x narrower (on the axes) in true angle.
+inline double diamond_angle(double dx, double dy) {
+  const double sum = std::fabs(dx) + std::fabs(dy);
+  if (sum == 0.0) {
+    return 0.0;
+  }
+  const double t = dy / sum;  // in [-1, 1]
+  return dx >= 0.0 ? (dy >= 0.0 ? t : 4.0 + t) : 2.0 - t;
+}
+
+}  // namespace
+
+RangeImage::RangeImage(const RangeImageLayout& layout) : layout_(layout) {
+  if (layout.azimuth_bins < 8 || layout.elevation_bins < 1 || !(layout.max_tan > layout.min_tan) ||
+      !std::isfinite(layout.min_tan) || !std::isfinite(layout.max_tan)) {
+    throw std::invalid_argument(
+        "range image layout: >= 8 azimuth bins, >= 1 elevation bin, "
+        "finite min_tan < max_tan");
+  }
+  tan_scale_ = layout.elevation_bins / (layout.max_tan - layout.min_tan);
+  shortest_.assign(static_cast<std::size_t>(layout.azimuth_bins) *
+                       static_cast<std::size_t>(layout.elevation_bins),
+                   0.0f);
+}
+
+void RangeImage::clear() {
+  if (!empty_) {
+    std::fill(shortest_.begin(), shortest_.end(), 0.0f);  // 0: no return (ranges are > 0)
+  }
+  empty_ = true;
+}
+
+int RangeImage::azimuth_bin(double dx, double dy) const {
+  const int bin = static_cast<int>(diamond_angle(dx, dy) * (0.25 * layout_.azimuth_bins));
+  return std::min(std::max(bin, 0), layout_.azimuth_bins - 1);
+}
+
+void RangeImage::build(const float* xyz, std::size_t n, double sx, double sy, double sz) {
+  clear();
+  sx_ = sx;
+  sy_ = sy;
+  sz_ = sz;
+  // Two passes: the bin of every return in blocks of Eigen array expressions (vectorised; a
+  // scalar loop with std::sqrt and two divisions per return is not, and cost several times
+  // more), then the scatter of the shortest range per bin.
+  bins_.resize(n);
+  ranges_.resize(n);
+  const auto low = static_cast<float>(layout_.min_tan);
+  const auto scale = static_cast<float>(tan_scale_);
+  const auto rows = static_cast<float>(layout_.elevation_bins);
+  const auto quarter = static_cast<float>(0.25 * layout_.azimuth_bins);
+  const auto last_col = static_cast<float>(layout_.azimuth_bins - 1);
+  const auto width = static_cast<float>(layout_.azimuth_bins);
+  using Strided = Eigen::Map<const Eigen::ArrayXf, 0, Eigen::InnerStride<3>>;
+  constexpr std::size_t kBlock = 1024;
+  Eigen::ArrayXf dx(kBlock), dy(kBlock), dz(kBlock), r(kBlock), row(kBlock), col(kBlock);
+  for (std::size_t start = 0; start < n; start += kBlock) {
+    const auto m = static_cast<Eigen::Index>(std::min(kBlock, n - start));
+    const float* p = xyz + 3 * start;
+    dx.head(m) = Strided(p, m) - static_cast<float>(sx);
+    dy.head(m) = Strided(p + 1, m) - static_cast<float>(sy);
+    dz.head(m) = Strided(p + 2, m) - static_cast<float>(sz);
+    r.head(m) = (dx.head(m).square() + dy.head(m).square()).sqrt();
+    row.head(m) = (dz.head(m) / r.head(m) - low) * scale;
+    const Eigen::ArrayXf t = dy.head(m) / (dx.head(m).abs() + dy.head(m).abs());
+    const Eigen::ArrayXf turned = (dy.head(m) >= 0.0f).select(t, t + 4.0f);
+    col.head(m) = ((dx.head(m) >= 0.0f).select(turned, 2.0f - t) * quarter).min(last_col);
+    // NaN (a return on the sensor's axis, a non-finite point) fails every comparison.
+    const auto ok = (r.head(m) > 1e-6f) && (row.head(m) >= 0.0f) && (row.head(m) < rows) &&
+                    (col.head(m) >= 0.0f);
+    const Eigen::ArrayXf flat = ok.select(row.head(m).floor() * width + col.head(m).floor(), -1.0f);
+    Eigen::Map<Eigen::Array<std::int32_t, Eigen::Dynamic, 1>>(bins_.data() + start, m) =
+        flat.cast<std::int32_t>();
+    Eigen::Map<Eigen::ArrayXf>(ranges_.data() + start, m) = r.head(m);
+  }
+  const std::int32_t* bin = bins_.data();
+  const float* range = ranges_.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int32_t index = bin[i];
+    if (index < 0) {
+      continue;
+    }
+    float& cell = shortest_[static_cast<std::size_t>(index)];
+    cell = (cell == 0.0f || range[i] < cell) ? range[i] : cell;
+    empty_ = false;
+  }
+}
+
+bool RangeImage::seen_through(double x, double y, double half, double bottom, double top,
+                              double margin) const {
+  if (empty_ || !(top > bottom)) {
+    return false;
+  }
+  const double dx = x - sx_;
+  const double dy = y - sy_;
+  const double d = std::sqrt(dx * dx + dy * dy);
+  if (!(d > 2.0 * half)) {
+    return false;  // the sensor is (nearly) over the cell: its rays do not cross the column
+  }
+  // Rays whose height at the cell's centre lies within the column.
+  const double t_low = (bottom - sz_) / d;
+  const double t_high = (top - sz_) / d;
+  const int row_lo = static_cast<int>(std::ceil((t_low - layout_.min_tan) * tan_scale_));
+  const int row_hi = static_cast<int>(std::floor((t_high - layout_.min_tan) * tan_scale_)) - 1;
+  const int first_row = std::max(row_lo, 0);
+  const int last_row = std::min(row_hi, layout_.elevation_bins - 1);
+  if (first_row > last_row) {
+    return false;
+  }
+  // The bins whose azimuth lies well inside the cell's angular extent, at least the one at its
+  // centre.
+  const int cols = layout_.azimuth_bins;
+  const int centre = azimuth_bin(dx, dy);
+  // The widest a bin can be in true angle (see diamond_angle).
+  const double bin_width = std::sqrt(2.0) * 2.0 * kPi / cols;
+  const int spread = static_cast<int>(0.7 * (half / d) / bin_width);
+  const double beyond = d + half + margin;
+  const double inside = d - half - margin;
+  bool through = false;
+  // Rays at a few heights across the column tell as much as all of them, at a bounded cost for
+  // tall columns close to the sensor.
+  constexpr int kRows = 8;
+  const int stride = std::max(1, (last_row - first_row + 1) / kRows);
+  for (int row = first_row; row <= last_row; row += stride) {
+    const float* line = shortest_.data() + static_cast<std::size_t>(row) * cols;
+    for (int k = -spread; k <= spread; ++k) {
+      const int col = (centre + k + cols) % cols;
+      const double r = line[col];
+      if (r == 0.0) {
+        continue;  // no return in this bin
+      }
+      if (r >= inside && r < beyond) {
+        return false;  // a ray of the column ended in the cell: something is there
+      }
+      through = through || r >= beyond;
+    }
+  }
+  return through;
+}
+
+}  // namespace hexguide
