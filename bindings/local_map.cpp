@@ -61,6 +61,7 @@ py::dict update(PyLocalMap& self, const py::handle& points_obj, double robot_x, 
   out["cleared"] = stats.cleared;
   out["refused_moving"] = stats.refused_moving;
   out["footprint_cells"] = stats.footprint_cells;
+  out["ray_edge_cells"] = stats.ray_edge_cells;
   out["ground_offset"] = stats.ground_offset;
   return out;
 }
@@ -72,7 +73,10 @@ void bind_local_map(py::module_& m) {
       .def_readwrite("resolution", &LocalMapConfig::resolution)
       .def_readwrite("sensor_height", &LocalMapConfig::sensor_height)
       .def_readwrite("step_height", &LocalMapConfig::step_height)
+      .def_readwrite("tall_height", &LocalMapConfig::tall_height)
+      .def_readwrite("edge_reach", &LocalMapConfig::edge_reach)
       .def_readwrite("max_slope", &LocalMapConfig::max_slope)
+      .def_readwrite("roughness", &LocalMapConfig::roughness)
       .def_readwrite("ground_cell", &LocalMapConfig::ground_cell)
       .def_readwrite("ground_scans", &LocalMapConfig::ground_scans)
       .def_readwrite("memory_scans", &LocalMapConfig::memory_scans)

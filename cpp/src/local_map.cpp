@@ -38,9 +38,13 @@ void LocalMapConfig::validate() const {
   require(finite_positive(resolution), "resolution must be finite and > 0");
   require(finite_positive(sensor_height), "sensor_height must be finite and > 0");
   require(finite_positive(step_height), "step_height must be finite and > 0");
+  require(std::isfinite(tall_height) && tall_height >= step_height,
+          "tall_height must be finite and >= step_height");
+  require(std::isfinite(edge_reach) && edge_reach >= 0.0, "edge_reach must be finite and >= 0");
+  require(std::isfinite(roughness) && roughness >= 0.0, "roughness must be finite and >= 0");
   require(std::isfinite(max_slope) && max_slope >= 0.0, "max_slope must be finite and >= 0");
   require(finite_positive(ground_cell), "ground_cell must be finite and > 0");
-  require(ground_scans >= 1, "ground_scans must be >= 1");
+  require(ground_scans >= 0, "ground_scans must be >= 0");
   require(memory_scans >= 0, "memory_scans must be >= 0");
   require(free_scans >= 0, "free_scans must be >= 0");
   require(std::isfinite(clear_margin) && clear_margin >= 0.0,
@@ -69,8 +73,180 @@ LocalMap::LocalMap(const LocalMapConfig& config) : config_(config) {
   coarse_col_.resize(static_cast<std::size_t>(n_));
   coarse_row_.resize(static_cast<std::size_t>(n_));
   coarse_ground_.assign(static_cast<std::size_t>(nc_ * nc_), kInf);
+  near_lowest_.assign(coarse_ground_.size(), kInf);
+  scratch_.assign(coarse_ground_.size(), kInf);
+  ground_.configure(nc_, config_.ground_scans);
   images_.resize(static_cast<std::size_t>(config_.free_scans) + 1);
   geometry_ = centered_grid(0.0, 0.0, config_.size, config_.resolution);
+}
+
+void LocalMap::near_lowest() {
+  // The lowest return within edge_reach of every coarse cell (+inf where none): a separable
+  // minimum over a square of (2 w + 1) cells. Cells never seen do not count: between the rings
+  // of a sparse scan most cells are unknown, and a step is an edge only next to lower ground.
+  const auto w =
+      static_cast<Eigen::Index>(std::lround(config_.edge_reach / (config_.resolution * coarse_)));
+  const Eigen::Index n = nc_;
+  for (Eigen::Index y = 0; y < n; ++y) {
+    for (Eigen::Index x = 0; x < n; ++x) {
+      scratch_[static_cast<std::size_t>(y * n + x)] = reference_.lowest(x, y);
+    }
+  }
+  for (Eigen::Index y = 0; y < n; ++y) {
+    const float* in = scratch_.data() + y * n;
+    float* out = near_lowest_.data() + y * n;
+    for (Eigen::Index x = 0; x < n; ++x) {
+      float v = in[x];
+      for (Eigen::Index k = std::max<Eigen::Index>(0, x - w); k <= std::min(n - 1, x + w); ++k) {
+        v = std::min(v, in[k]);
+      }
+      out[x] = v;
+    }
+  }
+  for (Eigen::Index x = 0; x < n; ++x) {
+    for (Eigen::Index y = 0; y < n; ++y) {
+      float v = near_lowest_[static_cast<std::size_t>(y * n + x)];
+      for (Eigen::Index k = std::max<Eigen::Index>(0, y - w); k <= std::min(n - 1, y + w); ++k) {
+        v = std::min(v, near_lowest_[static_cast<std::size_t>(k * n + x)]);
+      }
+      scratch_[static_cast<std::size_t>(y * n + x)] = v;
+    }
+  }
+  near_lowest_.swap(scratch_);
+}
+
+bool LocalMap::walkable(double x, double y, double z) const {
+  const double fx = (x - geometry_.origin_x) / config_.resolution;
+  const double fy = (y - geometry_.origin_y) / config_.resolution;
+  if (!(fx >= 0.0 && fx < static_cast<double>(n_) && fy >= 0.0 && fy < static_cast<double>(n_))) {
+    return false;
+  }
+  const auto cell =
+      static_cast<std::size_t>(static_cast<Eigen::Index>(fy) * n_ + static_cast<Eigen::Index>(fx));
+  return zmax_[cell] - zmin_[cell] <= config_.step_height &&
+         above_ground(x, y, z) <= config_.tall_height;
+}
+
+double LocalMap::above_ground(double x, double y, double z) const {
+  const double fx = (x - geometry_.origin_x) / config_.resolution;
+  const double fy = (y - geometry_.origin_y) / config_.resolution;
+  if (!(fx >= 0.0 && fx < static_cast<double>(n_) && fy >= 0.0 && fy < static_cast<double>(n_))) {
+    return 0.0;
+  }
+  const auto ix = static_cast<Eigen::Index>(fx);
+  const auto iy = static_cast<Eigen::Index>(fy);
+  return z - ground_at(static_cast<std::int32_t>(iy * n_ + ix), ix, iy);
+}
+
+void LocalMap::mark(double x, double y, float height, LocalMapStats& stats) {
+  const double fx = (x - geometry_.origin_x) / config_.resolution;
+  const double fy = (y - geometry_.origin_y) / config_.resolution;
+  if (!(fx >= 0.0 && fx < static_cast<double>(n_) && fy >= 0.0 && fy < static_cast<double>(n_))) {
+    return;
+  }
+  const auto ix = static_cast<Eigen::Index>(fx);
+  const auto iy = static_cast<Eigen::Index>(fy);
+  const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
+  if (binary_[cell] != 0) {
+    return;
+  }
+  if (in_footprint(ix, iy)) {
+    ++stats.footprint_cells;
+    return;
+  }
+  binary_[cell] = 1;
+  obstacles_.push_back(cell);
+  if (std::isnan(height_[cell])) {
+    touched_.push_back(cell);
+    height_[cell] = height;
+  } else {
+    height_[cell] = std::max(height_[cell], height);
+  }
+  ++stats.ray_edge_cells;
+}
+
+void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
+  // Pairs of neighbouring returns of the range image: consecutive rings of a column, and the
+  // same ring in neighbouring columns, a nearer return N and a farther F. On ground no steeper
+  // than max_slope and no rougher than `roughness`:
+  //   - F stands no more than step_height + max_slope * (its extra reach) above N; a return
+  //     that stands higher is a step up (a curb's face, however far the street's last ring);
+  //   - the ray to F passed (nearly) over N, so it would have met the ground no later than
+  //     where it comes down to the lowest such ground could be after N,
+  //     z_N - roughness - max_slope (r - r_N); a return beyond that, and lower than N by more
+  //     than a step, lies past a drop. The ground ended between N and the point where the ray
+  //     to F came down to N's height, and that stretch (a drop-off's lip and the shadow behind
+  //     it, the far edge of a raised curb) is marked.
+  const RangeImage& image = images_[newest_image_];
+  if (image.empty()) {
+    return;
+  }
+  const RangeImageLayout& layout = image.layout();
+  const int last_row = std::min(layout.elevation_bins - 1, image.row_of(0.05));
+  const int cols = layout.azimuth_bins;
+  const double sx = robot_x_;
+  const double sy = robot_y_;
+  const double h = config_.sensor_height;
+  const double step = config_.step_height;
+  const double slope = config_.max_slope;
+  const double rough = config_.roughness;
+  const double walk = 0.5 * config_.resolution;
+  constexpr double kRangeNoise = 0.05;
+  constexpr double kLongestLip = 1.5;
+  struct Return {
+    double x, y, z, r;
+  };
+  auto at = [&](std::int32_t i) {
+    const double x = xyz[3 * i];
+    const double y = xyz[3 * i + 1];
+    return Return{x, y, static_cast<double>(xyz[3 * i + 2]), std::hypot(x - sx, y - sy)};
+  };
+  auto compare = [&](const Return& a, const Return& b) {
+    const Return& n = a.r <= b.r ? a : b;
+    const Return& f = a.r <= b.r ? b : a;
+    if (!(f.r > n.r) || !(n.r > 0.0)) {
+      return;
+    }
+    if (f.z - n.z > step + slope * (f.r - n.r)) {
+      mark(f.x, f.y, static_cast<float>(f.z - n.z), stats);
+      return;
+    }
+    // N must lie on something walkable for the ground to have ended there: not on an upright
+    // surface (a person's side, a post: the ray beside it is no evidence of a drop).
+    if (!(n.z - f.z > step) || !(h > n.z) || !walkable(n.x, n.y, n.z)) {
+      return;
+    }
+    const double descent = (h - f.z) / f.r;  // the ray's drop per metre
+    const bool beyond =
+        descent > slope && f.r > (h - n.z + rough - slope * n.r) / (descent - slope) + kRangeNoise;
+    if (beyond || above_ground(n.x, n.y, n.z) > step) {
+      const double cross = std::min((h - n.z) / descent, n.r + kLongestLip);
+      const double ux = (n.x - sx) / n.r;
+      const double uy = (n.y - sy) / n.r;
+      for (double d = n.r; d <= cross; d += walk) {
+        mark(sx + d * ux, sy + d * uy, static_cast<float>(n.z - f.z), stats);
+      }
+    }
+  };
+  for (int col = 0; col < cols; ++col) {
+    const int next_col = (col + 1) % cols;
+    std::int32_t below = -1;
+    for (int row = 0; row <= last_row; ++row) {
+      const std::int32_t i = image.nearest(row, col);
+      if (i < 0) {
+        continue;
+      }
+      const Return p = at(i);
+      if (below >= 0) {
+        compare(at(below), p);
+      }
+      const std::int32_t beside = image.nearest(row, next_col);
+      if (beside >= 0) {
+        compare(p, at(beside));
+      }
+      below = i;
+    }
+  }
 }
 
 void LocalMap::reset() {
@@ -178,11 +354,12 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
     std::int32_t& slot = slot_[cell];
     if (slot < 0) {
       slot = static_cast<std::int32_t>(samples_.size());
-      samples_.push_back({cell, z, z});
+      samples_.push_back({cell, z, z, 1});
     } else {
       Sample& s = samples_[slot];
       s.zmin = std::min(s.zmin, z);
       s.zmax = std::max(s.zmax, z);
+      ++s.count;
     }
   }
   for (const Sample& s : samples_) {
@@ -198,37 +375,34 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
   stats.known_cells = samples_.size();
 
   // 2. The remembered ground joins the reference, re-levelled against the newest scan where
-  // both have a return.
-  std::vector<float> differences;
-  for (std::size_t j = 0; j < ground_.size(); ++j) {
-    const auto& records = ground_[j];
+  // both have a return (the newest cells' lowest returns include obstacles; the median is the
+  // ground's shift).
+  ground_.place(coarse_x0_, coarse_y0_, scan_);
+  if (config_.ground_scans > 0) {
+    std::vector<float>& differences = differences_;
     differences.clear();
-    for (const GroundRecord& g : records) {
-      const std::int64_t cx = g.cx - coarse_x0_;
-      const std::int64_t cy = g.cy - coarse_y0_;
-      if (cx < 0 || cy < 0 || cx >= nc_ || cy >= nc_) {
-        continue;
-      }
-      const float newest = reference_.lowest(cx, cy);
-      if (newest < kInf && differences.size() < 512) {
-        differences.push_back(newest - g.z);
+    for (Eigen::Index cy = 0; cy < nc_ && differences.size() < 512; ++cy) {
+      for (Eigen::Index cx = 0; cx < nc_; ++cx) {
+        const float newest = reference_.lowest(cx, cy);
+        const float known = ground_.at(cx, cy);
+        if (newest < kInf && known < kInf) {
+          differences.push_back(newest - known);
+        }
       }
     }
-    // The newest cells' lowest returns include obstacles; the median is the ground's shift.
-    const double offset =
-        differences.size() >= 8 ? std::clamp(median(differences), -0.2, 0.2) : 0.0;
-    if (j + 1 == ground_.size()) {
+    if (differences.size() >= 8) {
+      const auto offset = static_cast<float>(std::clamp(median(differences), -0.2, 0.2));
+      ground_.shift(offset);
       stats.ground_offset = offset;
     }
-    const auto shift = static_cast<float>(offset);
-    for (const GroundRecord& g : records) {
-      const std::int64_t cx = g.cx - coarse_x0_;
-      const std::int64_t cy = g.cy - coarse_y0_;
-      if (cx < 0 || cy < 0 || cx >= nc_ || cy >= nc_) {
-        continue;
+    for (Eigen::Index cy = 0; cy < nc_; ++cy) {
+      for (Eigen::Index cx = 0; cx < nc_; ++cx) {
+        const float known = ground_.at(cx, cy);
+        if (known < kInf) {
+          reference_.add(cx, cy, known);
+          ++stats.ground_records;
+        }
       }
-      reference_.add(cx, cy, g.z + shift);
-      ++stats.ground_records;
     }
   }
   // The ground below the robot is z = 0 by definition.
@@ -239,18 +413,24 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
                    coarse_row_[static_cast<std::size_t>(fy)], 0.0f);
   }
   reference_.solve(config_.max_slope);
+  near_lowest();
 
   // 3. Heights above the ground and the obstacle cells; the rest of the newest scan's cells
   // are ground, remembered per coarse cell for the next scans.
   const auto step = static_cast<float>(config_.step_height);
-  const bool keep_ground = config_.ground_scans > 1;
+  const auto tall = static_cast<float>(config_.tall_height);
+  const bool keep_ground = config_.ground_scans > 0;
   for (const Sample& s : samples_) {
     Eigen::Index ix = 0;
     Eigen::Index iy = 0;
     locate(s.cell, ix, iy);
     const float h = s.zmax - ground_at(s.cell, ix, iy);
     height_[s.cell] = h;
-    if (h > step) {
+    const auto coarse = static_cast<std::size_t>(coarse_row_[static_cast<std::size_t>(iy)] * nc_ +
+                                                 coarse_col_[static_cast<std::size_t>(ix)]);
+    const bool obstacle =
+        s.zmax - s.zmin > step || h > tall || (h > step && near_lowest_[coarse] < s.zmax - step);
+    if (obstacle) {
       if (in_footprint(ix, iy)) {
         ++stats.footprint_cells;
         continue;
@@ -258,49 +438,57 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       binary_[s.cell] = 1;
       obstacles_.push_back(s.cell);
     } else if (keep_ground) {
-      float& lowest =
-          coarse_ground_[static_cast<std::size_t>(coarse_row_[static_cast<std::size_t>(iy)] * nc_ +
-                                                  coarse_col_[static_cast<std::size_t>(ix)])];
+      float& lowest = coarse_ground_[coarse];
       lowest = std::min(lowest, s.zmin);
     }
   }
   if (keep_ground) {
-    std::vector<GroundRecord> records;
     for (Eigen::Index cy = 0; cy < nc_; ++cy) {
       float* row = coarse_ground_.data() + cy * nc_;
       for (Eigen::Index cx = 0; cx < nc_; ++cx) {
         if (row[cx] < kInf) {
-          records.push_back({static_cast<std::int32_t>(coarse_x0_ + cx),
-                             static_cast<std::int32_t>(coarse_y0_ + cy), row[cx]});
+          ground_.observe(cx, cy, row[cx]);
           row[cx] = kInf;
         }
       }
     }
-    ground_.push_back(std::move(records));
-    while (ground_.size() > static_cast<std::size_t>(config_.ground_scans - 1)) {
-      ground_.pop_front();
-    }
   }
+
+  // Edges along the rays: consecutive returns of a column of the range image.
+  ray_edges(xyz, stats);
 
   // 4. The memory of obstacle cells.
   if (config_.memory_scans > 0) {
     const RangeImage& newest = images_[newest_image_];
     const double bottom_lift = 0.25 * config_.step_height;
+    // Rays crossing the lowest metre of a column tell whether it stands; higher rows only cost.
+    constexpr double kColumn = 1.0;
     std::size_t kept = 0;
     for (std::size_t r = 0; r < memory_.size(); ++r) {
       const Remembered m = memory_[r];
       const std::int64_t ix = m.gx - origin_ix_;
       const std::int64_t iy = m.gy - origin_iy_;
-      if (ix < 0 || iy < 0 || ix >= n_ || iy >= n_ || scan_ - m.seen > config_.memory_scans) {
+      // A cell seen once is only a candidate, dropped unless seen again within free_scans.
+      const std::int64_t limit =
+          m.hits >= 2 ? config_.memory_scans : std::max(config_.free_scans, 1);
+      if (ix < 0 || iy < 0 || ix >= n_ || iy >= n_ || scan_ - m.seen > limit) {
         continue;
       }
       const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
-      // A cell this scan sees as an obstacle stands; others are cleared when rays pass
-      // through them below their remembered top.
+      // A cell this scan sees as an obstacle stands; others are cleared when this scan sees
+      // their ground (two returns or more in the cell, none higher than half the remembered
+      // top), or when rays pass through them below that top.
       if (binary_[cell] == 0) {
         const double ground = ground_at(cell, ix, iy);
+        const std::int32_t slot = slot_[cell];
+        if (slot >= 0 && samples_[slot].count >= 2 &&
+            samples_[slot].zmax < ground + 0.5 * m.height) {
+          ++stats.cleared;
+          continue;
+        }
         if (newest.seen_through(centre_x(ix), centre_y(iy), half, ground + bottom_lift,
-                                ground + m.height, config_.clear_margin)) {
+                                ground + std::min<double>(m.height, kColumn),
+                                config_.clear_margin)) {
           ++stats.cleared;
           continue;
         }
@@ -319,12 +507,14 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       locate(cell, ix, iy);
       const std::int32_t at = memory_at_[cell];
       if (at >= 0) {
-        memory_[at].height = height_[cell];
-        memory_[at].seen = scan_;
+        Remembered& m = memory_[at];
+        m.height = height_[cell];
+        m.hits += m.seen < scan_ ? 1 : 0;
+        m.seen = scan_;
         continue;
       }
       const double ground = ground_at(cell, ix, iy);
-      const double top = ground + height_[cell];
+      const double top = ground + std::min<double>(height_[cell], kColumn);
       bool moving = false;
       for (std::size_t back = 1; back < images_filled_ && !moving; ++back) {
         const RangeImage& earlier =
@@ -339,11 +529,16 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       memory_at_[cell] = static_cast<std::int32_t>(memory_.size());
       marked_.push_back(cell);
       memory_.push_back({static_cast<std::int32_t>(origin_ix_ + ix),
-                         static_cast<std::int32_t>(origin_iy_ + iy), height_[cell], scan_});
+                         static_cast<std::int32_t>(origin_iy_ + iy), height_[cell], scan_, 1});
       ++stats.remembered_new;
     }
     // Remembered cells this scan did not see as obstacles are obstacles too.
+    std::size_t remembered = 0;
     for (const Remembered& m : memory_) {
+      if (m.hits < 2) {
+        continue;
+      }
+      ++remembered;
       const Eigen::Index ix = m.gx - origin_ix_;
       const Eigen::Index iy = m.gy - origin_iy_;
       const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
@@ -361,7 +556,7 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
         touched_.push_back(cell);
       }
     }
-    stats.remembered = memory_.size();
+    stats.remembered = remembered;
   }
   stats.obstacle_cells = obstacles_.size();
   return stats;

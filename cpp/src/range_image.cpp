@@ -36,11 +36,13 @@ RangeImage::RangeImage(const RangeImageLayout& layout) : layout_(layout) {
   shortest_.assign(static_cast<std::size_t>(layout.azimuth_bins) *
                        static_cast<std::size_t>(layout.elevation_bins),
                    0.0f);
+  nearest_.assign(shortest_.size(), -1);
 }
 
 void RangeImage::clear() {
   if (!empty_) {
     std::fill(shortest_.begin(), shortest_.end(), 0.0f);  // 0: no return (ranges are > 0)
+    std::fill(nearest_.begin(), nearest_.end(), -1);
   }
   empty_ = true;
 }
@@ -96,7 +98,10 @@ void RangeImage::build(const float* xyz, std::size_t n, double sx, double sy, do
       continue;
     }
     float& cell = shortest_[static_cast<std::size_t>(index)];
-    cell = (cell == 0.0f || range[i] < cell) ? range[i] : cell;
+    if (cell == 0.0f || range[i] < cell) {
+      cell = range[i];
+      nearest_[static_cast<std::size_t>(index)] = static_cast<std::int32_t>(i);
+    }
     empty_ = false;
   }
 }
@@ -132,11 +137,7 @@ bool RangeImage::seen_through(double x, double y, double half, double bottom, do
   const double beyond = d + half + margin;
   const double inside = d - half - margin;
   bool through = false;
-  // Rays at a few heights across the column tell as much as all of them, at a bounded cost for
-  // tall columns close to the sensor.
-  constexpr int kRows = 8;
-  const int stride = std::max(1, (last_row - first_row + 1) / kRows);
-  for (int row = first_row; row <= last_row; row += stride) {
+  for (int row = first_row; row <= last_row; ++row) {
     const float* line = shortest_.data() + static_cast<std::size_t>(row) * cols;
     for (int k = -spread; k <= spread; ++k) {
       const int col = (centre + k + cols) % cols;

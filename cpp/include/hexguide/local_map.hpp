@@ -9,30 +9,35 @@
 //   2. Ground: the reference below every cell, the lower envelope of cones of slope
 //      `max_slope` on the lowest returns (hexguide/ground_reference.hpp), so that ramps up to
 //      that slope and rough ground are not obstacles. It is built on the coarse cells of
-//      `ground_cell` from the newest scan and the ground of the last `ground_scans - 1` scans,
-//      kept in world cells (so the robot's motion is compensated) and re-levelled against the
-//      newest scan (z is measured from the ground below the robot, which rises and falls as it
-//      walks a slope).
-//   3. Obstacles: a cell whose highest return stands more than `step_height` above that ground.
-//      A curb or a step up stands above the street next to it, a drop-off's lip above the lower
-//      ground beyond it, an upright surface by its own vertical extent.
-//   4. Memory: obstacle cells of earlier scans stay, in world cells, until a later scan's rays
-//      pass through them below their top (hexguide/range_image.hpp), they leave the window, or
-//      they have not been seen for `memory_scans` scans. A new obstacle cell is only remembered
-//      if none of the last `free_scans` scans saw through it: a pedestrian walks into space that
-//      was just seen free, so moving things are obstacles in the scan that sees them and leave
-//      no trail, while sparse returns of static things (a wall at a grazing angle, a distant
-//      curb) accumulate.
+//      `ground_cell` from the newest scan and the ground seen in the last `ground_scans` scans
+//      (hexguide/ground_memory.hpp: world cells, so the robot's motion is compensated,
+//      re-levelled against the newest scan because z is measured from the ground below the
+//      robot, which rises and falls as it walks a slope).
+//   3. Obstacles: a cell whose returns span more than `step_height` (an upright surface), or
+//      whose highest return stands more than `tall_height` above the ground reference, or more
+//      than `step_height` above it at the edge of the known ground (a cell within `edge_reach`
+//      of lower ground or of ground never seen). A curb's face and top stand above the street
+//      next to them, a drop-off's lip above the lower ground beyond its shadow; the middle of a
+//      platform, whose every neighbour is platform, is not an obstacle however far below the
+//      ground beyond its edge lies.
+//   4. Memory: obstacle cells of earlier scans stay, in world cells, until a later scan sees
+//      their ground or its rays pass through them below their top (hexguide/range_image.hpp),
+//      they leave the window, or they have not been seen for `memory_scans` scans. A new
+//      obstacle cell is only remembered once two scans have seen it and none of the last
+//      `free_scans` scans saw through it: a pedestrian walks into space that was just seen
+//      free and moves on before a cell is seen twice, so moving things are obstacles in the scan
+//      that sees them and leave no trail, while sparse returns of static things (a wall at a
+//      grazing angle, a distant curb) accumulate.
 // The robot's own footprint (a disc of `footprint_radius`, grown by half a cell diagonal) never
 // holds an obstacle cell.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
-#include <deque>
 #include <vector>
 
 #include "hexguide/elevation_grid.hpp"
+#include "hexguide/ground_memory.hpp"
 #include "hexguide/ground_reference.hpp"
 #include "hexguide/point_cloud.hpp"
 #include "hexguide/range_image.hpp"
@@ -43,10 +48,13 @@ struct LocalMapConfig {
   double size = CropBox{}.size;   // m, side of the square window
   double resolution = 0.05;       // m, cell side
   double sensor_height = 0.5;     // m, the LiDAR above the ground below the robot
-  double step_height = 0.07;      // m, obstacle above the local ground reference
-  double max_slope = 0.1;         // m/m, steepest ground (ramps of 1:12 are 0.083)
+  double step_height = 0.07;      // m, a step above the local ground reference
+  double tall_height = 0.35;      // m, an obstacle above the ground reference anywhere
+  double edge_reach = 0.2;        // m, how near lower or unseen ground a step must be
+  double max_slope = 0.09;        // m/m, steepest ground (ramps of 1:12 are 0.083)
+  double roughness = 0.04;        // m, peak to peak of rough ground (+-2 cm)
   double ground_cell = 0.1;       // m, cell of the ground reference (a multiple of resolution)
-  int ground_scans = 5;           // scans whose ground is kept, the newest included
+  int ground_scans = 20;          // scans the ground of a coarse cell is remembered for
   int memory_scans = 300;         // an obstacle cell not seen for this many scans is forgotten;
                                   // 0: no memory
   int free_scans = 5;             // earlier scans that must not have seen through a new cell
@@ -60,13 +68,14 @@ struct LocalMapConfig {
 struct LocalMapStats {
   std::size_t known_cells = 0;      // cells with a return of the newest scan
   std::size_t obstacle_cells = 0;   // cells of the binary grid
-  std::size_t ground_records = 0;   // remembered ground cells (coarse) binned this scan
+  std::size_t ground_records = 0;   // remembered ground cells (coarse) used this scan
   std::size_t remembered = 0;       // remembered obstacle cells after this scan
   std::size_t remembered_new = 0;   // of which added by this scan
   std::size_t cleared = 0;          // remembered cells this scan's rays passed through
   std::size_t refused_moving = 0;   // new obstacle cells seen through by an earlier scan
   std::size_t footprint_cells = 0;  // obstacle cells left out in the robot's footprint
-  double ground_offset = 0.0;       // median re-levelling of the previous scan's ground (m)
+  std::size_t ray_edge_cells = 0;   // steps and drop-off lips found along the rays
+  double ground_offset = 0.0;       // re-levelling of the remembered ground this scan (m)
 };
 
 class LocalMap {
@@ -96,6 +105,7 @@ class LocalMap {
     std::int32_t cell;
     float zmin;
     float zmax;
+    std::int32_t count;
   };
   struct GroundRecord {
     std::int32_t cx;  // world lattice cell of the ground reference
@@ -107,6 +117,7 @@ class LocalMap {
     std::int32_t gy;
     float height;  // above the ground reference when last seen
     std::int64_t seen;
+    std::int32_t hits;  // scans that saw it as an obstacle; remembered from two on
   };
 
   void clear_last();
@@ -120,6 +131,14 @@ class LocalMap {
   double centre_y(Eigen::Index iy) const;
   float ground_at(std::int32_t cell, Eigen::Index ix, Eigen::Index iy) const;
   void place_reference();
+  void near_lowest();
+  void ray_edges(const float* xyz, LocalMapStats& stats);
+  void mark(double x, double y, float height, LocalMapStats& stats);
+  // Whether a return lies on a surface one could walk on: its cell holds no upright surface
+  // and it is not higher than tall_height above the ground reference.
+  bool walkable(double x, double y, double z) const;
+  // Height of a point above the ground reference of its cell (0 outside the window).
+  double above_ground(double x, double y, double z) const;
 
   LocalMapConfig config_;
   Eigen::Index n_ = 0;
@@ -137,6 +156,9 @@ class LocalMap {
   std::vector<std::int32_t> coarse_col_;  // fine column -> ground-reference column
   std::vector<std::int32_t> coarse_row_;  // fine row -> ground-reference row
   std::vector<float> coarse_ground_;      // per ground-reference cell: this scan's lowest ground
+  std::vector<float> near_lowest_;        // per ground-reference cell: lowest within edge_reach
+  std::vector<float> scratch_;
+  std::vector<float> differences_;
 
   std::vector<float> zmax_;
   std::vector<float> zmin_;
@@ -148,7 +170,7 @@ class LocalMap {
   std::vector<std::int32_t> obstacles_;
   std::vector<std::int32_t> marked_;  // cells with a memory_at_ entry
   std::vector<Sample> samples_;
-  std::deque<std::vector<GroundRecord>> ground_;
+  GroundMemory ground_;
   std::vector<Remembered> memory_;
   std::vector<RangeImage> images_;  // ring: the newest and the free_scans before it
   std::size_t newest_image_ = 0;

@@ -8,6 +8,7 @@
 // costmap voxel layers, at a cost that depends on the columns asked about, not on the rays.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -15,8 +16,8 @@
 namespace hexguide {
 
 struct RangeImageLayout {
-  int azimuth_bins = 1024;  // over the full turn
-  double min_tan = -0.75;   // tan(elevation) range covered (about -37 to +37 degrees)
+  int azimuth_bins = 512;  // over the full turn
+  double min_tan = -0.75;  // tan(elevation) range covered (about -37 to +37 degrees)
   double max_tan = 0.75;
   int elevation_bins = 160;  // about 0.5 degrees each near the horizon
 };
@@ -35,6 +36,17 @@ class RangeImage {
   bool seen_through(double x, double y, double half, double bottom, double top,
                     double margin) const;
 
+  // The return of the last build that set bin (row, col), or -1: rows go from the steepest
+  // downward elevation up, so along a column consecutive returns are consecutive rings.
+  std::int32_t nearest(int row, int col) const {
+    return nearest_[static_cast<std::size_t>(row) * layout_.azimuth_bins + col];
+  }
+  const RangeImageLayout& layout() const { return layout_; }
+  // The row of elevation tangent t (may be outside 0..elevation_bins - 1).
+  int row_of(double t) const {
+    return static_cast<int>(std::floor((t - layout_.min_tan) * tan_scale_));
+  }
+
   double sensor_x() const { return sx_; }
   double sensor_y() const { return sy_; }
   double sensor_z() const { return sz_; }
@@ -45,8 +57,9 @@ class RangeImage {
   int azimuth_bin(double dx, double dy) const;
   RangeImageLayout layout_;
   double tan_scale_;
-  std::vector<float> shortest_;     // [elevation bin][azimuth bin], 0 where no return fell
-  std::vector<std::int32_t> bins_;  // per return of the last build (workspace)
+  std::vector<float> shortest_;        // [elevation bin][azimuth bin], 0 where no return fell
+  std::vector<std::int32_t> nearest_;  // per bin: index of its shortest return, -1 if none
+  std::vector<std::int32_t> bins_;     // per return of the last build (workspace)
   std::vector<float> ranges_;
   double sx_ = 0.0;
   double sy_ = 0.0;

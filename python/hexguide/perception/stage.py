@@ -45,16 +45,23 @@ class PerceptionConfig:
         head; z_min is low enough that the ground beyond a drop-off (stairs down, a platform
         edge) is still seen.
     sensor_height: the LiDAR's height above the ground below the robot.
-    step_height: a cell whose highest return stands more than this above the local ground
-        reference is an obstacle (curbs and steps from 0.10 m; rough ground of +-2 cm is not).
+    step_height: a cell whose returns span more than this, or whose highest return stands more
+        than this above the local ground reference at the edge of the known ground, is an
+        obstacle (curbs and steps from 0.10 m; rough ground of +-2 cm is not).
+    tall_height: a cell standing more than this above the ground reference is an obstacle
+        wherever it is.
+    edge_reach: a step counts only within this distance of lower ground or of ground never
+        seen: a curb's top and a drop-off's lip do, the middle of a platform does not.
     max_slope: the steepest the ground may slope (m/m); ramps up to it are not obstacles
         (1:12 ramps are 0.083).
+    roughness: peak to peak of the ground's roughness (m): a return this much lower than the
+        slope allows is still ground, one lower still lies beyond a drop.
     ground_cell: cell of the ground reference (rounded to a multiple of `resolution`).
     cluster_reach: grid DBSCAN reach in metres, k = max(1, round(cluster_reach / resolution))
         cells, so the same scene gives the same obstacles at every resolution.
     min_pts: grid DBSCAN core count (cells in the (2k+1)^2 block, itself included).
     voxel_size: optional pcl::VoxelGrid leaf applied to the cropped newest scan (None: off).
-    n_scans: scans whose ground is kept, the newest included (1: the newest scan only).
+    n_scans: scans whose ground is remembered, the newest included (1: the newest scan only).
     memory_scans: an obstacle cell seen before stays an obstacle until rays pass through it,
         it leaves the window, or it has not been seen again for this many scans (0: no memory).
     free_scans: a newly seen obstacle cell is remembered only if none of this many earlier
@@ -74,12 +81,15 @@ class PerceptionConfig:
     z_max: float = _CROP_DEFAULTS.z_max
     sensor_height: float = _MAP_DEFAULTS.sensor_height
     step_height: float = _MAP_DEFAULTS.step_height
+    tall_height: float = _MAP_DEFAULTS.tall_height
+    edge_reach: float = _MAP_DEFAULTS.edge_reach
     max_slope: float = _MAP_DEFAULTS.max_slope
+    roughness: float = _MAP_DEFAULTS.roughness
     ground_cell: float = _MAP_DEFAULTS.ground_cell
     cluster_reach: float = 0.1
     min_pts: int = 3
     voxel_size: Optional[float] = None
-    n_scans: int = _MAP_DEFAULTS.ground_scans
+    n_scans: int = _MAP_DEFAULTS.ground_scans + 1
     memory_scans: int = _MAP_DEFAULTS.memory_scans
     free_scans: int = _MAP_DEFAULTS.free_scans
     clear_margin: float = _MAP_DEFAULTS.clear_margin
@@ -100,7 +110,13 @@ class PerceptionConfig:
             raise ValueError(f"z_min must be < z_max, got {self.z_min} and {self.z_max}")
         positive(self.sensor_height, "sensor_height")
         positive(self.step_height, "step_height")
+        if finite(self.tall_height, "tall_height") < self.step_height:
+            raise ValueError(
+                f"tall_height must be >= step_height, got {self.tall_height} and {self.step_height}"
+            )
+        non_negative(self.edge_reach, "edge_reach")
         non_negative(self.max_slope, "max_slope")
+        non_negative(self.roughness, "roughness")
         positive(self.ground_cell, "ground_cell")
         positive(self.cluster_reach, "cluster_reach")
         integer_at_least(self.min_pts, "min_pts", 1)
@@ -131,9 +147,12 @@ class PerceptionConfig:
         config.resolution = float(self.resolution)
         config.sensor_height = float(self.sensor_height)
         config.step_height = float(self.step_height)
+        config.tall_height = float(self.tall_height)
+        config.edge_reach = float(self.edge_reach)
         config.max_slope = float(self.max_slope)
+        config.roughness = float(self.roughness)
         config.ground_cell = float(self.ground_cell)
-        config.ground_scans = int(self.n_scans)
+        config.ground_scans = int(self.n_scans) - 1
         config.memory_scans = int(self.memory_scans)
         config.free_scans = int(self.free_scans)
         config.clear_margin = float(self.clear_margin)

@@ -146,9 +146,7 @@ class Rough:
     def __post_init__(self) -> None:
         object.__setattr__(self, "amplitude", non_negative(self.amplitude, "amplitude"))
         object.__setattr__(self, "wavelength", positive(self.wavelength, "wavelength"))
-        object.__setattr__(
-            self, "components", integer_at_least(self.components, "components", 1)
-        )
+        object.__setattr__(self, "components", integer_at_least(self.components, "components", 1))
         object.__setattr__(self, "seed", integer_at_least(self.seed, "seed", 0))
         rng = np.random.default_rng(self.seed)
         angle = rng.uniform(0.0, 2.0 * math.pi, self.components)
@@ -232,7 +230,9 @@ class Terrain:
         # Planes are taken out exactly: against z = g . (p - o), a ray's height is linear in t
         # with the slope dz - g . (dx, dy), so only the other features are marched through.
         planes = [f for f in self.features if isinstance(f, Slope)]
-        others = Terrain(tuple(f for f in self.features if not isinstance(f, Slope)), self.march_step)
+        others = Terrain(
+            tuple(f for f in self.features if not isinstance(f, Slope)), self.march_step
+        )
         gx = sum(f.gradient[0] for f in planes)
         gy = sum(f.gradient[1] for f in planes)
         oz = oz - sum(float(f.height(np.array(ox), np.array(oy))) for f in planes)
