@@ -26,6 +26,11 @@ target_compile_options(hexguide_core PRIVATE -Wall -Wextra -Wpedantic)
 if(HEXGUIDE_WERROR)
   target_compile_options(hexguide_core PRIVATE -Werror)
 endif()
+# The per-return loops of the local map vectorise only without errno and trapping semantics
+# (they never read errno and never trap).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/range_image.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/local_map.cpp
+  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 
 if(HEXGUIDE_WITH_PCL)
   # Debian's PCL config drags in VTK (which fails without MPI) unless we ask only for

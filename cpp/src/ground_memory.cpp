@@ -23,7 +23,7 @@ void GroundMemory::clear() {
 }
 
 void GroundMemory::place(std::int64_t x0, std::int64_t y0, std::int64_t scan) {
-  scan_ = scan;
+  scan_ = static_cast<std::int32_t>(scan);
   if (placed_ && (x0 != x0_ || y0 != y0_)) {
     const std::int64_t dx = x0 - x0_;
     const std::int64_t dy = y0 - y0_;

@@ -63,7 +63,7 @@ LocalMap::LocalMap(const LocalMapConfig& config) : config_(config) {
   zmin_.assign(cells, kNaN);
   height_.assign(cells, kNaN);
   binary_.assign(cells, 0);
-  slot_.assign(cells, -1);
+  count_.assign(cells, 0);
   memory_at_.assign(cells, -1);
   coarse_ = std::max(1, static_cast<int>(std::lround(config_.ground_cell / config_.resolution)));
   inv_n_ = 1.0 / static_cast<double>(n_);
@@ -197,9 +197,7 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
     double x, y, z, r;
   };
   auto at = [&](std::int32_t i) {
-    const double x = xyz[3 * i];
-    const double y = xyz[3 * i + 1];
-    return Return{x, y, static_cast<double>(xyz[3 * i + 2]), std::hypot(x - sx, y - sy)};
+    return Return{xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2], image.range(i)};
   };
   auto compare = [&](const Return& a, const Return& b) {
     const Return& n = a.r <= b.r ? a : b;
@@ -228,19 +226,21 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
       }
     }
   };
-  for (int col = 0; col < cols; ++col) {
-    const int next_col = (col + 1) % cols;
-    std::int32_t below = -1;
-    for (int row = 0; row <= last_row; ++row) {
+  // One sweep up the rows (the image is stored row by row); the last return seen in each
+  // column is the ring below the current one.
+  below_.assign(static_cast<std::size_t>(cols), -1);
+  for (int row = 0; row <= last_row; ++row) {
+    for (int col = 0; col < cols; ++col) {
       const std::int32_t i = image.nearest(row, col);
       if (i < 0) {
         continue;
       }
       const Return p = at(i);
+      std::int32_t& below = below_[static_cast<std::size_t>(col)];
       if (below >= 0) {
         compare(at(below), p);
       }
-      const std::int32_t beside = image.nearest(row, next_col);
+      const std::int32_t beside = image.nearest(row, col + 1 < cols ? col + 1 : 0);
       if (beside >= 0) {
         compare(p, at(beside));
       }
@@ -264,7 +264,7 @@ void LocalMap::clear_last() {
     zmax_[cell] = kNaN;
     zmin_[cell] = kNaN;
     height_[cell] = kNaN;
-    slot_[cell] = -1;
+    count_[cell] = 0;
   }
   for (const std::int32_t cell : obstacles_) {
     binary_[cell] = 0;
@@ -275,7 +275,7 @@ void LocalMap::clear_last() {
   touched_.clear();
   obstacles_.clear();
   marked_.clear();
-  samples_.clear();
+  newest_cells_ = 0;
 }
 
 double LocalMap::centre_x(Eigen::Index ix) const {
@@ -340,39 +340,58 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
   images_[newest_image_].build(xyz, n, robot_x, robot_y, sensor_z);
   images_filled_ = std::min(images_filled_ + 1, images_.size());
 
-  // 1. The newest scan's highest and lowest return per cell.
+  // 1. The newest scan's highest and lowest return per cell: the cell of every return in a
+  // vectorised pass over the range image's offsets from the sensor, then the scatter.
+  cells_.resize(n);
+  {
+    const float* ex = images_[newest_image_].offsets_x();
+    const float* ey = images_[newest_image_].offsets_y();
+    const auto shift_x = static_cast<float>((robot_x - geometry_.origin_x) * inv_res);
+    const auto shift_y = static_cast<float>((robot_y - geometry_.origin_y) * inv_res);
+    const auto scale = static_cast<float>(inv_res);
+    const auto side = static_cast<float>(n_);
+    const auto stride = static_cast<std::int32_t>(n_);
+    std::int32_t* __restrict out = cells_.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      const float fx = shift_x + ex[i] * scale;
+      const float fy = shift_y + ey[i] * scale;
+      const float z = xyz[3 * i + 2];
+      // NaN fails every comparison; z must be finite too.
+      const bool inside = fx >= 0.0f && fx < side && fy >= 0.0f && fy < side && z == z &&
+                          z < std::numeric_limits<float>::infinity() &&
+                          z > -std::numeric_limits<float>::infinity();
+      out[i] = inside ? static_cast<std::int32_t>(inside ? fy : 0.0f) * stride +
+                            static_cast<std::int32_t>(inside ? fx : 0.0f)
+                      : -1;
+    }
+  }
   for (std::size_t i = 0; i < n; ++i) {
-    const float* p = xyz + 3 * i;
-    const double fx = (static_cast<double>(p[0]) - geometry_.origin_x) * inv_res;
-    const double fy = (static_cast<double>(p[1]) - geometry_.origin_y) * inv_res;
-    const float z = p[2];
-    if (!(fx >= 0.0 && fx < nd && fy >= 0.0 && fy < nd) || !std::isfinite(z)) {
+    const std::int32_t cell = cells_[i];
+    if (cell < 0) {
       continue;
     }
-    const auto cell = static_cast<std::int32_t>(static_cast<Eigen::Index>(fy) * n_ +
-                                                static_cast<Eigen::Index>(fx));
-    std::int32_t& slot = slot_[cell];
-    if (slot < 0) {
-      slot = static_cast<std::int32_t>(samples_.size());
-      samples_.push_back({cell, z, z, 1});
+    const float z = xyz[3 * i + 2];
+    std::uint8_t& count = count_[cell];
+    if (count == 0) {
+      touched_.push_back(cell);
+      zmin_[cell] = z;
+      zmax_[cell] = z;
     } else {
-      Sample& s = samples_[slot];
-      s.zmin = std::min(s.zmin, z);
-      s.zmax = std::max(s.zmax, z);
-      ++s.count;
+      zmin_[cell] = std::min(zmin_[cell], z);
+      zmax_[cell] = std::max(zmax_[cell], z);
     }
+    count = static_cast<std::uint8_t>(count < 255 ? count + 1 : 255);
   }
-  for (const Sample& s : samples_) {
-    zmin_[s.cell] = s.zmin;
-    zmax_[s.cell] = s.zmax;
-    touched_.push_back(s.cell);
+  newest_cells_ = touched_.size();
+  for (std::size_t k = 0; k < newest_cells_; ++k) {
+    const std::int32_t cell = touched_[k];
     Eigen::Index ix = 0;
     Eigen::Index iy = 0;
-    locate(s.cell, ix, iy);
+    locate(cell, ix, iy);
     reference_.add(coarse_col_[static_cast<std::size_t>(ix)],
-                   coarse_row_[static_cast<std::size_t>(iy)], s.zmin);
+                   coarse_row_[static_cast<std::size_t>(iy)], zmin_[cell]);
   }
-  stats.known_cells = samples_.size();
+  stats.known_cells = newest_cells_;
 
   // 2. The remembered ground joins the reference, re-levelled against the newest scan where
   // both have a return (the newest cells' lowest returns include obstacles; the median is the
@@ -420,26 +439,29 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
   const auto step = static_cast<float>(config_.step_height);
   const auto tall = static_cast<float>(config_.tall_height);
   const bool keep_ground = config_.ground_scans > 0;
-  for (const Sample& s : samples_) {
+  for (std::size_t k = 0; k < newest_cells_; ++k) {
+    const std::int32_t cell = touched_[k];
+    const float zmin = zmin_[cell];
+    const float zmax = zmax_[cell];
     Eigen::Index ix = 0;
     Eigen::Index iy = 0;
-    locate(s.cell, ix, iy);
-    const float h = s.zmax - ground_at(s.cell, ix, iy);
-    height_[s.cell] = h;
+    locate(cell, ix, iy);
+    const float h = zmax - ground_at(cell, ix, iy);
+    height_[cell] = h;
     const auto coarse = static_cast<std::size_t>(coarse_row_[static_cast<std::size_t>(iy)] * nc_ +
                                                  coarse_col_[static_cast<std::size_t>(ix)]);
     const bool obstacle =
-        s.zmax - s.zmin > step || h > tall || (h > step && near_lowest_[coarse] < s.zmax - step);
+        zmax - zmin > step || h > tall || (h > step && near_lowest_[coarse] < zmax - step);
     if (obstacle) {
       if (in_footprint(ix, iy)) {
         ++stats.footprint_cells;
         continue;
       }
-      binary_[s.cell] = 1;
-      obstacles_.push_back(s.cell);
+      binary_[cell] = 1;
+      obstacles_.push_back(cell);
     } else if (keep_ground) {
       float& lowest = coarse_ground_[coarse];
-      lowest = std::min(lowest, s.zmin);
+      lowest = std::min(lowest, zmin);
     }
   }
   if (keep_ground) {
@@ -461,8 +483,10 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
   if (config_.memory_scans > 0) {
     const RangeImage& newest = images_[newest_image_];
     const double bottom_lift = 0.25 * config_.step_height;
-    // Rays crossing the lowest metre of a column tell whether it stands; higher rows only cost.
-    constexpr double kColumn = 1.0;
+    // Rays crossing a column up to the sensor's height tell whether it stands (the range image
+    // holds no higher rays). An overhang (a table top) is cleared by the rays beneath it and
+    // found again in the scans that see it.
+    const double column = config_.sensor_height;
     std::size_t kept = 0;
     for (std::size_t r = 0; r < memory_.size(); ++r) {
       const Remembered m = memory_[r];
@@ -477,18 +501,18 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
       // A cell this scan sees as an obstacle stands; others are cleared when this scan sees
       // their ground (two returns or more in the cell, none higher than half the remembered
-      // top), or when rays pass through them below that top.
+      // top), or when rays pass through them below that top. The rays are asked of half the
+      // cells each scan, in turn: a cell is cleared within two scans at half the cost.
+      const bool ask_rays = ((m.gx + m.gy + scan_) & 1) == 0;
       if (binary_[cell] == 0) {
         const double ground = ground_at(cell, ix, iy);
-        const std::int32_t slot = slot_[cell];
-        if (slot >= 0 && samples_[slot].count >= 2 &&
-            samples_[slot].zmax < ground + 0.5 * m.height) {
+        if (count_[cell] >= 2 && zmax_[cell] < ground + 0.5 * m.height) {
           ++stats.cleared;
           continue;
         }
-        if (newest.seen_through(centre_x(ix), centre_y(iy), half, ground + bottom_lift,
-                                ground + std::min<double>(m.height, kColumn),
-                                config_.clear_margin)) {
+        if (ask_rays && newest.seen_through(centre_x(ix), centre_y(iy), half, ground + bottom_lift,
+                                            ground + std::min<double>(m.height, column),
+                                            config_.clear_margin)) {
           ++stats.cleared;
           continue;
         }
@@ -514,7 +538,7 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
         continue;
       }
       const double ground = ground_at(cell, ix, iy);
-      const double top = ground + std::min<double>(height_[cell], kColumn);
+      const double top = ground + std::min<double>(height_[cell], column);
       bool moving = false;
       for (std::size_t back = 1; back < images_filled_ && !moving; ++back) {
         const RangeImage& earlier =

@@ -1,6 +1,5 @@
 #include "hexguide/range_image.hpp"
 
-#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -33,16 +32,14 @@ RangeImage::RangeImage(const RangeImageLayout& layout) : layout_(layout) {
         "finite min_tan < max_tan");
   }
   tan_scale_ = layout.elevation_bins / (layout.max_tan - layout.min_tan);
-  shortest_.assign(static_cast<std::size_t>(layout.azimuth_bins) *
-                       static_cast<std::size_t>(layout.elevation_bins),
-                   0.0f);
-  nearest_.assign(shortest_.size(), -1);
+  bins_image_.assign(static_cast<std::size_t>(layout.azimuth_bins) *
+                         static_cast<std::size_t>(layout.elevation_bins),
+                     Bin{});
 }
 
 void RangeImage::clear() {
   if (!empty_) {
-    std::fill(shortest_.begin(), shortest_.end(), 0.0f);  // 0: no return (ranges are > 0)
-    std::fill(nearest_.begin(), nearest_.end(), -1);
+    std::fill(bins_image_.begin(), bins_image_.end(), Bin{});
   }
   empty_ = true;
 }
@@ -57,52 +54,59 @@ void RangeImage::build(const float* xyz, std::size_t n, double sx, double sy, do
   sx_ = sx;
   sy_ = sy;
   sz_ = sz;
-  // Two passes: the bin of every return in blocks of Eigen array expressions (vectorised; a
-  // scalar loop with std::sqrt and two divisions per return is not, and cost several times
-  // more), then the scatter of the shortest range per bin.
+  // Two passes: the bin of every return in a branch-free single-precision loop, which the
+  // compiler vectorises (this file is built without errno and trapping semantics for it;
+  // cpp/CMakeLists.txt), then the scatter of the shortest range per bin.
   bins_.resize(n);
   ranges_.resize(n);
+  const auto fx = static_cast<float>(sx);
+  const auto fy = static_cast<float>(sy);
+  const auto fz = static_cast<float>(sz);
   const auto low = static_cast<float>(layout_.min_tan);
   const auto scale = static_cast<float>(tan_scale_);
   const auto rows = static_cast<float>(layout_.elevation_bins);
   const auto quarter = static_cast<float>(0.25 * layout_.azimuth_bins);
   const auto last_col = static_cast<float>(layout_.azimuth_bins - 1);
-  const auto width = static_cast<float>(layout_.azimuth_bins);
-  using Strided = Eigen::Map<const Eigen::ArrayXf, 0, Eigen::InnerStride<3>>;
-  constexpr std::size_t kBlock = 1024;
-  Eigen::ArrayXf dx(kBlock), dy(kBlock), dz(kBlock), r(kBlock), row(kBlock), col(kBlock);
-  for (std::size_t start = 0; start < n; start += kBlock) {
-    const auto m = static_cast<Eigen::Index>(std::min(kBlock, n - start));
-    const float* p = xyz + 3 * start;
-    dx.head(m) = Strided(p, m) - static_cast<float>(sx);
-    dy.head(m) = Strided(p + 1, m) - static_cast<float>(sy);
-    dz.head(m) = Strided(p + 2, m) - static_cast<float>(sz);
-    r.head(m) = (dx.head(m).square() + dy.head(m).square()).sqrt();
-    row.head(m) = (dz.head(m) / r.head(m) - low) * scale;
-    const Eigen::ArrayXf t = dy.head(m) / (dx.head(m).abs() + dy.head(m).abs());
-    const Eigen::ArrayXf turned = (dy.head(m) >= 0.0f).select(t, t + 4.0f);
-    col.head(m) = ((dx.head(m) >= 0.0f).select(turned, 2.0f - t) * quarter).min(last_col);
+  const int width = layout_.azimuth_bins;
+  // Structure of arrays first: the interleaved loads do not vectorise.
+  soa_.resize(3 * n);
+  float* __restrict ex = soa_.data();
+  float* __restrict ey = ex + n;
+  float* __restrict ez = ey + n;
+  for (std::size_t i = 0; i < n; ++i) {
+    ex[i] = xyz[3 * i] - fx;
+    ey[i] = xyz[3 * i + 1] - fy;
+    ez[i] = xyz[3 * i + 2] - fz;
+  }
+  std::int32_t* __restrict bin_out = bins_.data();
+  float* __restrict range_out = ranges_.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    const float dx = ex[i];
+    const float dy = ey[i];
+    const float dz = ez[i];
+    const float r = std::sqrt(dx * dx + dy * dy);
+    const float row = (dz / r - low) * scale;
+    const float t = dy / (std::fabs(dx) + std::fabs(dy));
+    const float diamond = dx >= 0.0f ? (dy >= 0.0f ? t : 4.0f + t) : 2.0f - t;
+    const float col = std::min(diamond * quarter, last_col);
     // NaN (a return on the sensor's axis, a non-finite point) fails every comparison.
-    const auto ok = (r.head(m) > 1e-6f) && (row.head(m) >= 0.0f) && (row.head(m) < rows) &&
-                    (col.head(m) >= 0.0f);
-    const Eigen::ArrayXf flat = ok.select(row.head(m).floor() * width + col.head(m).floor(), -1.0f);
-    Eigen::Map<Eigen::Array<std::int32_t, Eigen::Dynamic, 1>>(bins_.data() + start, m) =
-        flat.cast<std::int32_t>();
-    Eigen::Map<Eigen::ArrayXf>(ranges_.data() + start, m) = r.head(m);
+    const bool ok = r > 1e-6f && row >= 0.0f && row < rows && col >= 0.0f;
+    bin_out[i] = ok ? static_cast<int>(row) * width + static_cast<int>(col) : -1;
+    range_out[i] = r;
   }
   const std::int32_t* bin = bins_.data();
   const float* range = ranges_.data();
+  empty_ = n == 0;
   for (std::size_t i = 0; i < n; ++i) {
     const std::int32_t index = bin[i];
     if (index < 0) {
       continue;
     }
-    float& cell = shortest_[static_cast<std::size_t>(index)];
-    if (cell == 0.0f || range[i] < cell) {
-      cell = range[i];
-      nearest_[static_cast<std::size_t>(index)] = static_cast<std::int32_t>(i);
+    Bin& cell = bins_image_[static_cast<std::size_t>(index)];
+    if (cell.index < 0 || range[i] < cell.range) {
+      cell.range = range[i];
+      cell.index = static_cast<std::int32_t>(i);
     }
-    empty_ = false;
   }
 }
 
@@ -138,13 +142,13 @@ bool RangeImage::seen_through(double x, double y, double half, double bottom, do
   const double inside = d - half - margin;
   bool through = false;
   for (int row = first_row; row <= last_row; ++row) {
-    const float* line = shortest_.data() + static_cast<std::size_t>(row) * cols;
+    const Bin* line = bins_image_.data() + static_cast<std::size_t>(row) * cols;
     for (int k = -spread; k <= spread; ++k) {
       const int col = (centre + k + cols) % cols;
-      const double r = line[col];
-      if (r == 0.0) {
+      if (line[col].index < 0) {
         continue;  // no return in this bin
       }
+      const double r = line[col].range;
       if (r >= inside && r < beyond) {
         return false;  // a ray of the column ended in the cell: something is there
       }

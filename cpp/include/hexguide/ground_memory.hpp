@@ -46,13 +46,14 @@ class GroundMemory {
  private:
   struct Cell {
     float z = 0.0f;
-    std::int64_t seen = std::numeric_limits<std::int64_t>::min() / 2;  // never
+    std::int32_t seen = std::numeric_limits<std::int32_t>::min() / 2;  // never
   };
   Eigen::Index n_ = 0;
   int max_age_ = 0;
   std::int64_t x0_ = 0;
   std::int64_t y0_ = 0;
-  std::int64_t scan_ = 0;
+  // Scan numbers wrap after 2^31 scans (7 years at 10 Hz); ages are differences.
+  std::int32_t scan_ = 0;
   float bias_ = 0.0f;
   bool placed_ = false;
   std::vector<Cell> cells_;

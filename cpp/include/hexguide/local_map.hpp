@@ -101,12 +101,6 @@ class LocalMap {
   const std::vector<std::int32_t>& obstacle_cells() const { return obstacles_; }
 
  private:
-  struct Sample {
-    std::int32_t cell;
-    float zmin;
-    float zmax;
-    std::int32_t count;
-  };
   struct GroundRecord {
     std::int32_t cx;  // world lattice cell of the ground reference
     std::int32_t cy;
@@ -159,17 +153,19 @@ class LocalMap {
   std::vector<float> near_lowest_;        // per ground-reference cell: lowest within edge_reach
   std::vector<float> scratch_;
   std::vector<float> differences_;
+  std::vector<std::int32_t> below_;  // per range-image column: the last return seen
+  std::vector<std::int32_t> cells_;  // per return of the newest scan: its cell, -1 outside
 
   std::vector<float> zmax_;
   std::vector<float> zmin_;
   std::vector<float> height_;
   std::vector<std::uint8_t> binary_;
-  std::vector<std::int32_t> slot_;       // per cell: index into samples_, -1 if none
+  std::vector<std::uint8_t> count_;      // per cell: the newest scan's returns (saturating)
   std::vector<std::int32_t> memory_at_;  // per cell: index into memory_, -1 if none
   std::vector<std::int32_t> touched_;    // cells with data this scan
   std::vector<std::int32_t> obstacles_;
   std::vector<std::int32_t> marked_;  // cells with a memory_at_ entry
-  std::vector<Sample> samples_;
+  std::size_t newest_cells_ = 0;      // touched_[0, newest_cells_) are the newest scan's cells
   GroundMemory ground_;
   std::vector<Remembered> memory_;
   std::vector<RangeImage> images_;  // ring: the newest and the free_scans before it

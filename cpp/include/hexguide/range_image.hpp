@@ -17,9 +17,12 @@ namespace hexguide {
 
 struct RangeImageLayout {
   int azimuth_bins = 512;  // over the full turn
-  double min_tan = -0.75;  // tan(elevation) range covered (about -37 to +37 degrees)
-  double max_tan = 0.75;
-  int elevation_bins = 160;  // about 0.5 degrees each near the horizon
+  // tan(elevation) range covered, about -31 to +3 degrees: steeper rays meet the ground within
+  // the robot's footprint, and the lowest part of a column (up to the sensor's height), which
+  // is what the map asks about, is crossed only by rays at or below the horizon.
+  double min_tan = -0.6;
+  double max_tan = 0.05;
+  int elevation_bins = 70;  // about 0.54 degrees each near the horizon
 };
 
 class RangeImage {
@@ -39,8 +42,13 @@ class RangeImage {
   // The return of the last build that set bin (row, col), or -1: rows go from the steepest
   // downward elevation up, so along a column consecutive returns are consecutive rings.
   std::int32_t nearest(int row, int col) const {
-    return nearest_[static_cast<std::size_t>(row) * layout_.azimuth_bins + col];
+    return bins_image_[static_cast<std::size_t>(row) * layout_.azimuth_bins + col].index;
   }
+  // The last build's returns relative to the sensor, x and y of each (structure of arrays).
+  const float* offsets_x() const { return soa_.data(); }
+  const float* offsets_y() const { return soa_.data() + bins_.size(); }
+  // Horizontal range of return i of the last build.
+  float range(std::int32_t i) const { return ranges_[static_cast<std::size_t>(i)]; }
   const RangeImageLayout& layout() const { return layout_; }
   // The row of elevation tangent t (may be outside 0..elevation_bins - 1).
   int row_of(double t) const {
@@ -57,10 +65,16 @@ class RangeImage {
   int azimuth_bin(double dx, double dy) const;
   RangeImageLayout layout_;
   double tan_scale_;
-  std::vector<float> shortest_;        // [elevation bin][azimuth bin], 0 where no return fell
-  std::vector<std::int32_t> nearest_;  // per bin: index of its shortest return, -1 if none
-  std::vector<std::int32_t> bins_;     // per return of the last build (workspace)
+  // [elevation bin][azimuth bin]: the shortest return's horizontal range and its index (-1:
+  // no return), side by side so that a scatter touches one cache line.
+  struct Bin {
+    float range = 0.0f;
+    std::int32_t index = -1;
+  };
+  std::vector<Bin> bins_image_;
+  std::vector<std::int32_t> bins_;  // per return of the last build (workspace)
   std::vector<float> ranges_;
+  std::vector<float> soa_;
   double sx_ = 0.0;
   double sy_ = 0.0;
   double sz_ = 0.0;
