@@ -11,6 +11,9 @@ namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr float kInf = std::numeric_limits<float>::infinity();
+// Scans that must see a cell as an obstacle before it is remembered: a walker's surface moves
+// on within three scans (0.2 s: 0.3 m at 1.5 m/s), a static object's stays.
+constexpr std::int32_t kConfirm = 3;
 
 void require(bool ok, const char* message) {
   if (!ok) {
@@ -492,9 +495,10 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       const Remembered m = memory_[r];
       const std::int64_t ix = m.gx - origin_ix_;
       const std::int64_t iy = m.gy - origin_iy_;
-      // A cell seen once is only a candidate, dropped unless seen again within free_scans.
+      // A cell seen fewer than kConfirm times is only a candidate, dropped unless seen again
+      // within free_scans.
       const std::int64_t limit =
-          m.hits >= 2 ? config_.memory_scans : std::max(config_.free_scans, 1);
+          m.hits >= kConfirm ? config_.memory_scans : std::max(config_.free_scans, 1);
       if (ix < 0 || iy < 0 || ix >= n_ || iy >= n_ || scan_ - m.seen > limit) {
         continue;
       }
@@ -559,7 +563,7 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
     // Remembered cells this scan did not see as obstacles are obstacles too.
     std::size_t remembered = 0;
     for (const Remembered& m : memory_) {
-      if (m.hits < 2) {
+      if (m.hits < kConfirm) {
         continue;
       }
       ++remembered;

@@ -60,9 +60,10 @@ def _perception(draw):
         resolution=resolution,
         z_min=z_min,
         z_max=z_min + draw(st.floats(0.1, 4.0)),
-        k=draw(st.integers(1, 5)),
+        cluster_reach=draw(st.floats(0.01, 0.5)),
         voxel_size=draw(st.none() | st.floats(0.01, 0.5)),
-        history_max_height=draw(st.floats(-1.0, 1.0) | st.just(float("inf"))),
+        step_height=draw(st.floats(0.02, 0.3)),
+        max_ellipses=draw(st.integers(1, 200)),
     )
 
 

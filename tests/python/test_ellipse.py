@@ -13,6 +13,9 @@ from scipy.optimize import minimize
 from scipy.spatial import ConvexHull
 
 import hexguide
+from hexguide import _core
+from hexguide.perception.clustering import grid_dbscan
+from hexguide.planning.cbf import ellipse_signed_distance
 
 CONTAIN = 1e-9  # relative slack allowed on (p - c)^T A (p - c) <= 1
 AREA = 1e-3  # minimum area to within 0.1 %
@@ -299,3 +302,77 @@ def test_min_bounding_ellipse_bad_input(points, error, match):
 def test_cluster_ellipses_bad_input(labels, origin, res, error, match):
     with pytest.raises(error, match=match):
         hexguide.cluster_ellipses(labels, origin, res)
+
+
+# --- several ellipses per cluster (the perception stage's cover) ------------------------------
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    ratio=st.floats(1.7, 10.0),
+    cap=st.integers(1, 40),
+    footprint=st.floats(0.0, 0.5),
+)
+def test_cover_contains_every_cell_keeps_the_ratio_the_cap_and_the_footprint(
+    seed, ratio, cap, footprint
+):
+    """Random clusters of line segments, L-shapes and blobs: every corner of every cell lies in
+    an ellipse of its own cluster, every ellipse keeps the area ratio unless it is counted as
+    left over for want of room, at most `cap` ellipses, none reaching the footprint disc."""
+    rng = np.random.default_rng(seed)
+    res = 0.05
+    n = 120
+    occupied = np.zeros((n, n), dtype=bool)
+    for _ in range(int(rng.integers(1, 6))):
+        x0, y0 = rng.integers(5, n - 45, 2)
+        kind = rng.integers(3)
+        length = int(rng.integers(3, 40))
+        if kind == 0:
+            occupied[y0, x0 : x0 + length] = True
+        elif kind == 1:
+            occupied[y0, x0 : x0 + length] = True
+            occupied[y0 : y0 + length, x0] = True
+        else:
+            occupied[y0 : y0 + length // 3 + 1, x0 : x0 + length // 2 + 1] = True
+    robot = (n // 2 * res, n // 2 * res)
+    # no cell within the footprint (the local map leaves them out)
+    gy, gx = np.mgrid[0:n, 0:n]
+    centre_d = np.hypot((gx + 0.5) * res - robot[0], (gy + 0.5) * res - robot[1])
+    occupied &= centre_d >= footprint + res * math.sqrt(0.5)
+    labels = grid_dbscan(occupied, 1, 1)
+    cells = np.flatnonzero(occupied.ravel()).astype(np.int32)
+    options = _core.CoverOptions()
+    options.max_area_ratio = ratio
+    options.max_ellipses = cap
+    options.footprint_x, options.footprint_y = robot
+    options.footprint_radius = footprint
+    ellipses, cluster, count, info = _core.cover_clusters(labels, cells, 0.0, 0.0, res, options)
+    assert ellipses.shape[0] <= cap
+    n_clusters = int(labels.max()) + 1
+    assert info["clusters"] == n_clusters
+    area = math.pi * ellipses[:, 2] * ellipses[:, 3]
+    over = area > ratio * count * res * res * (1 + 1e-9)
+    assert int(over.sum()) == info["over_ratio"]
+    if not info["cap_reached"]:
+        assert not over.any()
+    if footprint > 0 and ellipses.shape[0]:
+        d = ellipse_signed_distance(np.array([robot]), ellipses)
+        assert (d >= footprint - 1e-9).all()
+    if info["dropped"] == 0:
+        for label in range(n_clusters):
+            mine = ellipses[cluster == label]
+            iy, ix = np.nonzero(labels == label)
+            assert count[cluster == label].sum() == iy.size
+            for dx in (0, 1):
+                for dy in (0, 1):
+                    px, py = (ix + dx) * res, (iy + dy) * res
+                    assert np.any([_inside(e, px, py) for e in mine], axis=0).all()
+
+
+def _inside(ellipse, x, y):
+    cx, cy, a, b, th = ellipse
+    c, s = math.cos(th), math.sin(th)
+    u = (c * (x - cx) + s * (y - cy)) / a
+    v = (c * (y - cy) - s * (x - cx)) / b
+    return u * u + v * v <= 1.0 + 1e-9

@@ -1,4 +1,7 @@
-"""The perception stage end to end on simulated scenes, its sliding window, and bad input."""
+"""The perception stage end to end on simulated scenes (the project's LiDAR with terrain): the
+kernels it chains, coverage of every shape, terrain that is not an obstacle and steps that are,
+the memory of static structure, pedestrians without trails, the reach in metres, the cover by
+several ellipses, the robot's footprint, the cap, and bad input."""
 
 from __future__ import annotations
 
@@ -11,7 +14,9 @@ from hypothesis import strategies as st
 
 import hexguide
 from hexguide import Perception, PerceptionConfig
-from hexguide.sim.lidar import Lidar
+from hexguide.planning.cbf import ellipse_signed_distance
+from hexguide.sim.lidar import Lidar, LidarConfig
+from hexguide.sim.terrain import Ramp, Rough, Slope, Step, Terrain
 from hexguide.sim.world import Box, Cylinder, Pedestrian, World, clustering_scene
 
 
@@ -23,15 +28,21 @@ def inside_ellipse(ellipse, x, y, tol=1e-9):
     return (u / a) ** 2 + (v / b) ** 2 <= 1.0 + tol
 
 
-def run_scans(world, perception, n_scans, speed=0.6, seed=0):
-    lidar = Lidar(seed=seed)
+def run_scans(world, perception, n_scans, speed=0.6, seed=0, heading=0.2, lidar=None):
+    lidar = lidar if lidar is not None else Lidar(seed=seed)
     result = None
     for i in range(n_scans):
         t = i * lidar.config.period
-        pose = (speed * t, 0.0, 0.2)
+        pose = (speed * t * math.cos(heading), speed * t * math.sin(heading), heading)
         cloud = lidar.scan(world, pose, t)
         result = perception.process(cloud, pose)
     return result, cloud, pose, t
+
+
+def world_points(cloud, pose):
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    p = cloud[np.isfinite(cloud).all(axis=1)].astype(np.float64)
+    return np.stack([c * p[:, 0] - s * p[:, 1] + pose[0], s * p[:, 0] + c * p[:, 1] + pose[1]], 1)
 
 
 SCENE = World(
@@ -52,18 +63,221 @@ def scene_result():
     return result.copy(), cloud, pose, t
 
 
-def test_grids_are_consistent_with_the_kernels(scene_result):
+def test_the_stage_chains_its_kernels(scene_result):
     result, cloud, _pose, _ = scene_result
-    n = PerceptionConfig().grid_cells
-    assert result.elevation.shape == result.gradient.shape == (n, n)
+    cfg = PerceptionConfig()
+    n = cfg.grid_cells
+    assert result.elevation.shape == result.height.shape == result.binary.shape == (n, n)
     assert result.binary.dtype == np.bool_ and result.labels.dtype == np.int32
-    s = hexguide.sobel_gradient(result.elevation, result.resolution)
-    np.testing.assert_array_equal(s, result.gradient)
-    g = hexguide.binarize(result.elevation, result.gradient, 0.15, 1.0)
-    np.testing.assert_array_equal(g, result.binary)
-    np.testing.assert_array_equal(hexguide.grid_dbscan(result.binary, 1, 3), result.labels)
+    # The clusters are grid DBSCAN's of the obstacle cells, with the reach in metres.
+    assert cfg.k == 2
+    np.testing.assert_array_equal(hexguide.grid_dbscan(result.binary, cfg.k, 3), result.labels)
+    assert result.n_clusters == result.labels.max() + 1
     assert result.n_non_finite == int((~np.isfinite(cloud).all(axis=1)).sum())
     assert result.n_points == cloud.shape[0]
+    # Unknown cells are never obstacles: an obstacle cell has a height (a return, or memory).
+    assert not (result.binary & np.isnan(result.height)).any()
+
+
+def test_every_clustered_cell_is_inside_an_ellipse_of_its_cluster(scene_result):
+    result, _, _, _ = scene_result
+    x0, y0 = result.origin
+    res = result.resolution
+    assert set(result.ellipse_clusters.tolist()) == set(range(result.n_clusters))
+    for label in range(result.n_clusters):
+        mine = result.ellipses[result.ellipse_clusters == label]
+        iy, ix = np.nonzero(result.labels == label)
+        assert result.ellipse_cells[result.ellipse_clusters == label].sum() == iy.size
+        for dx in (0, 1):
+            for dy in (0, 1):
+                px, py = x0 + (ix + dx) * res, y0 + (iy + dy) * res
+                assert np.any([inside_ellipse(e, px, py) for e in mine], axis=0).all()
+
+
+def test_every_shape_is_covered_and_every_ellipse_is_an_obstacle(scene_result):
+    result, cloud, pose, t = scene_result
+    shapes = SCENE.shapes_at(t)
+    n = result.elevation.shape[0]
+    near = SCENE.occupancy(result.origin, result.resolution, (n, n), t=t)
+    for ellipse in result.ellipses:
+        ix = int((ellipse[0] - result.origin[0]) / result.resolution)
+        iy = int((ellipse[1] - result.origin[1]) / result.resolution)
+        r = int(0.5 / result.resolution)
+        assert near[max(iy - r, 0) : iy + r + 1, max(ix - r, 0) : ix + r + 1].any()
+    w = world_points(cloud, pose)
+    gap = ellipse_signed_distance(w[:, None, :], result.ellipses[None]).min(axis=1)
+    for shape in shapes:
+        # the shape's own returns: on or within the range noise of its footprint, above ground
+        above = cloud[np.isfinite(cloud).all(axis=1), 2] > 0.03
+        hits = above & (
+            shape.contains(w[:, 0], w[:, 1])
+            | (np.array([shape.distance(px, py) for px, py in w]) < 0.05)
+        )
+        assert hits.sum() > 10, shape
+        # every return of every shape within one cell of an ellipse
+        assert (gap[hits] <= result.resolution).all(), shape
+
+
+@pytest.mark.parametrize(
+    "terrain",
+    [
+        Terrain((Slope((1.0 / 12.0, 0.0)),)),
+        Terrain((Slope((0.05, -0.06)),)),
+        Terrain((Ramp((2.0, 0.0), 0.3, 1.0 / 12.0, 6.0),)),
+        Terrain((Ramp((2.0, 0.0), -0.4, -1.0 / 12.0, 6.0),)),
+        Terrain((Rough(0.02, 0.5, seed=3),)),
+        Terrain((Rough(0.02, 0.3, seed=4), Slope((0.04, 0.03)))),
+    ],
+    ids=["tilted-1:12", "tilted-oblique", "ramp-up", "ramp-down", "rough", "rough-tilted"],
+)
+def test_ramps_gentle_slopes_and_rough_ground_are_not_obstacles(terrain):
+    world = World(terrain=terrain)
+    lidar = Lidar(LidarConfig(range_noise=0.01), seed=1)
+    perception = Perception(PerceptionConfig())
+    for i in range(6):
+        pose = (0.06 * i, 0.03 * i, 0.4)
+        result = perception.process(lidar.scan(world, pose), pose)
+    assert result.n_ellipses == 0, result.ellipses
+
+
+@pytest.mark.parametrize("rise", [0.10, 0.2, 0.3])
+def test_curbs_from_ten_centimetres_are_obstacles(rise):
+    # A raised strip 3 m ahead, across the robot's way.
+    world = World(terrain=Terrain((Step((3.0, 0.0), (0.5, 6.0), 0.0, rise),)))
+    lidar = Lidar(LidarConfig(range_noise=0.01), seed=2)
+    perception = Perception(PerceptionConfig())
+    result, cloud, pose, _ = run_scans(world, perception, 6, heading=0.0, lidar=lidar)
+    w = world_points(cloud, pose)
+    edge = (np.abs(w[:, 0] - 2.75) < 0.1) & (np.abs(w[:, 1]) < 2.0)
+    assert edge.sum() > 10
+    gap = ellipse_signed_distance(w[edge][:, None, :], result.ellipses[None]).min(axis=1)
+    assert (gap <= result.resolution).all()
+
+
+@pytest.mark.parametrize("depth", [0.15, 0.3])
+def test_a_drop_off_is_an_obstacle_along_its_lip(depth):
+    # The robot's level ends 2 m ahead; the ground beyond is lower.
+    world = World(terrain=Terrain((Step((12.0, 0.0), (20.0, 40.0), 0.0, -depth),)))
+    lidar = Lidar(LidarConfig(range_noise=0.01), seed=3)
+    perception = Perception(PerceptionConfig())
+    result, _, _, _ = run_scans(world, perception, 4, speed=0.0, heading=0.0, lidar=lidar)
+    lip = np.stack([np.full(21, 2.0), np.linspace(-1.0, 1.0, 21)], axis=1)
+    gap = ellipse_signed_distance(lip[:, None, :], result.ellipses[None]).min(axis=1)
+    assert (gap <= 0.1).all()
+    # and the platform before it stays free
+    platform = np.stack([np.full(21, 1.2), np.linspace(-1.0, 1.0, 21)], axis=1)
+    gap = ellipse_signed_distance(platform[:, None, :], result.ellipses[None]).min(axis=1)
+    assert (gap > 0.0).all()
+
+
+def test_a_moving_pedestrian_leaves_no_trail():
+    runner = World(pedestrians=(Pedestrian((2.5, -2.0), (0.0, 1.5), 0.25, 1.7),))
+    perception = Perception(PerceptionConfig())
+    lidar = Lidar(seed=4)
+    for k in range(10):
+        t = k * lidar.config.period
+        result = perception.process(lidar.scan(runner, (0.0, 0.0, 0.0), t), (0.0, 0.0, 0.0))
+        centre = runner.pedestrians[0].at(t).center
+        iy, ix = np.nonzero(result.binary)
+        x = result.origin[0] + (ix + 0.5) * result.resolution
+        y = result.origin[1] + (iy + 0.5) * result.resolution
+        assert (np.hypot(x - centre[0], y - centre[1]) < 0.25 + 0.1).all(), k
+
+
+def test_static_structure_is_remembered_when_it_drops_out_of_view():
+    # A low box seen, then hidden from the newest scan: the memory keeps it; the same stage
+    # without memory loses it.
+    box = World(statics=(Box((3.0, 0.0), (0.4, 0.4), 0.0, 0.25),))
+    lidar = Lidar(seed=5)
+    with_memory = Perception(PerceptionConfig())
+    without = Perception(PerceptionConfig(memory_scans=0))
+    for _ in range(3):
+        cloud = lidar.scan(box, (0.0, 0.0, 0.0))
+        kept = with_memory.process(cloud, (0.0, 0.0, 0.0))
+        lost = without.process(cloud, (0.0, 0.0, 0.0))
+    assert kept.n_ellipses == lost.n_ellipses == 1
+    hidden = cloud.copy()
+    near = np.hypot(hidden[:, 0] - 3.0, hidden[:, 1]) < 0.6
+    face = cloud[near & (cloud[:, 2] > 0.05)][:, :2].astype(np.float64)
+    hidden[near] = np.nan  # no returns there
+    remembered = with_memory.process(hidden, (0.0, 0.0, 0.0))
+    gap = ellipse_signed_distance(face[:, None, :], remembered.ellipses[None]).min(axis=1)
+    assert (gap <= 2 * remembered.resolution).mean() > 0.95
+    assert without.process(hidden, (0.0, 0.0, 0.0)).n_ellipses == 0
+    with_memory.reset()
+    assert with_memory.process(hidden, (0.0, 0.0, 0.0)).n_ellipses == 0
+
+
+def test_the_reach_is_in_metres_so_every_resolution_finds_the_same_obstacles():
+    world = clustering_scene(0)
+    counts = {}
+    plain = {}
+    for cells in (300, 900):
+        res = 15.0 / cells
+        result, _, _, _ = run_scans(world, Perception(PerceptionConfig(resolution=res)), 3)
+        counts[cells] = result.n_clusters
+        plain[cells] = hexguide.grid_dbscan(result.binary, 1, 3).max() + 1
+    # With a one-cell reach the fine grid breaks thin faces apart; a 0.1 m reach does not.
+    assert abs(counts[900] - counts[300]) <= 0.2 * counts[300]
+    assert plain[900] > 1.5 * plain[300]
+
+
+def test_an_l_shaped_corner_keeps_its_inside_free_and_the_footprint_is_never_covered():
+    corner = World(
+        statics=(
+            Box((2.5, 1.0), (3.0, 0.15), 0.0, 2.0),
+            Box((1.0, 2.5), (0.15, 3.0), 0.0, 2.0),
+        )
+    )
+    result, _, _, _ = run_scans(corner, Perception(PerceptionConfig()), 3, speed=0.0)
+    # The free square inside the corner, beside the robot.
+    gx, gy = np.meshgrid(np.linspace(1.4, 3.8, 25), np.linspace(1.4, 3.8, 25))
+    inside = np.any([inside_ellipse(e, gx, gy) for e in result.ellipses], axis=0)
+    assert inside.mean() < 0.05
+    one = hexguide.cluster_ellipses(result.labels, result.origin, result.resolution)
+    inside_one = np.any([inside_ellipse(e, gx, gy) for e in one], axis=0)
+    assert inside_one.mean() > 0.5  # one ellipse per cluster would fill it
+    # A robot standing in the corner: no ellipse reaches its footprint.
+    perception = Perception(PerceptionConfig())
+    for _ in range(3):
+        result = perception.process(
+            Lidar(seed=6).scan(corner, (1.45, 1.45, 0.8)), (1.45, 1.45, 0.8)
+        )
+    d = ellipse_signed_distance(np.array([[1.45, 1.45]]), result.ellipses)
+    assert (d >= PerceptionConfig().footprint_radius).all()
+
+
+def test_each_ellipse_is_within_the_area_factor_and_the_cap_is_reported(scene_result):
+    result, _, _, _ = scene_result
+    cfg = PerceptionConfig()
+    area = math.pi * result.ellipses[:, 2] * result.ellipses[:, 3]
+    cells = result.ellipse_cells * result.resolution**2
+    assert not result.cap_reached and result.n_over_ratio == 0
+    assert (area <= cfg.max_area_ratio * cells * (1 + 1e-9)).all()
+    assert result.max_ellipses == cfg.max_ellipses
+    capped = Perception(PerceptionConfig(max_ellipses=3))
+    small, _, pose, _ = run_scans(clustering_scene(0), capped, 2)
+    assert small.n_ellipses == 3 and small.cap_reached and small.n_dropped > 0
+    # the nearest are kept
+    full, _, _, _ = run_scans(clustering_scene(0), Perception(PerceptionConfig()), 2)
+    d_small = ellipse_signed_distance(np.array([pose[:2]]), small.ellipses)
+    d_full = np.sort(ellipse_signed_distance(np.array([pose[:2]]), full.ellipses))
+    assert d_small.max() <= d_full[2] + 0.2
+
+
+def test_results_are_read_only_views_until_copied():
+    perception = Perception(PerceptionConfig(resolution=0.1))
+    lidar = Lidar(seed=2)
+    world = clustering_scene(2)
+    first = perception.process(lidar.scan(world, (0, 0, 0)), (0, 0, 0))
+    kept = first.copy()
+    with pytest.raises(ValueError):
+        first.elevation[0, 0] = 1.0
+    with pytest.raises(ValueError):
+        first.binary[0, 0] = True
+    perception.process(lidar.scan(world, (1.0, 0.0, 0.5)), (1.0, 0.0, 0.5))
+    assert not np.array_equal(first.elevation, kept.elevation, equal_nan=True)
+    assert set(first.stage_seconds) == {"crop", "local_map", "clustering", "ellipses"}
 
 
 def test_float64_and_strided_clouds_give_the_same_frame():
@@ -76,111 +290,6 @@ def test_float64_and_strided_clouds_give_the_same_frame():
     for other in results[1:]:
         np.testing.assert_array_equal(other.elevation, results[0].elevation)
         np.testing.assert_array_equal(other.ellipses, results[0].ellipses)
-
-
-def test_every_clustered_cell_is_inside_its_ellipse(scene_result):
-    result, _, _, _ = scene_result
-    x0, y0 = result.origin
-    res = result.resolution
-    assert result.n_clusters == result.labels.max() + 1
-    for label, ellipse in enumerate(result.ellipses):
-        assert ellipse[2] >= ellipse[3] > 0
-        iy, ix = np.nonzero(result.labels == label)
-        for dx in (0, 1):
-            for dy in (0, 1):
-                assert inside_ellipse(ellipse, x0 + (ix + dx) * res, y0 + (iy + dy) * res).all()
-
-
-def test_obstacles_are_found_where_they_are(scene_result):
-    result, cloud, pose, t = scene_result
-    shapes = SCENE.shapes_at(t)
-    # Every ellipse belongs to a real obstacle: its centre is within 0.5 m of a footprint.
-    n = result.elevation.shape[0]
-    near = SCENE.occupancy(result.origin, result.resolution, (n, n), t=t)
-    for ellipse in result.ellipses:
-        ix = int((ellipse[0] - result.origin[0]) / result.resolution)
-        iy = int((ellipse[1] - result.origin[1]) / result.resolution)
-        r = int(0.5 / result.resolution)
-        assert near[max(iy - r, 0) : iy + r + 1, max(ix - r, 0) : ix + r + 1].any()
-    # Every shape is covered: the LiDAR's hits on it (above q_th) lie inside the ellipses.
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    p = cloud[np.isfinite(cloud).all(axis=1)].astype(np.float64)
-    wx, wy = c * p[:, 0] - s * p[:, 1] + pose[0], s * p[:, 0] + c * p[:, 1] + pose[1]
-    high = p[:, 2] > 0.15
-    covered = np.zeros(wx.shape, dtype=bool)
-    for ellipse in result.ellipses:
-        covered |= inside_ellipse(ellipse, wx, wy)
-    for shape in shapes:
-        grown = shape.contains(wx, wy) | _within(shape, wx, wy, 0.03)
-        hits = high & grown
-        assert hits.sum() > 10, shape
-        assert covered[hits].mean() >= 0.99, shape
-    # and small obstacles' whole footprints are enclosed (seen from the robot, a pole and a
-    # box are covered by their front faces plus the one-cell gradient rim).
-    pole = shapes[2]
-    angle = np.linspace(0, 2 * np.pi, 16)
-    px = pole.center[0] + 0.5 * pole.radius * np.cos(angle)
-    py = pole.center[1] + 0.5 * pole.radius * np.sin(angle)
-    assert any(inside_ellipse(e, px, py).all() for e in result.ellipses)
-
-
-def _within(shape, x, y, margin):
-    xmin, ymin, xmax, ymax = shape.footprint_bounds()
-    return (x >= xmin - margin) & (x <= xmax + margin) & (y >= ymin - margin) & (y <= ymax + margin)
-
-
-def test_moving_pedestrian_does_not_smear_but_plain_accumulation_does():
-    runner = World(pedestrians=(Pedestrian((2.0, -2.0), (0.0, 1.5), 0.25, 1.7),))
-    kept = Perception(PerceptionConfig(n_scans=5))
-    smeared = Perception(PerceptionConfig(n_scans=5, history_max_height=math.inf))
-    result, _, _, t = run_scans(runner, kept, 5, speed=0.0)
-    plain, _, _, _ = run_scans(runner, smeared, 5, speed=0.0)
-    centre = runner.pedestrians[0].at(t).center
-
-    def extent_along_y(r):
-        iy, _ix = np.nonzero(r.binary)
-        y = r.origin[1] + (iy + 0.5) * r.resolution
-        return y.min() - centre[1], y.max() - centre[1]
-
-    lo, hi = extent_along_y(result)
-    assert lo > -0.25 - 0.15 and hi < 0.25 + 0.15  # the body plus the gradient rim
-    lo_plain, _ = extent_along_y(plain)
-    assert lo_plain < -0.25 - 0.4  # 0.4 s of walking at 1.5 m/s left behind
-
-
-def test_sliding_window_densifies_the_ground():
-    world = clustering_scene(1)
-    one = Perception(PerceptionConfig(n_scans=1))
-    five = Perception(PerceptionConfig(n_scans=5))
-    r1, _, _, _ = run_scans(world, one, 5)
-    r5, _, _, _ = run_scans(world, five, 5)
-    known1 = np.isfinite(r1.elevation).sum()
-    known5 = np.isfinite(r5.elevation).sum()
-    assert known5 > 1.3 * known1
-    assert r5.n_history > 0 and r1.n_history == 0
-    # History adds ground, never height evidence: obstacle-by-height cells are the newest scan's.
-    assert ((r5.elevation > 0.15) == (np.nan_to_num(r1.elevation, nan=-1) > 0.15)).all()
-    one.reset()
-    assert len(one._history) == 0
-
-
-def test_results_are_read_only_views_until_copied():
-    perception = Perception(PerceptionConfig(resolution=0.1))
-    lidar = Lidar(seed=2)
-    world = clustering_scene(2)
-    first = perception.process(lidar.scan(world, (0, 0, 0)), (0, 0, 0))
-    kept = first.copy()
-    with pytest.raises(ValueError):
-        first.elevation[0, 0] = 1.0
-    perception.process(lidar.scan(world, (1.0, 0.0, 0.5)), (1.0, 0.0, 0.5))
-    assert not np.array_equal(first.elevation, kept.elevation, equal_nan=True)
-    assert set(first.stage_seconds) == {
-        "crop",
-        "elevation",
-        "gradient_binary",
-        "clustering",
-        "ellipses",
-    }
 
 
 @pytest.mark.skipif(not hexguide._core.with_pcl, reason="built without PCL")
@@ -228,14 +337,19 @@ def test_bad_poses():
         ({"window_size": 0.0}, ValueError, "window_size"),
         ({"resolution": 1e-4}, ValueError, "cells a side"),
         ({"z_min": 1.0, "z_max": 0.5}, ValueError, "z_min"),
-        ({"k": 0}, ValueError, "k"),
+        ({"cluster_reach": 0.0}, ValueError, "cluster_reach"),
         ({"min_pts": 0}, ValueError, "min_pts"),
-        ({"k": 1.5}, TypeError, "k"),
+        ({"min_pts": 1.5}, TypeError, "min_pts"),
         ({"n_scans": 0}, ValueError, "n_scans"),
         ({"voxel_size": 0.0}, ValueError, "voxel_size"),
-        ({"s_th": -1.0}, ValueError, "s_th"),
-        ({"q_th": math.nan}, ValueError, "q_th"),
-        ({"history_max_height": math.nan}, ValueError, "history_max_height"),
+        ({"step_height": -1.0}, ValueError, "step_height"),
+        ({"tall_height": 0.01}, ValueError, "tall_height"),
+        ({"max_slope": math.nan}, ValueError, "max_slope"),
+        ({"sensor_height": 0.0}, ValueError, "sensor_height"),
+        ({"memory_scans": -1}, ValueError, "memory_scans"),
+        ({"max_area_ratio": 0.0}, ValueError, "max_area_ratio"),
+        ({"max_ellipses": 0}, ValueError, "max_ellipses"),
+        ({"footprint_radius": -0.1}, ValueError, "footprint_radius"),
     ],
 )
 def test_bad_configs(kwargs, error, match):
@@ -248,18 +362,6 @@ def test_config_grid_sizes_of_the_paper():
         assert PerceptionConfig(resolution=15.0 / n).grid_cells == n
     with pytest.raises(TypeError, match="config"):
         Perception({"resolution": 0.05})
-
-
-def test_window_spans_n_scans_even_through_empty_scans():
-    perception = Perception(PerceptionConfig(n_scans=3, resolution=0.1))
-    lidar = Lidar(seed=1)
-    world = World()
-    ground = lidar.scan(world, (0.0, 0.0, 0.0))
-    far = np.array([[100.0, 0.0, 0.0]], dtype=np.float32)  # finite, but outside the window
-    assert perception.process(ground, (0, 0, 0)).n_history == 0
-    assert perception.process(far, (0, 0, 0)).n_history > 0
-    assert perception.process(far, (0, 0, 0)).n_history > 0  # the ground scan is 2 scans old
-    assert perception.process(far, (0, 0, 0)).n_history == 0  # and now it has left the window
 
 
 @settings(max_examples=12, deadline=None)
@@ -294,15 +396,18 @@ def test_random_scenes_give_valid_frames(seed, n_shapes, cells, theta):
     for _ in range(2):
         result = perception.process(lidar.scan(world, pose), pose)
     assert np.isfinite(result.ellipses).all()
-    assert result.ellipses.shape == (result.labels.max() + 1, 5)
+    assert result.n_ellipses <= result.max_ellipses
     assert np.all(result.ellipses[:, 2] >= result.ellipses[:, 3])
     assert np.all(result.ellipses[:, 3] > 0)
-    assert not (result.binary & np.isnan(result.elevation)).any()
     assert not ((result.labels >= 0) & ~result.binary).any()  # labels only obstacle cells
+    d = ellipse_signed_distance(np.array([pose[:2]]), result.ellipses)
+    assert (d >= PerceptionConfig().footprint_radius).all()
     x0, y0 = result.origin
     res = result.resolution
-    for label, ellipse in enumerate(result.ellipses):
+    for label in range(result.n_clusters):
+        mine = result.ellipses[result.ellipse_clusters == label]
         iy, ix = np.nonzero(result.labels == label)
         for dx in (0, 1):
             for dy in (0, 1):
-                assert inside_ellipse(ellipse, x0 + (ix + dx) * res, y0 + (iy + dy) * res).all()
+                px, py = x0 + (ix + dx) * res, y0 + (iy + dy) * res
+                assert np.any([inside_ellipse(e, px, py) for e in mine], axis=0).all()

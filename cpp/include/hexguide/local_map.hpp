@@ -23,7 +23,7 @@
 //   4. Memory: obstacle cells of earlier scans stay, in world cells, until a later scan sees
 //      their ground or its rays pass through them below their top (hexguide/range_image.hpp),
 //      they leave the window, or they have not been seen for `memory_scans` scans. A new
-//      obstacle cell is only remembered once two scans have seen it and none of the last
+//      obstacle cell is only remembered once three scans have seen it and none of the last
 //      `free_scans` scans saw through it: a pedestrian walks into space that was just seen
 //      free and moves on before a cell is seen twice, so moving things are obstacles in the scan
 //      that sees them and leave no trail, while sparse returns of static things (a wall at a
@@ -111,7 +111,7 @@ class LocalMap {
     std::int32_t gy;
     float height;  // above the ground reference when last seen
     std::int64_t seen;
-    std::int32_t hits;  // scans that saw it as an obstacle; remembered from two on
+    std::int32_t hits;  // scans that saw it as an obstacle; remembered from three on
   };
 
   void clear_last();

@@ -1,0 +1,202 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <random>
+#include <vector>
+
+#include "hexguide/local_map.hpp"
+
+namespace hexguide {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+using Surface = std::function<double(double, double)>;
+
+// A 32-beam scan (-16 to +15 degrees, 0.25 degree azimuth) from a sensor 0.5 m above the
+// ground below (sx, sy), marched against a height field in 1 cm steps; z is measured from the
+// ground below the sensor. Rays that meet nothing within 12 m are skipped.
+std::vector<float> scan(const Surface& ground, double sx = 0.0, double sy = 0.0, double noise = 0.0,
+                        unsigned seed = 1) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const double base = ground(sx, sy);
+  const double h = 0.5 + base;
+  std::vector<float> xyz;
+  for (int a = 0; a < 1440; ++a) {
+    const double az = a * 2.0 * kPi / 1440;
+    for (int e = -16; e <= 15; ++e) {
+      const double el = e * kPi / 180.0;
+      const double dx = std::cos(el) * std::cos(az);
+      const double dy = std::cos(el) * std::sin(az);
+      const double dz = std::sin(el);
+      for (double t = 0.3; t < 12.0; t += 0.01) {
+        const double x = sx + t * dx;
+        const double y = sy + t * dy;
+        const double z = h + t * dz;
+        if (z <= ground(x, y)) {
+          const double r = t + noise * gauss(rng);
+          xyz.push_back(static_cast<float>(sx + r * dx));
+          xyz.push_back(static_cast<float>(sy + r * dy));
+          xyz.push_back(static_cast<float>(h + r * dz - base));
+          break;
+        }
+      }
+    }
+  }
+  return xyz;
+}
+
+LocalMapConfig config() {
+  LocalMapConfig c;
+  c.size = 12.0;
+  c.resolution = 0.05;
+  return c;
+}
+
+// World (x, y) of the centres of the obstacle cells.
+std::vector<std::pair<double, double>> obstacles(const LocalMap& map) {
+  std::vector<std::pair<double, double>> out;
+  const GridGeometry& g = map.geometry();
+  for (const std::int32_t cell : map.obstacle_cells()) {
+    out.emplace_back(g.origin_x + (cell % map.cells_per_side() + 0.5) * g.resolution,
+                     g.origin_y + (cell / map.cells_per_side() + 0.5) * g.resolution);
+  }
+  return out;
+}
+
+TEST(LocalMap, RampsOfOneInTwelveAndRoughGroundAreNotObstacles) {
+  const Surface ramp_up = [](double x, double) { return x > 1.5 ? (x - 1.5) / 12.0 : 0.0; };
+  const Surface ramp_down = [](double x, double) { return x > 1.5 ? -(x - 1.5) / 12.0 : 0.0; };
+  const Surface tilted = [](double x, double y) { return (0.8 * x + 0.6 * y) / 12.0; };
+  const Surface rough = [](double x, double y) {
+    return 0.01 * std::sin(7.0 * x + 1.0) + 0.01 * std::sin(5.0 * y - 2.0 * x);
+  };
+  for (const Surface& ground : {ramp_up, ramp_down, tilted, rough}) {
+    LocalMap map(config());
+    for (int k = 0; k < 8; ++k) {
+      const auto xyz = scan(ground, 0.06 * k, 0.0, 0.01, k + 1);
+      map.update(xyz.data(), xyz.size() / 3, 0.06 * k, 0.0);
+    }
+    EXPECT_EQ(map.obstacle_cells().size(), 0u);
+  }
+}
+
+TEST(LocalMap, ACurbOfTenCentimetresIsAnObstacleAlongItsEdge) {
+  // The street at z = 0, a raised sidewalk from x = 2.5 on.
+  const Surface curb = [](double x, double) { return x >= 2.5 ? 0.10 : 0.0; };
+  LocalMap map(config());
+  for (int k = 0; k < 6; ++k) {
+    const auto xyz = scan(curb, 0.06 * k, 0.0, 0.005, k + 1);
+    map.update(xyz.data(), xyz.size() / 3, 0.06 * k, 0.0);
+  }
+  int at_edge = 0;
+  int elsewhere = 0;
+  for (const auto& [x, y] : obstacles(map)) {
+    if (std::fabs(y) > 1.5) {
+      continue;  // the edge straight ahead
+    }
+    // The edge band: edge_reach (0.2 m) from the street, rounded to the ground reference's
+    // 0.1 m cells.
+    (std::fabs(x - 2.5) <= 0.3 ? at_edge : elsewhere) += 1;
+  }
+  EXPECT_GT(at_edge, 40);  // along 3 m of edge
+  EXPECT_EQ(elsewhere, 0);
+}
+
+TEST(LocalMap, ADropOffsLipIsMarkedAndThePlatformIsNot) {
+  // The robot's level ends at x = 2; beyond it the ground is 0.2 m lower.
+  const Surface drop = [](double x, double) { return x > 2.0 ? -0.2 : 0.0; };
+  LocalMap map(config());
+  const auto xyz = scan(drop);
+  map.update(xyz.data(), xyz.size() / 3, 0.0, 0.0);
+  int lip = 0;
+  int platform = 0;
+  for (const auto& [x, y] : obstacles(map)) {
+    if (std::fabs(y) > 1.0) {
+      continue;
+    }
+    lip += x > 1.7 && x < 2.5 ? 1 : 0;
+    platform += x < 1.6 ? 1 : 0;
+  }
+  EXPECT_GT(lip, 30);
+  EXPECT_EQ(platform, 0);
+}
+
+TEST(LocalMap, StaticCellsAreRememberedAndClearedByRaysThatPassThrough) {
+  const Surface flat = [](double, double) { return 0.0; };
+  // A 20 cm box 2 m ahead, seen in two scans.
+  const Surface box = [](double x, double y) {
+    return std::fabs(x - 2.0) < 0.1 && std::fabs(y) < 0.1 ? 0.2 : 0.0;
+  };
+  LocalMapConfig cfg = config();
+  LocalMap map(cfg);
+  for (int k = 0; k < 2; ++k) {
+    const auto xyz = scan(box);
+    map.update(xyz.data(), xyz.size() / 3, 0.0, 0.0);
+  }
+  const std::size_t seen = map.obstacle_cells().size();
+  ASSERT_GT(seen, 3u);
+  // A scan with no returns there at all (blocked by a dropout): the box is remembered.
+  auto xyz = scan(box);
+  std::vector<float> blind;
+  for (std::size_t i = 0; i < xyz.size(); i += 3) {
+    if (std::hypot(xyz[i] - 2.0, xyz[i + 1]) > 0.6 &&
+        std::fabs(std::atan2(xyz[i + 1], xyz[i])) > 0.2) {
+      blind.insert(blind.end(), {xyz[i], xyz[i + 1], xyz[i + 2]});
+    }
+  }
+  map.update(blind.data(), blind.size() / 3, 0.0, 0.0);
+  EXPECT_EQ(map.obstacle_cells().size(), seen);
+  // The box is gone and rays reach the ground beyond it: cleared within two scans.
+  for (int k = 0; k < 2; ++k) {
+    xyz = scan(flat);
+    map.update(xyz.data(), xyz.size() / 3, 0.0, 0.0);
+  }
+  EXPECT_EQ(map.obstacle_cells().size(), 0u);
+}
+
+TEST(LocalMap, SomethingThatMovesIntoSpaceJustSeenFreeIsNotRemembered) {
+  // A 1 m tall post walking at 1.5 m/s across the view, 3 m ahead.
+  LocalMap map(config());
+  for (int k = 0; k < 10; ++k) {
+    const double py = -1.5 + 0.15 * k;
+    const Surface post = [py](double x, double y) {
+      return std::hypot(x - 3.0, y - py) < 0.2 ? 1.0 : 0.0;
+    };
+    const auto xyz = scan(post);
+    map.update(xyz.data(), xyz.size() / 3, 0.0, 0.0);
+    // Only the post where it is now is an obstacle: no trail.
+    for (const auto& [x, y] : obstacles(map)) {
+      EXPECT_LT(std::hypot(x - 3.0, y - py), 0.35) << "scan " << k;
+    }
+  }
+}
+
+TEST(LocalMap, TheFootprintNeverHoldsAnObstacle) {
+  const Surface bump = [](double x, double y) { return std::hypot(x, y) < 0.6 ? 0.3 : 0.0; };
+  LocalMap map(config());
+  const auto xyz = scan(bump);
+  map.update(xyz.data(), xyz.size() / 3, 0.0, 0.0);
+  for (const auto& [x, y] : obstacles(map)) {
+    EXPECT_GE(std::hypot(x, y), 0.3);
+  }
+}
+
+TEST(LocalMap, ValidatesItsConfiguration) {
+  LocalMapConfig c = config();
+  c.step_height = 0.0;
+  EXPECT_THROW(LocalMap{c}, std::invalid_argument);
+  c = config();
+  c.tall_height = 0.01;
+  EXPECT_THROW(LocalMap{c}, std::invalid_argument);
+  c = config();
+  c.resolution = 10.0;
+  EXPECT_THROW(LocalMap{c}, std::invalid_argument);
+  LocalMap map(config());
+  EXPECT_THROW(map.update(nullptr, 3, 0.0, 0.0), std::invalid_argument);
+  EXPECT_THROW(map.update(nullptr, 0, std::nan(""), 0.0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace hexguide
