@@ -118,6 +118,7 @@ void bind_bounding_ellipse(py::module_& m) {
   py::class_<CoverOptions>(m, "CoverOptions", "How clusters are covered by ellipses.")
       .def(py::init<>())
       .def_readwrite("max_area_ratio", &CoverOptions::max_area_ratio)
+      .def_readwrite("min_cell", &CoverOptions::min_cell)
       .def_readwrite("max_ellipses", &CoverOptions::max_ellipses)
       .def_readwrite("footprint_x", &CoverOptions::footprint_x)
       .def_readwrite("footprint_y", &CoverOptions::footprint_y)

@@ -32,7 +32,8 @@ class Coverer {
     const std::size_t n = piece.xy.size() / 2;
     piece.ellipse = cells_ellipse(piece.xy.data(), n, x0_, y0_, res_);
     const double area = kPi * piece.ellipse.a * piece.ellipse.b;
-    piece.excess = area / (options_.max_area_ratio * static_cast<double>(n) * res_ * res_);
+    const double cell = std::max(res_, options_.min_cell);
+    piece.excess = area / (options_.max_area_ratio * static_cast<double>(n) * cell * cell);
     piece.footprint = false;
     if (options_.footprint_radius > 0.0) {
       const EllipseDistance d =
@@ -104,6 +105,9 @@ std::vector<CoveredEllipse> cover_clusters(const std::int32_t* labels, std::ptrd
                                            CoverStats* stats) {
   if (!(options.max_area_ratio > 0.0) || !std::isfinite(options.max_area_ratio)) {
     throw std::invalid_argument("max_area_ratio must be finite and > 0");
+  }
+  if (!(options.min_cell >= 0.0) || !std::isfinite(options.min_cell)) {
+    throw std::invalid_argument("min_cell must be finite and >= 0");
   }
   if (options.max_ellipses < 1) {
     throw std::invalid_argument("max_ellipses must be >= 1");

@@ -92,13 +92,14 @@ class TrackerConfig:
     """A confirmed track coasts (is predicted) without hits for at most this long."""
     inflate_sigmas: float = 0.0
     """Default number of position standard deviations added to predicted semi-axes."""
-    growth_sigmas: float = 1.0
+    growth_sigmas: float = 0.5
     """Default number of standard deviations of the uncertainty the prediction adds over the
     horizon, sqrt(sigma(T)^2 - sigma(0)^2) of the centre along its worst direction, added to the
     predicted semi-axes of moving obstacles: fully when the static model's probability is at
     most 0.1, not at all from 0.5 up (a box settles near 0.9), linearly in between. A walker's
     ellipses widen as the prediction reaches further; a static obstacle's and every step-0
-    ellipse stay the fitted ones."""
+    ellipse stay the fitted ones. Half a standard deviation: at one, today's planner failed 5
+    of 12 guided closed-loop runs among walkers, at a half 1 (docs/tracking.md)."""
     include_tentative: bool = False
     """Default of :meth:`ObstacleTracker.predict`: report tentative tracks too."""
     sigma_position: float = _FILTER_DEFAULTS.sigma_position

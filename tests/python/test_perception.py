@@ -251,7 +251,7 @@ def test_each_ellipse_is_within_the_area_factor_and_the_cap_is_reported(scene_re
     result, _, _, _ = scene_result
     cfg = PerceptionConfig()
     area = math.pi * result.ellipses[:, 2] * result.ellipses[:, 3]
-    cells = result.ellipse_cells * result.resolution**2
+    cells = result.ellipse_cells * max(result.resolution, cfg.min_cell) ** 2
     assert not result.cap_reached and result.n_over_ratio == 0
     assert (area <= cfg.max_area_ratio * cells * (1 + 1e-9)).all()
     assert result.max_ellipses == cfg.max_ellipses

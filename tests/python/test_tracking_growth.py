@@ -66,14 +66,17 @@ def test_a_walker_grows_with_the_horizon_and_a_box_does_not():
         noise = rng.normal(0, 0.03, 2)
         walker.update(0.1 * k, [[1.2 * 0.1 * k + noise[0], noise[1], 0.3, 0.2, 0.0]])
         box.update(0.1 * k, [[2.0 + noise[0], 1.0 + noise[1], 0.3, 0.2, 0.0]])
-    w = walker.predict(20, 0.1).ellipses[0]
+    w = walker.predict(20, 0.1, growth_sigmas=1.0).ellipses[0]
     w0 = walker.predict(20, 0.1, growth_sigmas=0.0).ellipses[0]
     growth = w[:, 2] - w0[:, 2]
     assert growth[0] == 0.0
     assert np.all(np.diff(growth) > 0.0)
     # the constant-velocity model's velocity and process noise alone give ~0.45 m at 2 s
     assert 0.3 < growth[-1] < 1.0
-    b = box.predict(20, 0.1).ellipses[0]
+    # the default is half of it
+    half = walker.predict(20, 0.1).ellipses[0, :, 2] - w0[:, 2]
+    np.testing.assert_allclose(half, 0.5 * growth, atol=1e-12)
+    b = box.predict(20, 0.1, growth_sigmas=1.0).ellipses[0]
     b0 = box.predict(20, 0.1, growth_sigmas=0.0).ellipses[0]
     np.testing.assert_array_equal(b, b0)
 

@@ -5,7 +5,9 @@
 // Each cluster starts as one minimum bounding ellipse of its cells (all four corners of every
 // cell inside). A piece is split in two while
 //   - its ellipse reaches into the footprint disc (always, whatever the cap), or
-//   - its ellipse's area exceeds `max_area_ratio` times the area of the piece's own cells,
+//   - its ellipse's area exceeds `max_area_ratio` times the area of the piece's own cells, a
+//     cell counting as at least `min_cell` wide (so the rule means the same at every
+//     resolution: a one-cell shell of returns is as thick at 1.7 cm cells as at 5 cm),
 // by cutting it across its principal axis at the median of its cells, and each half gets its own
 // minimum ellipse. The pieces with the largest excess area are split first, and splitting for
 // area stops once `max_ellipses` ellipses exist, so the cap bounds the planner's work while the
@@ -23,6 +25,7 @@ namespace hexguide {
 
 struct CoverOptions {
   double max_area_ratio = 4.0;  // ellipse area / area of its cells, at most
+  double min_cell = 0.05;       // m, cells finer than this count as this wide
   std::int32_t max_ellipses = 64;
   double footprint_x = 0.0;  // centre of the robot's footprint disc (world)
   double footprint_y = 0.0;

@@ -2,11 +2,12 @@
 
 A robot walks at 0.6 m/s through the 15 m clustering scene (walls, box piles, poles, clutter,
 pedestrians) while the simulated 32-line LiDAR scans at 10 Hz (57 600 rays, ~45 000 returns).
-For each grid size the perception stage, in steady state (sliding window full), processes the
+For each grid size the perception stage, in steady state (its memories full), processes the
 scans in turn; the median wall time of `Perception.process` and of each of its stages is
-reported, with each stage's share. The peer, measured in the same run, is the same front end
-written with numpy and scipy (crop, np.maximum.at, scipy.ndimage.sobel, eq. 24,
-scipy.ndimage.label 8-connected) up to the labels; ellipses are hexguide's in both.
+reported, with each stage's share, the clusters and the ellipses. The peer, measured in the same
+run, is the front end as the paper describes it written with numpy and scipy (crop,
+np.maximum.at with a window of ground, scipy.ndimage.sobel, eq. 24, scipy.ndimage.label
+8-connected) up to the labels.
 """
 
 from __future__ import annotations
@@ -35,6 +36,11 @@ HELP = "whole perception front end (32-line cloud -> ellipses) per grid size"
 TARGETS = {300: 2e-3, 900: 6e-3}
 SPEED = 0.6
 N_FRAMES = 20
+# The paper's front end: eq. 24 thresholds and a window of ground (z <= 0.05 m) of 5 scans.
+PAPER_Q_TH = 0.15
+PAPER_S_TH = 1.0
+PAPER_GROUND = 0.05
+PAPER_SCANS = 5
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -94,8 +100,8 @@ class _NumpyFrontEnd:
         )
         world = np.stack([wx[keep], wy[keep], z[keep]], axis=1)
         points = np.concatenate([world, *self.history]) if self.history else world
-        self.history.append(world[world[:, 2] <= cfg.history_max_height])
-        self.history = self.history[-(cfg.n_scans - 1) :] if cfg.n_scans > 1 else []
+        self.history.append(world[world[:, 2] <= PAPER_GROUND])
+        self.history = self.history[-(PAPER_SCANS - 1) :]
         ix = np.floor((points[:, 0] - x0) / res).astype(np.intp)
         iy = np.floor((points[:, 1] - y0) / res).astype(np.intp)
         inside = (ix >= 0) & (ix < n) & (iy >= 0) & (iy < n)
@@ -104,7 +110,7 @@ class _NumpyFrontEnd:
         grid[np.isneginf(grid)] = np.nan
         slope = np.hypot(ndimage.sobel(grid, 0), ndimage.sobel(grid, 1)) / (8 * res)
         with np.errstate(invalid="ignore"):
-            binary = ~np.isnan(grid) & ((grid > cfg.q_th) | (slope > cfg.s_th))
+            binary = ~np.isnan(grid) & ((grid > PAPER_Q_TH) | (slope > PAPER_S_TH))
         labels, _ = ndimage.label(binary, structure=np.ones((3, 3)))
         return labels
 
@@ -125,6 +131,7 @@ class _Size:
         self.stages: dict[str, list[float]] = {name: [] for name in STAGES}
         self.overheads: list[float] = []
         self.clusters: list[int] = []
+        self.ellipses: list[int] = []
 
     def run_round(self, repeat: int) -> None:
         gc_was_enabled = gc.isenabled()
@@ -142,6 +149,7 @@ class _Size:
                     self.stages[name].append(result.stage_seconds[name])
                 self.overheads.append(total - sum(result.stage_seconds.values()))
                 self.clusters.append(result.n_clusters)
+                self.ellipses.append(result.n_ellipses)
         finally:
             if gc_was_enabled:
                 gc.enable()
@@ -152,9 +160,9 @@ class _Size:
         timing = summarize(self.totals)
         stage_median = {name: statistics.median(v) for name, v in self.stages.items()}
         stage_sum = sum(stage_median.values())
-        front_end = sum(stage_median[name] for name in STAGES if name != "ellipses")
+        front_end = sum(stage_median.values())
         peer = _NumpyFrontEnd(self.config)
-        for cloud, pose in self.frames[: self.config.n_scans]:
+        for cloud, pose in self.frames[:PAPER_SCANS]:
             peer.process(cloud, pose)
         peer_counter = [0]
 
@@ -179,8 +187,9 @@ class _Size:
             "overhead": statistics.median(self.overheads),
             "front_end_median": front_end,
             "peer_front_end_median": peer_timing.median,
-            "speedup_vs_numpy": peer_timing.median / front_end,
+            "speedup_vs_numpy": peer_timing.median / timing.median,
             "clusters_median": statistics.median(self.clusters),
+            "ellipses_median": statistics.median(self.ellipses),
             "target": target,
             "meets_target": None if target is None else timing.median <= target,
         }
@@ -220,6 +229,7 @@ def run(args: argparse.Namespace) -> int:
                 shares,
                 f"{r['overhead'] * 1e3:.2f}",
                 f"{r['clusters_median']:.0f}",
+                f"{r['ellipses_median']:.0f}",
                 f"{r['peer_front_end_median'] * 1e3:.1f}",
                 f"{r['speedup_vs_numpy']:.1f}x",
                 "" if r["target"] is None else f"{r['target'] * 1e3:.0f} ms: {verdict}",
@@ -234,8 +244,9 @@ def run(args: argparse.Namespace) -> int:
         "share % (" + " / ".join(STAGES) + ")",
         "outside stages [ms]",
         "clusters",
-        "numpy/scipy to labels [ms]",
-        "ours vs numpy (to labels)",
+        "ellipses",
+        "paper's front end in numpy/scipy, to labels [ms]",
+        "ours (to ellipses) vs it",
         "target",
     ]
     load = os.getloadavg()

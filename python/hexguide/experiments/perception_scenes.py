@@ -19,7 +19,7 @@ The robot walks straight for `--scans` scans at 10 Hz; the last scan is scored:
 - free area lost: the share of the truly free cells within 5 m (farther than one cell from
   every footprint; the ground beyond a drop-off is the drop-off's) inside an ellipse;
 - ellipses reaching into the robot's footprint, and the largest ratio of an ellipse's area to
-  its cells' area.
+  its cells' area (cells finer than PerceptionConfig.min_cell counted as that wide).
 
 The same scans go through the front end as the paper describes it (eq. 24 on absolute heights
 and the Sobel slope, grid DBSCAN k = 1, one minimum ellipse per cluster, a window of ground
@@ -264,9 +264,8 @@ def run_scene(
     mine.cap_reached = result.cap_reached
     if result.n_ellipses:
         area = math.pi * result.ellipses[:, 2] * result.ellipses[:, 3]
-        mine.worst_area_ratio = float(
-            (area / (result.ellipse_cells * resolution * resolution)).max()
-        )
+        cell = max(resolution, config.min_cell)
+        mine.worst_area_ratio = float((area / (result.ellipse_cells * cell * cell)).max())
     theirs = None
     if paper is not None and paper_ellipses is not None:
         theirs = score(

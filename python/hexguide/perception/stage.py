@@ -70,7 +70,9 @@ class PerceptionConfig:
     footprint_radius: the robot's own footprint: no obstacle cell within it (grown by half a
         cell diagonal), no ellipse reaching into it.
     max_area_ratio: a cluster's piece is split while its ellipse's area exceeds this many times
-        the area of the piece's own cells.
+        the area of the piece's own cells, cells finer than `min_cell` counting as that wide.
+    min_cell: see max_area_ratio (m); a shell of returns one cell thick is as thick at 1.7 cm
+        cells as at 5 cm, so the rule asks the same of every resolution.
     max_ellipses: at most this many ellipses per frame (splitting stops there; beyond it the
         farthest are dropped); every result reports the cap and whether it was reached.
     """
@@ -95,6 +97,7 @@ class PerceptionConfig:
     clear_margin: float = _MAP_DEFAULTS.clear_margin
     footprint_radius: float = _MAP_DEFAULTS.footprint_radius
     max_area_ratio: float = _COVER_DEFAULTS.max_area_ratio
+    min_cell: float = _COVER_DEFAULTS.min_cell
     max_ellipses: int = _COVER_DEFAULTS.max_ellipses
 
     def __post_init__(self) -> None:
@@ -128,6 +131,7 @@ class PerceptionConfig:
         non_negative(self.clear_margin, "clear_margin")
         non_negative(self.footprint_radius, "footprint_radius")
         positive(self.max_area_ratio, "max_area_ratio")
+        non_negative(self.min_cell, "min_cell")
         integer_at_least(self.max_ellipses, "max_ellipses", 1)
 
     @property
@@ -250,6 +254,7 @@ class Perception:
         self._clusterer = GridDbscan(config.k, config.min_pts)
         self._cover = _core.CoverOptions()
         self._cover.max_area_ratio = float(config.max_area_ratio)
+        self._cover.min_cell = float(config.min_cell)
         self._cover.max_ellipses = int(config.max_ellipses)
         self._cover.footprint_radius = float(config.footprint_radius)
 
