@@ -125,13 +125,13 @@ TEST(LocalMap, ADropOffsLipIsMarkedAndThePlatformIsNot) {
 
 TEST(LocalMap, StaticCellsAreRememberedAndClearedByRaysThatPassThrough) {
   const Surface flat = [](double, double) { return 0.0; };
-  // A 20 cm box 2 m ahead, seen in two scans.
+  // A 20 cm box 2 m ahead, seen in three scans (a cell is remembered from its third).
   const Surface box = [](double x, double y) {
     return std::fabs(x - 2.0) < 0.1 && std::fabs(y) < 0.1 ? 0.2 : 0.0;
   };
   LocalMapConfig cfg = config();
   LocalMap map(cfg);
-  for (int k = 0; k < 2; ++k) {
+  for (int k = 0; k < 3; ++k) {
     const auto xyz = scan(box);
     map.update(xyz.data(), xyz.size() / 3, 0.0, 0.0);
   }
