@@ -90,29 +90,31 @@ void LocalMap::near_lowest() {
   const auto w =
       static_cast<Eigen::Index>(std::lround(config_.edge_reach / (config_.resolution * coarse_)));
   const Eigen::Index n = nc_;
+  // Both passes as minima of shifted rows, so that every inner loop runs along memory.
+  const float* lowest = reference_.lowest_data();
   for (Eigen::Index y = 0; y < n; ++y) {
-    for (Eigen::Index x = 0; x < n; ++x) {
-      scratch_[static_cast<std::size_t>(y * n + x)] = reference_.lowest(x, y);
-    }
-  }
-  for (Eigen::Index y = 0; y < n; ++y) {
-    const float* in = scratch_.data() + y * n;
+    const float* in = lowest + y * n;
     float* out = near_lowest_.data() + y * n;
-    for (Eigen::Index x = 0; x < n; ++x) {
-      float v = in[x];
-      for (Eigen::Index k = std::max<Eigen::Index>(0, x - w); k <= std::min(n - 1, x + w); ++k) {
-        v = std::min(v, in[k]);
+    std::copy(in, in + n, out);
+    for (Eigen::Index d = 1; d <= w && d < n; ++d) {
+      for (Eigen::Index x = d; x < n; ++x) {
+        out[x] = std::min(out[x], in[x - d]);
       }
-      out[x] = v;
+      for (Eigen::Index x = 0; x + d < n; ++x) {
+        out[x] = std::min(out[x], in[x + d]);
+      }
     }
   }
-  for (Eigen::Index x = 0; x < n; ++x) {
-    for (Eigen::Index y = 0; y < n; ++y) {
-      float v = near_lowest_[static_cast<std::size_t>(y * n + x)];
-      for (Eigen::Index k = std::max<Eigen::Index>(0, y - w); k <= std::min(n - 1, y + w); ++k) {
-        v = std::min(v, near_lowest_[static_cast<std::size_t>(k * n + x)]);
+  // The vertical pass row by row, so that the inner loop runs along memory (vectorised).
+  for (Eigen::Index y = 0; y < n; ++y) {
+    float* out = scratch_.data() + y * n;
+    const float* first = near_lowest_.data() + std::max<Eigen::Index>(0, y - w) * n;
+    std::copy(first, first + n, out);
+    for (Eigen::Index k = std::max<Eigen::Index>(0, y - w) + 1; k <= std::min(n - 1, y + w); ++k) {
+      const float* in = near_lowest_.data() + k * n;
+      for (Eigen::Index x = 0; x < n; ++x) {
+        out[x] = std::min(out[x], in[x]);
       }
-      scratch_[static_cast<std::size_t>(y * n + x)] = v;
     }
   }
   near_lowest_.swap(scratch_);
@@ -355,35 +357,42 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
     const auto side = static_cast<float>(n_);
     const auto stride = static_cast<std::int32_t>(n_);
     std::int32_t* __restrict out = cells_.data();
+    // NaN fails every comparison; a non-finite z is dropped in the scatter below.
     for (std::size_t i = 0; i < n; ++i) {
       const float fx = shift_x + ex[i] * scale;
       const float fy = shift_y + ey[i] * scale;
-      const float z = xyz[3 * i + 2];
-      // NaN fails every comparison; z must be finite too.
-      const bool inside = fx >= 0.0f && fx < side && fy >= 0.0f && fy < side && z == z &&
-                          z < std::numeric_limits<float>::infinity() &&
-                          z > -std::numeric_limits<float>::infinity();
-      out[i] = inside ? static_cast<std::int32_t>(inside ? fy : 0.0f) * stride +
-                            static_cast<std::int32_t>(inside ? fx : 0.0f)
-                      : -1;
+      const bool inside = fx >= 0.0f && fx < side && fy >= 0.0f && fy < side;
+      const std::int32_t cell =
+          static_cast<std::int32_t>(fy) * stride + static_cast<std::int32_t>(fx);
+      out[i] = inside ? cell : -1;
     }
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::int32_t cell = cells_[i];
-    if (cell < 0) {
-      continue;
+  {
+    float* __restrict lo = zmin_.data();
+    float* __restrict hi = zmax_.data();
+    std::uint8_t* __restrict seen = count_.data();
+    const std::int32_t* cells = cells_.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::int32_t cell = cells[i];
+      if (cell < 0) {
+        continue;
+      }
+      const float z = xyz[3 * i + 2];
+      if (!std::isfinite(z)) {
+        cells_[i] = -1;
+        continue;
+      }
+      const std::uint8_t count = seen[cell];
+      if (count == 0) {
+        touched_.push_back(cell);
+        lo[cell] = z;
+        hi[cell] = z;
+      } else {
+        lo[cell] = std::min(lo[cell], z);
+        hi[cell] = std::max(hi[cell], z);
+      }
+      seen[cell] = static_cast<std::uint8_t>(count + (count < 255 ? 1 : 0));
     }
-    const float z = xyz[3 * i + 2];
-    std::uint8_t& count = count_[cell];
-    if (count == 0) {
-      touched_.push_back(cell);
-      zmin_[cell] = z;
-      zmax_[cell] = z;
-    } else {
-      zmin_[cell] = std::min(zmin_[cell], z);
-      zmax_[cell] = std::max(zmax_[cell], z);
-    }
-    count = static_cast<std::uint8_t>(count < 255 ? count + 1 : 255);
   }
   newest_cells_ = touched_.size();
   for (std::size_t k = 0; k < newest_cells_; ++k) {

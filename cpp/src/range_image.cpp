@@ -38,9 +38,11 @@ RangeImage::RangeImage(const RangeImageLayout& layout) : layout_(layout) {
 }
 
 void RangeImage::clear() {
-  if (!empty_) {
-    std::fill(bins_image_.begin(), bins_image_.end(), Bin{});
+  // Only the bins the last build set (a scan fills a fraction of them).
+  for (const std::int32_t index : used_) {
+    bins_image_[static_cast<std::size_t>(index)] = Bin{};
   }
+  used_.clear();
   empty_ = true;
 }
 
@@ -103,6 +105,9 @@ void RangeImage::build(const float* xyz, std::size_t n, double sx, double sy, do
       continue;
     }
     Bin& cell = bins_image_[static_cast<std::size_t>(index)];
+    if (cell.index < 0) {
+      used_.push_back(index);
+    }
     if (cell.index < 0 || range[i] < cell.range) {
       cell.range = range[i];
       cell.index = static_cast<std::int32_t>(i);

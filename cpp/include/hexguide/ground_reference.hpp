@@ -7,8 +7,8 @@
 // than max_slope (ramps, rough ground) every return lies on or above the envelope, so heights
 // above it measure steps, not slopes: a curb's top stands out by its height over the street
 // next to it, a drop-off's lip by its height over the lower ground beyond, and a wall without
-// any ground in view by its own vertical extent. Computed on a coarse grid (a few centimetres
-// to a decimetre) by two chamfer sweeps, O(cells), whatever the fine grid's resolution.
+// any ground in view by its own vertical extent. Computed on a coarse grid (about 15 cm) by two
+// chamfer sweeps, O(cells), whatever the fine grid's resolution.
 #pragma once
 
 #include <Eigen/Core>
@@ -35,6 +35,8 @@ class GroundReference {
   float lowest(Eigen::Index ix, Eigen::Index iy) const {
     return lowest_[static_cast<std::size_t>(iy * nx_ + ix)];
   }
+  // Row-major nx x ny of the lowest returns (+inf where none).
+  const float* lowest_data() const { return lowest_.data(); }
   float at(Eigen::Index ix, Eigen::Index iy) const {
     return reference_[static_cast<std::size_t>(iy * nx_ + ix)];
   }

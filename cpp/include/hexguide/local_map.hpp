@@ -53,7 +53,7 @@ struct LocalMapConfig {
   double edge_reach = 0.2;        // m, how near lower or unseen ground a step must be
   double max_slope = 0.09;        // m/m, steepest ground (ramps of 1:12 are 0.083)
   double roughness = 0.04;        // m, peak to peak of rough ground (+-2 cm)
-  double ground_cell = 0.1;       // m, cell of the ground reference (a multiple of resolution)
+  double ground_cell = 0.15;      // m, cell of the ground reference (a multiple of resolution)
   int ground_scans = 20;          // scans the ground of a coarse cell is remembered for
   int memory_scans = 300;         // an obstacle cell not seen for this many scans is forgotten;
                                   // 0: no memory

@@ -72,6 +72,7 @@ class RangeImage {
     std::int32_t index = -1;
   };
   std::vector<Bin> bins_image_;
+  std::vector<std::int32_t> used_;  // bins set since the last clear
   std::vector<std::int32_t> bins_;  // per return of the last build (workspace)
   std::vector<float> ranges_;
   std::vector<float> soa_;

@@ -222,15 +222,22 @@ class SceneRun:
 
 
 def run_scene(
-    seed: int, scans: int = 12, resolution: float = 0.05, baseline: bool = True
+    seed: int,
+    scans: int = 12,
+    resolution: float = 0.05,
+    baseline: bool = True,
+    overrides: Optional[Dict[str, Any]] = None,
 ) -> SceneRun:
-    """Scan one scene for `scans` scans and score the last with both front ends."""
+    """Scan one scene for `scans` scans and score the last with both front ends; `overrides`
+    are PerceptionConfig fields to change (the sensor height is the scene's)."""
     started = time.perf_counter()
     scene = make_scene(seed)
     lidar = MujocoLidar(scene.geoms, scene.sensor, seed=seed)
     walkers = {index: (start, velocity) for index, start, velocity in scene.walkers}
     mocap = [g.label for g in scene.geoms if g.mocap]
-    config = PerceptionConfig(resolution=resolution, sensor_height=scene.sensor.mount_height)
+    config = PerceptionConfig(
+        resolution=resolution, sensor_height=scene.sensor.mount_height, **(overrides or {})
+    )
     ours = Perception(config)
     paper = PaperFrontEnd(resolution) if baseline else None
     result = None
