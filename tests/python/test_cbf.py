@@ -139,8 +139,11 @@ def test_inside_the_distance_is_negative_and_exact(ellipse, angle, fraction):
     point = (cx + reach * math.cos(angle), cy + reach * math.sin(angle))
     signed = float(ellipse_signed_distance(point, ellipse))
     exact = _exact_distance(point, ellipse)
+    scale = max(ellipse[2], ellipse[3])
     assert signed <= 1e-12
-    assert signed == pytest.approx(-exact, abs=1e-9 * max(ellipse[2], ellipse[3]))
+    # Newton stops just short of the root, which inside puts the point deeper, never shallower.
+    assert signed <= -exact + 1e-8 * scale  # the reference is good to ~1e-9 near the boundary
+    assert signed == pytest.approx(-exact, abs=1e-8 * scale)
 
 
 def test_long_thin_ellipse_old_and_new_beside_the_exact_distance():

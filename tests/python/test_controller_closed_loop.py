@@ -92,7 +92,9 @@ def test_guided_run_is_safe_and_counts_every_fault(name):
         seed=seed,
         lidar=Lidar(lidar_config, seed=seed) if lidar_config else None,
     )
-    records = loop.run(36.0)
+    # 40 s: the true clearances of the distance barrier and the walkers' predictions grown by
+    # their uncertainty make the avoiding manoeuvres a few seconds longer than eq. 19 did.
+    records = loop.run(40.0)
     cfg = controller.config.robot
     limit = np.array([cfg.v_max, cfg.v_max, cfg.w_max])
     accel = np.array([cfg.a_max, cfg.a_max, cfg.alpha_max]) * loop.tick
