@@ -32,7 +32,8 @@ FrameDistance first_quadrant(double a, double b, double u, double v) {
     return {r - a, u / r, v / r};
   }
   // Coordinates within 1e-12 of an axis are put on it: off-axis, Newton would start next to the
-  // pole of F and creep out of it, and the distance changes by a relative 1e-12 at most.
+  // pole of F and take long to creep out of it, and the distance changes by a relative 1e-12 at
+  // most.
   if (v <= 1e-12 * b) {
     v = 0.0;
   }
@@ -58,24 +59,28 @@ FrameDistance first_quadrant(double a, double b, double u, double v) {
   }
   const double au = a * u;
   const double bv = b * v;
-  // Each term of F alone reaches 1 at these points, so both are <= the root.
-  double t = std::max(bv - b2, au - a2);
+  const double gap2 = a2 - b2;
+  // In the variable s = t + b^2 (> 0): near the pole the offset s is tiny, and t + b^2 would
+  // lose it to cancellation. Each term of F alone reaches 1 at these points, so both are <= the
+  // root.
+  double sv = std::max(bv, au - gap2);
   for (int iteration = 0; iteration < kNewtonIterations; ++iteration) {
-    const double p = au / (t + a2);
-    const double q = bv / (t + b2);
+    const double p = au / (sv + gap2);
+    const double q = bv / sv;
     const double f = p * p + q * q - 1.0;
     if (!(f > kConverged)) {
       break;
     }
-    const double df = -2.0 * (p * p / (t + a2) + q * q / (t + b2));
-    const double next = t - f / df;
-    if (!(next > t)) {
+    const double df = -2.0 * (p * p / (sv + gap2) + q * q / sv);
+    const double next = sv - f / df;
+    if (!(next > sv)) {
       break;
     }
-    t = next;
+    sv = next;
   }
-  const double x = a2 * u / (t + a2);
-  const double y = b2 * v / (t + b2);
+  const double t = sv - b2;
+  const double x = a2 * u / (sv + gap2);
+  const double y = b2 * v / sv;
   const double nx = x / a2;
   const double ny = y / b2;
   const double norm = std::hypot(nx, ny);

@@ -1,6 +1,6 @@
 # Type stubs of the private C++ extension; the public API is the hexguide package.
 # Defaults are written in the C++ code only (`= ...` here), never repeated in these stubs.
-from typing import List, Tuple
+from typing import Any, List, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -185,6 +185,63 @@ def min_bounding_ellipse(
 def cluster_ellipses(
     labels: NDArray[np.int32], x0: float, y0: float, resolution: float
 ) -> NDArray[np.float64]: ...
+
+# bounding_ellipse.cpp: several ellipses per cluster
+class CoverOptions:
+    max_area_ratio: float
+    min_cell: float
+    max_ellipses: int
+    footprint_x: float
+    footprint_y: float
+    footprint_radius: float
+    def __init__(self) -> None: ...
+
+def cover_clusters(
+    labels: NDArray[np.int32],
+    cells: NDArray[np.int32],
+    x0: float,
+    y0: float,
+    resolution: float,
+    options: CoverOptions,
+) -> tuple[NDArray[np.float64], NDArray[np.int32], NDArray[np.int32], dict[str, Any]]: ...
+
+# local_map.cpp
+class LocalMapConfig:
+    size: float
+    resolution: float
+    sensor_height: float
+    step_height: float
+    tall_height: float
+    edge_reach: float
+    max_slope: float
+    roughness: float
+    ground_cell: float
+    ground_scans: int
+    memory_scans: int
+    free_scans: int
+    clear_margin: float
+    footprint_radius: float
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class LocalMap:
+    def __init__(self, config: LocalMapConfig) -> None: ...
+    def update(
+        self, points: NDArray[np.float32], robot_x: float, robot_y: float
+    ) -> dict[str, Any]: ...
+    def reset(self) -> None: ...
+    @property
+    def origin(self) -> tuple[float, float]: ...
+    @property
+    def cells(self) -> int: ...
+    @property
+    def elevation(self) -> NDArray[np.float32]: ...
+    @property
+    def height(self) -> NDArray[np.float32]: ...
+    @property
+    def binary(self) -> NDArray[np.bool_]: ...
+    @property
+    def obstacle_cells(self) -> NDArray[np.int32]: ...
 
 # perception.cpp
 class CropBox:

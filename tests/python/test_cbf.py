@@ -55,12 +55,13 @@ def _exact_distance(point, ellipse):
     cx, cy, a, b, th = ellipse
     c, s = math.cos(th), math.sin(th)
     rx, ry = point[0] - cx, point[1] - cy
-    u, v = c * rx + s * ry, c * ry - s * rx
+    # By symmetry the nearest point lies in the point's quadrant: psi in [0, pi/2] for |u|, |v|.
+    u, v = abs(c * rx + s * ry), abs(c * ry - s * rx)
 
     def squared(psi):
         return (a * math.cos(psi) - u) ** 2 + (b * math.sin(psi) - v) ** 2
 
-    grid = np.linspace(-math.pi, math.pi, 4097)
+    grid = np.linspace(0.0, math.pi / 2, 4097)
     values = (a * np.cos(grid) - u) ** 2 + (b * np.sin(grid) - v) ** 2
     best = int(np.argmin(values))
     lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]

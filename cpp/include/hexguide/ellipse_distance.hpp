@@ -16,12 +16,13 @@ struct EllipseDistance {
 
 // The ellipse (cx, cy, a, b, theta) in any labelling (a < b is allowed), a, b > 0 and finite.
 //
-// Outside the ellipse the distance is found by Newton's method on the Lagrange condition
+// The distance is found by Newton's method on the Lagrange condition
 // F(t) = (a u / (t + a^2))^2 + (b v / (t + b^2))^2 - 1 = 0 (u, v the point's |coordinates| in the
-// ellipse frame), started from a lower bound of its root. F is convex and decreasing there, so
-// the iterates increase monotonically towards the root and never pass it, and the distance to
-// the boundary point of every iterate is at most the true distance: an unconverged result can
-// only under-estimate the clearance.
+// ellipse frame, a >= b), solved for s = t + b^2 so that a point near the major axis keeps its
+// tiny offset from the pole, started from a lower bound of its root. F is convex and decreasing
+// there, so the iterates increase monotonically towards the root and never pass it, and the
+// distance to the boundary point of every iterate is at most the true distance: an unconverged
+// result can only under-estimate the clearance.
 EllipseDistance ellipse_distance(double px, double py, double cx, double cy, double a, double b,
                                  double theta);
 

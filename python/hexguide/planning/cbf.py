@@ -77,24 +77,27 @@ def _distance_cbf(
     b2 = b * b
     au = a * u
     bv = b * v
-    # Newton on F(t) = (au / (t + a^2))^2 + (bv / (t + b^2))^2 - 1 from below its root: F is
-    # convex and decreasing, so the iterates rise to the root without passing it.
-    t = np.maximum(bv - b2, au - a2)
+    gap2 = a2 - b2
+    # Newton on F(s) = (au / (s + a^2 - b^2))^2 + (bv / s)^2 - 1, s = t + b^2, from below its
+    # root: F is convex and decreasing, so the iterates rise to the root without passing it (in
+    # s rather than t, so that a tiny offset from the pole is not lost to cancellation).
+    sv = np.maximum(bv, au - gap2)
     active = (u > 0.0) & (v > 0.0) & (a != b)
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(_NEWTON_ITERATIONS):
             if not active.any():
                 break
-            p = au / (t + a2)
-            q = bv / (t + b2)
+            p = au / (sv + gap2)
+            q = bv / sv
             f = p * p + q * q - 1.0
             active = active & (f > _CONVERGED)
-            df = -2.0 * (p * p / (t + a2) + q * q / (t + b2))
+            df = -2.0 * (p * p / (sv + gap2) + q * q / sv)
             step = np.where(active, -f / df, 0.0)
             active = active & (step > 0.0)
-            t = np.where(active, t + step, t)
-        x = a2 * u / (t + a2)
-        y = b2 * v / (t + b2)
+            sv = np.where(active, sv + step, sv)
+        t = sv - b2
+        x = a2 * u / (sv + gap2)
+        y = b2 * v / sv
     gap = np.hypot(u - x, v - y)
     dist = np.where(t >= 0.0, gap, -gap)
     nx = x / a2
