@@ -42,7 +42,13 @@ from .perception.point_cloud import CropResult, crop_points, voxel_downsample
 from .perception.stage import Perception, PerceptionConfig, PerceptionResult
 
 # Robot-user control barrier functions and the FC-MPC (Sections III.A(2), III.B(1)).
-from .planning.cbf import cbf_robot, cbf_user, ellipse_boundary_distance, user_position
+from .planning.cbf import (
+    cbf_robot,
+    cbf_user,
+    ellipse_boundary_distance,
+    ellipse_signed_distance,
+    user_position,
+)
 from .planning.mpc import FCMPC, MPCConfig, MPCSolution, rollout
 
 # The global route the planner follows.
@@ -101,6 +107,7 @@ __all__ = [
     "crop_points",
     "elevation_grid",
     "ellipse_boundary_distance",
+    "ellipse_signed_distance",
     "grid_dbscan",
     "min_bounding_ellipse",
     "plan_route",

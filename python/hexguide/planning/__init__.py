@@ -6,7 +6,13 @@ barrier functions of eqs. 18-20), `mpc` (the FC-MPC of eqs. 12-23 on OSQP).
 
 from __future__ import annotations
 
-from .cbf import cbf_robot, cbf_user, ellipse_boundary_distance, user_position
+from .cbf import (
+    cbf_robot,
+    cbf_user,
+    ellipse_boundary_distance,
+    ellipse_signed_distance,
+    user_position,
+)
 from .mpc import FCMPC, MPCConfig, MPCSolution, rollout
 from .route import Route, RouteConfig, astar, plan_route
 
@@ -20,6 +26,7 @@ __all__ = [
     "cbf_robot",
     "cbf_user",
     "ellipse_boundary_distance",
+    "ellipse_signed_distance",
     "plan_route",
     "rollout",
     "user_position",
