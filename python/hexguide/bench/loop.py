@@ -7,12 +7,18 @@ perception, tracking, prediction, route, MPC), the MPC without a cloud, and a ti
 plan. Beside the loop, the same run times each stage alone on the same inputs (fresh stage
 objects, the loop's recorded inputs), so that the loop's own overhead is the difference between
 the loop's median and the sum of the stage medians.
+
+`--record FILE.mcap` adds the recorder's cost: the first phase's loop again at the robot's pace
+(one tick per 20 ms of wall time, since the writer process works in the time between ticks),
+once without and once with a `recording.GuideRecorder`, and the time each tick spends in the
+recorder's call.
 """
 
 from __future__ import annotations
 
 import argparse
 import gc
+import itertools
 import time
 from typing import Any, Dict, List, Tuple
 
@@ -39,6 +45,12 @@ STAGES = ("body_filter", "perception", "tracking", "prediction", "route", "mpc")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=12.0, help="simulated time per phase")
     parser.add_argument("--seed", type=int, default=0, help="seed of the scene")
+    parser.add_argument(
+        "--record",
+        metavar="FILE.mcap",
+        default=None,
+        help="also run the loop recording into FILE and report the recorder's cost per tick",
+    )
     add_output_arguments(parser)
 
 
@@ -57,13 +69,18 @@ def _scans(seed: int, count: int) -> Tuple[List[np.ndarray], Tuple[float, float,
 
 
 def _run_loop(
-    scans: List[np.ndarray], pose: Any, cloud_phase: int
+    scans: List[np.ndarray],
+    pose: Any,
+    cloud_phase: int,
+    recorder: Any = None,
+    paced: bool = False,
 ) -> Tuple[Dict[str, List[float]], Dict[str, List[Dict[str, float]]], List[Any], int]:
     """Drive a controller; the clouds arrive on ticks `cloud_phase`, +5, ... and the MPC's
-    period starts on tick 0. Returns wall times and stage timings by kind of tick, the MPC's
-    inputs, and the largest number of obstacles given to the planner."""
+    period starts on tick 0; `paced`: one tick per TICK of wall time, as on the robot, instead
+    of back to back. Returns wall times and stage timings by kind of tick, the MPC's inputs,
+    and the largest number of obstacles given to the planner."""
     config = GuideConfig()
-    controller = GuideController(config, route=Route([[0.0, 0.0], [30.0, 0.0]]))
+    controller = GuideController(config, route=Route([[0.0, 0.0], [30.0, 0.0]]), recorder=recorder)
     recorded: List[Any] = []
     solve = controller.planner.solve
 
@@ -79,10 +96,13 @@ def _run_loop(
     warmup = 40
     gc_was_enabled = gc.isenabled()
     gc.disable()
+    started = time.perf_counter()
     try:
         for i in range(ticks):
             t = i * TICK
             cloud = scans[i // 5] if i % 5 == cloud_phase else None
+            if paced:
+                time.sleep(max(0.0, started + t - time.perf_counter()))
             t0 = time.perf_counter()
             _, status = controller.step(t, pose, cloud=cloud, cloud_stamp=t)
             wall = time.perf_counter() - t0
@@ -107,20 +127,18 @@ def _stage_peers(
     perception = Perception(config.perception)
     ellipses = [perception.process(points, pose).ellipses for points in filtered]
     out: Dict[str, Any] = {}
-    index = iter(range(10**9))
-    out["body_filter"] = measure(lambda: body(scans[next(index) % len(scans)], None), repeat=100)
+    raw_scans = itertools.cycle(scans)
+    out["body_filter"] = measure(lambda: body(next(raw_scans), None), repeat=100)
     fresh = Perception(config.perception)
-    index = iter(range(10**9))
-    out["perception"] = measure(
-        lambda: fresh.process(filtered[next(index) % len(filtered)], pose), repeat=100
-    )
+    kept_scans = itertools.cycle(filtered)
+    out["perception"] = measure(lambda: fresh.process(next(kept_scans), pose), repeat=100)
     tracker = ObstacleTracker(config.tracking)
-    clock = iter(range(10**9))
+    frames = enumerate(itertools.cycle(ellipses))
     z = config.mpc.horizon
 
     def track() -> None:
-        k = next(clock)
-        tracker.update(0.1 * k, ellipses[k % len(ellipses)])
+        k, frame = next(frames)
+        tracker.update(0.1 * k, frame)
         tracker.predict(z + 2, config.mpc.dt)
 
     out["tracking+prediction"] = measure(track, repeat=100, warmup=10)
@@ -195,5 +213,86 @@ def run(args: argparse.Namespace) -> int:
     table += (
         f"\n\nobstacles tracked and given to the planner: {n_obstacles} (m_max {config.mpc.m_max})"
     )
+    if args.record is not None:
+        recorded, table_rows = _recording_cost(scans, pose, args.record)
+        results["recording"] = recorded
+        table += "\n\n" + markdown_table(
+            [
+                "tick at 50 Hz (clouds with the MPC)",
+                "median ms",
+                "p99 ms",
+                "median with recorder ms",
+                "p99 with recorder ms",
+                "record() median ms",
+                "record() p99 ms",
+            ],
+            table_rows,
+        )
+        table += (
+            f"\n\nrecorder: {recorded['ticks_recorded']} ticks into {args.record}, "
+            f"{recorded['ticks_dropped']} dropped, at most {recorded['max_pending']} waiting; "
+            f"{recorded['file_mb']:.1f} MB; closing (writing the rest) took "
+            f"{recorded['close_seconds'] * 1e3:.0f} ms"
+        )
     emit(results, table, args.json)
     return 0
+
+
+def _recording_cost(
+    scans: List[np.ndarray], pose: Any, path: str
+) -> Tuple[Dict[str, Any], List[List[Any]]]:
+    """The first phase's loop at the robot's pace (one tick per 20 ms of wall time), without
+    and with a recorder writing into `path`: the tick's wall time in both, and the time the
+    tick spends in the recorder's call."""
+    import os
+
+    from ..recording import GuideRecorder
+
+    plain, _, _, _ = _run_loop(scans, pose, cloud_phase=0, paced=True)
+    recorder = GuideRecorder(path)
+    pending = []
+    calls: Dict[str, List[float]] = {"cloud": [], "hold": []}
+    record = recorder.record
+
+    def watched(controller: Any, command: Any, status: Any, **inputs: Any) -> None:
+        t0 = time.perf_counter()
+        record(controller, command, status, **inputs)
+        kind = "cloud" if "perception" in status.ran else "hold"
+        calls[kind].append(time.perf_counter() - t0)
+        pending.append(recorder.pending)
+
+    recorder.record = watched  # type: ignore[method-assign]
+    walls, _, _, _ = _run_loop(scans, pose, cloud_phase=0, recorder=recorder, paced=True)
+    t0 = time.perf_counter()
+    recorder.close()
+    close_seconds = time.perf_counter() - t0
+    rows: List[List[Any]] = []
+    out: Dict[str, Any] = {}
+    for kind in ("cloud", "hold"):
+        without, with_recorder = summarize(plain[kind]), summarize(walls[kind])
+        call = summarize(calls[kind][40 // 5 if kind == "cloud" else 32 :])
+        rows.append(
+            [
+                kind,
+                without.median * 1e3,
+                without.p99 * 1e3,
+                with_recorder.median * 1e3,
+                with_recorder.p99 * 1e3,
+                call.median * 1e3,
+                call.p99 * 1e3,
+            ]
+        )
+        out[f"tick_{kind}"] = {
+            "without": without.to_dict(),
+            "with": with_recorder.to_dict(),
+            "record_call": call.to_dict(),
+        }
+    out.update(
+        ticks_recorded=recorder.ticks,
+        ticks_dropped=recorder.dropped,
+        errors=recorder.errors,
+        max_pending=max(pending or [0]),
+        close_seconds=close_seconds,
+        file_mb=os.path.getsize(path) / 1e6,
+    )
+    return out, rows

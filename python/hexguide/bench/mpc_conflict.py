@@ -8,9 +8,9 @@ Reproducible closed loops (exact kinematics, eq. 12) whose QPs are the ones ADMM
 - *intruders*: soft robot-user FC-MPC with the default weights (Z = 20, acceleration bounds) while
   pedestrians walk straight through robot and user; seeded.
 
-Each scenario runs twice: with the iteration cap and time limit lifted (the iterations a cycle
-*needs* to meet the tolerances) and with the planner's default real-time settings (how many cycles
-hit the cap or fall back).
+Each scenario runs twice: with the iteration cap and the cycle's iteration budget lifted (the
+iterations a cycle *needs* to meet the tolerances) and with the planner's default real-time
+settings (how many cycles use their whole budget or fall back).
 """
 
 from __future__ import annotations
@@ -123,14 +123,19 @@ def closed_loop(scenario: Scenario) -> Dict[str, List[Any]]:
     return log
 
 
-def _summary(log: Dict[str, List[Any]], cap: int) -> Dict[str, Any]:
+def _summary(log: Dict[str, List[Any]], cold: int, warm: int) -> Dict[str, Any]:
+    """Iterations and time of a run; `at_cap`: cycles that used their whole iteration budget
+    (`cold` for the fresh planner's first cycle, `warm` for the others)."""
     its = np.asarray(log["iterations"])
     times = np.asarray(log["solve_time"])
+    budgets = np.full(its.size, warm)
+    budgets[:1] = max(cold, warm)
     return {
         "cycles": int(its.size),
         "iter_median": float(np.median(its)),
         "iter_max": int(its.max()),
-        "at_cap": int(np.sum(its >= cap)),
+        "iter_max_at": int(np.argmax(its)),
+        "at_cap": int(np.sum(its >= budgets)),
         "not_solved": sum(s != "solved" for s in log["status"]),
         "fallbacks": sum(s.startswith("fallback") for s in log["status"]),
         "osqp_median_ms": float(np.median(times) * 1e3),
@@ -146,18 +151,22 @@ def run(args: argparse.Namespace) -> int:
     rows = []
     for name, make in SCENARIOS.items():
         default_cfg = make()[0]
-        needed = closed_loop(make(osqp_max_iter=1_000_000, osqp_time_limit=0.0))
+        needed = closed_loop(make(osqp_max_iter=1_000_000, sqp_iteration_budget=10_000_000))
         real_time = closed_loop(make())
         rows.append(
             {
                 "scenario": name,
-                "needed": _summary(needed, 1_000_000),
-                "default": _summary(real_time, default_cfg.osqp_max_iter),
-                "cap": default_cfg.osqp_max_iter,
+                "needed": _summary(needed, 10_000_000, 10_000_000),
+                "default": _summary(
+                    real_time,
+                    default_cfg.sqp_cold_iteration_budget,
+                    default_cfg.sqp_iteration_budget,
+                ),
+                "budget": default_cfg.sqp_iteration_budget,
             }
         )
-    headers = ["scenario", "cycles", "iters needed median", "max", "OSQP max ms (uncapped)"]
-    headers += ["default: at cap", "not solved", "fallback", "OSQP max ms"]
+    headers = ["scenario", "cycles", "iters needed median", "max", "OSQP max ms (unbounded)"]
+    headers += ["default: budget used up", "not solved", "fallback", "OSQP max ms"]
     table = [
         [
             r["scenario"],

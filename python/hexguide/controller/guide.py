@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter, deque
+from dataclasses import dataclass
+from itertools import islice
 from typing import Any, Deque, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -31,6 +33,7 @@ from ..force import ForceCompliance, Measurement
 from ..perception import BodyFilter, Perception
 from ..planning import FCMPC, MPCSolution, Route
 from ..planning.mpc.kinematics import rollout
+from ..recording.session import active_recorder
 from ..tracking import ObstacleTracker
 from .config import GuideConfig
 from .status import Drop, GuideStatus, Watchdog
@@ -70,6 +73,39 @@ def _wrap_half_turn(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     return (angle + 0.5 * np.pi) % np.pi - 0.5 * np.pi
 
 
+@dataclass(frozen=True)
+class _PlanReport:
+    """What the status reports of the plan in use, worked out once per solve rather than on
+    every tick that holds the plan."""
+
+    mpc_status: str = ""
+    solver_status: str = ""
+    iterations: int = 0
+    reason: str = ""
+    max_slack: float = 0.0
+    h_robot_min: float = math.inf
+    h_user_min: float = math.inf
+    n_obstacles: int = 0
+    n_dropped: int = 0
+
+    @classmethod
+    def of(cls, plan: MPCSolution) -> _PlanReport:
+        return cls(
+            mpc_status=plan.status,
+            solver_status=plan.solver_status,
+            iterations=int(plan.iterations),
+            reason=plan.fallback_reason,
+            max_slack=float(plan.slack.max()) if plan.slack.size else 0.0,
+            h_robot_min=float(plan.h_robot[:, 0].min()) if plan.h_robot.size else math.inf,
+            h_user_min=float(plan.h_user[:, 0].min()) if plan.h_user.size else math.inf,
+            n_obstacles=int(plan.h_robot.shape[0]),
+            n_dropped=int(plan.dropped_obstacles),
+        )
+
+
+_NO_PLAN = _PlanReport()
+
+
 class _Clock:
     """Wall time of the stages of one tick."""
 
@@ -97,11 +133,18 @@ class GuideController:
     config : GuideConfig (defaults if None).
     route : the global route to follow (a `Route`), or None: the robot then goes where the
         user's forces ask (the reference is the compliance velocity rolled out).
+    recorder : handed every tick's inputs, command and status (`recording.GuideRecorder`);
+        None: the active `recording.recording_session`'s, if any.
 
     Not thread-safe: one controller per loop. `step` is the only call a main loop needs.
     """
 
-    def __init__(self, config: Optional[GuideConfig] = None, route: Optional[Route] = None) -> None:
+    def __init__(
+        self,
+        config: Optional[GuideConfig] = None,
+        route: Optional[Route] = None,
+        recorder: Optional[Any] = None,
+    ) -> None:
         if config is None:
             config = GuideConfig()
         if not isinstance(config, GuideConfig):
@@ -117,6 +160,9 @@ class GuideController:
         self._v_limit = np.array([limits.v_max, limits.v_max, limits.w_max])
         self._a_limit = np.array([limits.a_max, limits.a_max, limits.alpha_max])
         self.set_route(route)
+        if recorder is not None and not callable(getattr(recorder, "record", None)):
+            raise TypeError(f"recorder must have a record method, got {type(recorder).__name__}")
+        self.recorder = recorder if recorder is not None else active_recorder()
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -140,11 +186,13 @@ class GuideController:
         self._force_stamp = -math.inf
         self._force_seen = False
         self._force_ok = False
+        self._last_joints: Optional[Measurement] = None
         self._wrench = np.zeros(6)
         self._v_tgt = np.zeros(3)
         self._plan: Optional[MPCSolution] = None
         self._plan_t = -math.inf
         self._plan_error = ""
+        self._report = _NO_PLAN
         self._s_hint: Optional[float] = None
         self._counts: Counter = Counter()
 
@@ -154,6 +202,21 @@ class GuideController:
             raise TypeError(f"route must be a Route or None, got {type(route).__name__}")
         self.route = route
         self._s_hint = None
+
+    def zero_force(self) -> None:
+        """Tare the wrench estimator: take its current estimate as the no-user offset (the
+        motor-torque biases seen through the standing pose). Call while nobody holds the cane,
+        after a second or so of joint samples."""
+        if self._estimator is not None:
+            self._estimator.zero()
+        self.compliance.reset()
+        self._v_tgt = np.zeros(3)
+        self._wrench = np.zeros(6)
+
+    @property
+    def plan(self) -> Optional[MPCSolution]:
+        """The planner's solution in use (None before the first solve or after a reset)."""
+        return self._plan
 
     @property
     def command(self) -> NDArray[np.float64]:
@@ -207,9 +270,11 @@ class GuideController:
         if cloud is not None:
             removed, non_finite = self._accept_cloud(now, cloud, cloud_stamp, drops, clock)
 
-        mpc_ran = False
-        if pose_ok and self._pose is not None and now >= self._plan_t + self.config.mpc.dt - 1e-9:
-            mpc_ran = self._plan_now(now, clock, drops, watchdogs)
+        mpc_ran = (
+            pose_ok and self._pose is not None and now >= self._plan_t + self.config.mpc.dt - 1e-9
+        )
+        if mpc_ran:
+            self._plan_now(now, clock)
 
         cloud_age = now - self._cloud_stamp
         scale = self._speed_scale(cloud_age, watchdogs)
@@ -223,9 +288,23 @@ class GuideController:
         clock.total()
         for drop in drops:
             self._counts[drop.key] += 1
-        return command.copy(), self._status(
+        status = self._status(
             now, command, clock, drops, watchdogs, scale, cloud_age, mpc_ran, removed, non_finite
         )
+        if self.recorder is not None:
+            self.recorder.record(
+                self,
+                command,
+                status,
+                t=t,
+                pose=pose,
+                pose_stamp=pose_stamp,
+                cloud=cloud,
+                cloud_stamp=cloud_stamp,
+                joints=joints,
+                cane_angle=cane_angle,
+            )
+        return command.copy(), status
 
     # ------------------------------------------------------------------ inputs
     def _accept_time(self, t: Any, drops: List[Drop], watchdogs: List[str]) -> float:
@@ -295,6 +374,7 @@ class GuideController:
         self.planner.reset()
         self._plan = None
         self._plan_t = -math.inf
+        self._report = _NO_PLAN
         self._cloud_stamp = -math.inf
         self._s_hint = None
 
@@ -324,6 +404,14 @@ class GuideController:
                 )
                 self._force_ok = False
                 continue
+            if self._is_repeat(sample):
+                # A driver that lost its sensors repeats its last sample; real torques are never
+                # bit-identical twice. A repeat is not fed on and does not count as fresh, so
+                # the force watchdog trips after force_timeout of nothing but repeats.
+                frozen_for = (self._t or 0.0) - self._force_stamp
+                if frozen_for > self.config.watchdog.force_timeout:
+                    drops.append(Drop("joints", "frozen", f"unchanged for {frozen_for:.3f} s"))
+                continue
             if self._estimator is None:
                 from ..force import ForceEstimator
 
@@ -345,6 +433,15 @@ class GuideController:
             self._wrench = np.asarray(wrench, dtype=np.float64).copy()
             self._v_tgt = self.compliance.update(self._wrench, self._command)
 
+    def _is_repeat(self, sample: Measurement) -> bool:
+        last, self._last_joints = self._last_joints, sample
+        if last is None:
+            return False
+        return all(
+            np.array_equal(getattr(sample, name), getattr(last, name))
+            for name in ("motor_torque", "joint_pos", "joint_vel")
+        )
+
     def _update_force(self, now: float, watchdogs: List[str]) -> None:
         if not self._force_seen:
             return
@@ -364,7 +461,7 @@ class GuideController:
             return poses[0][1] if poses[0][0] - stamp <= self.config.watchdog.max_tick else None
         if stamp >= poses[-1][0]:
             return poses[-1][1] if stamp - poses[-1][0] <= self.config.watchdog.max_tick else None
-        for (t0, p0), (t1, p1) in zip(poses, list(poses)[1:]):
+        for (t0, p0), (t1, p1) in zip(poses, islice(poses, 1, None)):
             if t0 <= stamp <= t1:
                 w = (stamp - t0) / (t1 - t0) if t1 > t0 else 0.0
                 out = p0 + w * (p1 - p0)
@@ -417,7 +514,7 @@ class GuideController:
         (m, Z+1, 5) ellipses, from the tracker's prediction from the stamp of its last cloud,
         interpolated in time. This is what the planner is given."""
         cfg = self.config.mpc
-        last = self.tracker.status.last_time
+        last = self.tracker.last_time
         if last is None:
             return np.zeros((0, cfg.horizon + 1, 5))
         lag = max(now - last, 0.0)
@@ -452,7 +549,7 @@ class GuideController:
         clock.stage("route", since)
         return reference
 
-    def _plan_now(self, now: float, clock: _Clock, drops: List[Drop], watchdogs: List[str]) -> bool:
+    def _plan_now(self, now: float, clock: _Clock) -> None:
         assert self._pose is not None
         pose = self._pose
         since = time.perf_counter()
@@ -467,14 +564,15 @@ class GuideController:
         except (ValueError, TypeError, ArithmeticError, RuntimeError) as error:
             self._plan_error = f"{type(error).__name__}: {error}"
             self._plan = None
+            self._report = _PlanReport(mpc_status="error", reason=self._plan_error)
             self.planner.reset()
             clock.stage("mpc", since)
-            return True
+            return
         clock.stage("mpc", since)
         self._plan_error = ""
         self._plan = solution
         self._plan_t = now
-        return True
+        self._report = _PlanReport.of(solution)
 
     def _planned_command(self, now: float) -> NDArray[np.float64]:
         if self._plan is None:
@@ -520,22 +618,7 @@ class GuideController:
         removed: int,
         non_finite: int,
     ) -> GuideStatus:
-        plan = self._plan
-        h_robot = h_user = math.inf
-        n_obstacles = n_dropped = iterations = 0
-        mpc_status = solver_status = reason = ""
-        if plan is not None:
-            if plan.h_robot.size:
-                h_robot = float(plan.h_robot[:, 0].min())
-            if plan.h_user.size:
-                h_user = float(plan.h_user[:, 0].min())
-            n_obstacles = int(plan.h_robot.shape[0])
-            n_dropped = int(plan.dropped_obstacles)
-            iterations = int(plan.iterations)
-            mpc_status, solver_status = plan.status, plan.solver_status
-            reason = plan.fallback_reason
-        if self._plan_error:
-            mpc_status, reason = "error", self._plan_error
+        report = self._report
         return GuideStatus(
             t=now,
             command=command.copy(),
@@ -548,17 +631,18 @@ class GuideController:
             pose_age=now - self._pose_stamp,
             mpc_ran=mpc_ran,
             plan_age=now - self._plan_t,
-            mpc_status=mpc_status,
-            solver_status=solver_status,
-            iterations=iterations,
-            fallback_reason=reason,
-            h_robot_min=h_robot,
-            h_user_min=h_user,
-            n_obstacles=n_obstacles,
-            n_obstacles_dropped=n_dropped,
+            mpc_status=report.mpc_status,
+            solver_status=report.solver_status,
+            iterations=report.iterations,
+            fallback_reason=report.reason,
+            max_slack=report.max_slack,
+            h_robot_min=report.h_robot_min,
+            h_user_min=report.h_user_min,
+            n_obstacles=report.n_obstacles,
+            n_obstacles_dropped=report.n_dropped,
             n_points_removed=removed,
             n_points_non_finite=non_finite,
             wrench=self._wrench.copy(),
             v_tgt=self._v_tgt.copy(),
-            timings=dict(clock.timings),
+            timings=clock.timings,  # the tick's own clock, not kept after it
         )
