@@ -102,7 +102,8 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
                        const py::object& weights_obj, const py::object& mu_pow_obj,
                        const py::object& v_tgt_obj, const py::object& reference_obj,
                        const py::object& u_prev_obj, const py::object& bounds_obj,
-                       const py::object& step_obj, double kappa_robot, double kappa_user) {
+                       const py::object& step_obj, double kappa_robot, double kappa_user,
+                       const std::string& barrier) {
   auto state = as_double_array(state_obj, "state");
   require_shape(state, "state", {3});
   auto given = as_double_array(inputs_obj, "inputs");
@@ -153,6 +154,7 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
   barriers.s = s;
   barriers.cane_angle = cane_angle;
   barriers.beta = beta;
+  barriers.barrier = barrier_kind(barrier);
   PlanWeights w;
   w.q = weights.data();
   w.q_terminal = weights.data() + 9;
@@ -191,6 +193,7 @@ void bind_mpc(py::module_& module) {
              py::arg("weights"), py::arg("mu_pow"), py::arg("v_tgt"), py::arg("reference"),
              py::arg("u_prev"), py::arg("bounds") = py::none(), py::arg("step") = py::none(),
              py::arg("kappa_robot") = 0.0, py::arg("kappa_user") = 0.0,
+             py::arg("barrier") = "distance",
              R"doc(A plan evaluated on the exact FC-MPC problem (eqs. 12, 20, 22).
 
 Parameters
@@ -204,6 +207,7 @@ mu_pow : (Z,) mu^k; v_tgt : (3,); reference : (Z+1, 3); u_prev : (3,).
 bounds : (3,) input bounds the inputs are clipped to first, or None (used as given).
 step : (3,) acceleration limits per step (may be inf), applied after the bounds, or None.
 kappa_robot, kappa_user : slack weights of the slack cost below.
+barrier : "distance" (default) or "paper" (eq. 19), as in mpc_cbf.
 
 Returns
 -------

@@ -66,6 +66,7 @@ double evaluate_plan(const double* state, const double* inputs, std::size_t z, d
     point.user = agent == 1;
     point.s = barriers.s;
     point.cane_angle = barriers.cane_angle;
+    point.barrier = barriers.barrier;
     const double d_safe = point.user ? barriers.d_safe_user : barriers.d_safe_robot;
     double* ha = h + agent * count * steps;
     // the barrier kernel writes gradients too; this evaluation has no use for them

@@ -345,6 +345,7 @@ def mpc_evaluate(
     step: NDArray[np.float64] | None = None,
     kappa_robot: float = ...,
     kappa_user: float = ...,
+    barrier: str = ...,
 ) -> Tuple[
     NDArray[np.float64],
     NDArray[np.float64],

@@ -263,6 +263,28 @@ def test_cane_angle_moves_the_user_barrier():
     assert angled.h_user[0, 0] == pytest.approx(float(h))
 
 
+def test_every_barrier_of_a_planner_is_the_configured_one():
+    """A thin diagonal ellipse above a straight route, which passes 0.27 m from it (d_safe 0.35):
+    eq. 19 reads 0.13 m to spare there. The distance planner keeps the true clearance; the paper
+    planner, certified on its own barrier, goes inside d_safe. Each reports its own barrier."""
+    obs = np.array([[1.9, 0.95, 1.2, 0.06, 0.6]])
+    z = 20
+    reference = np.zeros((z + 1, 3))
+    reference[:, 0] = np.arange(z + 1) * 0.06
+    assert cbf_robot(reference, obs[0], 0.35, "distance")[0].min() < -0.07
+    assert cbf_robot(reference, obs[0], 0.35, "paper")[0].min() > 0.13
+    clearance = {}
+    for barrier in ("distance", "paper"):
+        cfg = MPCConfig(horizon=z, cbf="robot", cbf_constraint="hard", barrier=barrier)
+        sol = FCMPC(cfg).solve([0, 0, 0], [0.6, 0, 0], reference, obs)
+        assert sol.status == "solved" and not sol.fallback
+        h, _ = cbf_robot(sol.states, obs[0], cfg.d_safe_robot, barrier)
+        np.testing.assert_allclose(sol.h_robot[0], h, atol=1e-12)
+        clearance[barrier] = float(cbf_robot(sol.states, obs[0], cfg.d_safe_robot)[0].min())
+    assert clearance["distance"] >= -cfg.cbf_tolerance
+    assert clearance["paper"] < -0.05
+
+
 def test_in_place_updates_match_a_fresh_set_up():
     """Cycling through different obstacle counts leaves stale values in unused rows and warm
     starts from other problems; the optimum must still be the one a fresh solver finds."""

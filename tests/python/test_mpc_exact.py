@@ -35,13 +35,15 @@ def _obstacles(rng: np.random.Generator, m: int, z: int) -> np.ndarray:
     st.sampled_from(["none", "robot", "robot_user"]),
     st.sampled_from(["soft", "hard"]),
     st.booleans(),
+    st.sampled_from(["distance", "paper"]),
 )
-def test_kernel_matches_numpy(seed, z, m, cbf, constraint, with_accel):
+def test_kernel_matches_numpy(seed, z, m, cbf, constraint, with_accel, barrier):
     rng = np.random.default_rng(seed)
     cfg = MPCConfig(
         horizon=z,
         cbf=cbf,
         cbf_constraint=constraint,
+        barrier=barrier,
         Q=rng.uniform(0, 3, 3),
         Q_terminal=np.diag(rng.uniform(0, 3, 3)) + 0.1,
         R=rng.uniform(0, 2, 3),

@@ -1,7 +1,8 @@
 """The SQP on OSQP, converged, against IPOPT on the exact nonlinear program (CasADi).
 
 The reference NLP (hexguide/bench/_mpc_nlp.py) has the exact kinematics of eq. 12 as equality
-constraints and the exact barrier expressions of eqs. 19-20; it shares no code with the QP."""
+constraints and the exact barriers of eq. 20 (the distance to the ellipse through a boundary point
+it solves for, or eq. 19 in closed form); it shares no code with the QP."""
 
 from __future__ import annotations
 
@@ -19,7 +20,9 @@ M = 3
 INSTANCES_PER_VARIANT = 20  # x 4 variants = 80 instances, every one with obstacles
 
 
-def _config(cbf: str, constraint: str, z: int = Z, m: int = M) -> MPCConfig:
+def _config(
+    cbf: str, constraint: str, z: int = Z, m: int = M, barrier: str = "distance"
+) -> MPCConfig:
     return MPCConfig(
         horizon=z,
         m_max=m,
@@ -38,7 +41,7 @@ def _config(cbf: str, constraint: str, z: int = Z, m: int = M) -> MPCConfig:
         osqp_max_iter=50000,
         osqp_polish=True,
         cbf_margin=0.0,  # the NLP has no back-off
-        barrier="paper",  # the NLP writes out eq. 19
+        barrier=barrier,
     )
 
 
@@ -88,17 +91,21 @@ def _violation(cfg: MPCConfig, x0, inputs, slack, obstacles, u_prev) -> float:
 
 
 @pytest.mark.parametrize(
-    "cbf,constraint,z,m,count",
+    "cbf,constraint,z,m,count,barrier",
     [
-        ("robot", "hard", Z, M, INSTANCES_PER_VARIANT),
-        ("robot", "soft", Z, M, INSTANCES_PER_VARIANT),
-        ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT),
-        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT),
-        ("robot_user", "soft", 20, 6, 8),  # the real-time horizon, more obstacles
+        ("robot", "hard", Z, M, INSTANCES_PER_VARIANT, "distance"),
+        ("robot", "soft", Z, M, INSTANCES_PER_VARIANT, "distance"),
+        ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT, "distance"),
+        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "distance"),
+        ("robot_user", "soft", 20, 6, 8, "distance"),  # the real-time horizon, more obstacles
+        ("robot", "hard", Z, M, INSTANCES_PER_VARIANT, "paper"),
+        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "paper"),
     ],
 )
-def test_sqp_matches_ipopt(cbf: str, constraint: str, z: int, m: int, count: int) -> None:
-    cfg = _config(cbf, constraint, z, m)
+def test_sqp_matches_ipopt(
+    cbf: str, constraint: str, z: int, m: int, count: int, barrier: str
+) -> None:
+    cfg = _config(cbf, constraint, z, m, barrier)
     reference_solver = IpoptMPC(cfg, m)
     rng = np.random.default_rng({"robot": 11, "robot_user": 23}[cbf] + len(constraint) + z)
     soft = constraint == "soft"

@@ -29,7 +29,9 @@ def results():
 
 def test_the_smoke_suite_runs_every_stage(results):
     assert results["perception"]["n_clusters"] > 10
-    assert results["tracking"]["reported"] == results["perception"]["n_clusters"]
+    # a cluster may be covered by several ellipses; the tracker takes each as a detection
+    assert results["perception"]["n_ellipses"] >= results["perception"]["n_clusters"]
+    assert results["tracking"]["reported"] == results["perception"]["n_ellipses"]
     assert results["mpc"]["status"] == "solved"
     assert results["controller"]["ran"] == [
         "force",

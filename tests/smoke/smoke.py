@@ -57,6 +57,7 @@ def run() -> Dict[str, Any]:
         "n_non_finite": int(result.n_non_finite),
         "n_occupied": int(result.binary.sum()),
         "n_clusters": int(result.n_clusters),
+        "n_ellipses": int(result.n_ellipses),
         "labels_sum": int(result.labels.sum()),
         "ellipses": _floats(result.ellipses),
     }

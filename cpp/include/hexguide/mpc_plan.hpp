@@ -6,6 +6,8 @@
 
 #include <cstddef>
 
+#include "hexguide/mpc_cbf.hpp"
+
 namespace hexguide {
 
 // The quadratic weights of eq. 22, each a row-major symmetric 3x3 matrix.
@@ -21,9 +23,10 @@ struct PlanBarriers {
   std::size_t agents = 0;
   double d_safe_robot = 0.0;
   double d_safe_user = 0.0;
-  double s = 0.0;           // cane length to the user's grasp
-  double cane_angle = 0.0;  // held over the horizon
-  double beta = 1.0;        // decay rate
+  double s = 0.0;                                // cane length to the user's grasp
+  double cane_angle = 0.0;                       // held over the horizon
+  double beta = 1.0;                             // decay rate
+  BarrierKind barrier = BarrierKind::kDistance;  // the clearance h measures (mpc_cbf.hpp)
 };
 
 // Input limits of eq. 15 and, optionally, the acceleration limits relative to the previous input.

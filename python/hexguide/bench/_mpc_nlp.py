@@ -1,8 +1,20 @@
 """The FC-MPC problem written directly as a nonlinear program in CasADi, solved by IPOPT.
 
 An independent reference for hexguide.FCMPC: exact kinematics (eq. 12) as equality constraints
-and exact barrier expressions (eqs. 19-20), nothing linearised. Used by the tests and by
-`hexguide bench mpc`; CasADi is a test/benchmark dependency only.
+and exact barrier expressions (eq. 20 with the configuration's clearance), nothing linearised.
+Used by the tests and by `hexguide bench mpc`; CasADi is a test/benchmark dependency only.
+
+The clearances, written independently of hexguide.planning.cbf:
+
+- "paper": eq. 19 in closed form.
+- "distance": the Euclidean distance to an ellipse has no closed form, so each barrier value gets
+  a decision variable t, the angle of a boundary point q(t) = (a cos t, b sin t) in the ellipse's
+  frame, and h = n(t) . (p - q(t)) - d_safe with n(t) the outward unit normal there. For a convex
+  set that is the support-function bound: n . p - sigma(n) <= the signed distance of p for every
+  unit n, with equality at the nearest boundary point. An equality constraint holds t where
+  p - q(t) is normal to the boundary (the bound is stationary in t); started at the best of a
+  fine sweep of t, IPOPT keeps t on the nearest point as the plan moves, and if it ever followed
+  another stationary point the value would only be lower (conservative), never above the truth.
 """
 
 from __future__ import annotations
@@ -26,6 +38,37 @@ def _cbf(ca: Any, px: Any, py: Any, e: Any, d_safe: float) -> Any:
     return rn * (1 - 1 / g) - d_safe
 
 
+def _support(ca: Any, px: Any, py: Any, e: Any, t: Any, d_safe: float) -> Tuple[Any, Any]:
+    """(h at the boundary point of angle t, the normality residual) for the distance barrier."""
+    cx, cy, a, b, th = e[0], e[1], e[2], e[3], e[4]
+    rx = px - cx
+    ry = py - cy
+    u = ca.cos(th) * rx + ca.sin(th) * ry
+    v = ca.cos(th) * ry - ca.sin(th) * rx
+    ct = ca.cos(t)
+    st = ca.sin(t)
+    norm = ca.sqrt((b * ct) ** 2 + (a * st) ** 2)
+    h = (b * u * ct + a * v * st - a * b) / norm - d_safe
+    # (p - q(t)) . q'(t), scaled by the point's distance so that far obstacles weigh alike
+    tangent = -a * u * st + b * v * ct + (a * a - b * b) * st * ct
+    residual = tangent / (a * (ca.sqrt(u * u + v * v + a * a)))
+    return h, residual
+
+
+def _nearest_angles(points: NDArray[np.float64], ellipses: NDArray[np.float64]) -> Any:
+    """The angle t of the boundary point of each ellipse (..., 5) that maximises the support
+    bound for each point (..., 2), from a sweep of 720 angles: IPOPT's starting t."""
+    t = np.linspace(-np.pi, np.pi, 720, endpoint=False)
+    cx, cy, a, b, th = (ellipses[..., i, None] for i in range(5))
+    rx = points[..., 0, None] - cx
+    ry = points[..., 1, None] - cy
+    u = np.cos(th) * rx + np.sin(th) * ry
+    v = np.cos(th) * ry - np.sin(th) * rx
+    ct, st = np.cos(t), np.sin(t)
+    h = (b * u * ct + a * v * st - a * b) / np.sqrt((b * ct) ** 2 + (a * st) ** 2)
+    return t[np.argmax(h, axis=-1)]
+
+
 class IpoptMPC:
     """IPOPT on the exact FC-MPC NLP for `m` obstacles (all of them get constraints)."""
 
@@ -41,9 +84,14 @@ class IpoptMPC:
         nd = agents * z if soft else 0
         self.nd = nd
         self.z = z
+        self.agents = agents
+        # the boundary angles of the distance barrier: one per agent, step k = 0..Z and obstacle
+        nt = agents * (z + 1) * m if cfg.barrier == "distance" else 0
+        self.nt = nt
         u = ca.SX.sym("u", 3, z)
         x = ca.SX.sym("x", 3, z)
         d = ca.SX.sym("d", max(nd, 1)) if nd else ca.SX.zeros(0, 1)
+        angles = ca.SX.sym("t", nt) if nt else ca.SX.zeros(0, 1)
         x0 = ca.SX.sym("x0", 3)
         vt = ca.SX.sym("vt", 3)
         ref = ca.SX.sym("ref", 3, z + 1)
@@ -100,7 +148,20 @@ class IpoptMPC:
                 else:
                     px = st[0] - cfg.s * ca.cos(st[2] + phi)
                     py = st[1] - cfg.s * ca.sin(st[2] + phi)
-                hs.append([_cbf(ca, px, py, obs[5 * k : 5 * k + 5, j], ds) for j in range(m)])
+                row = []
+                for j in range(m):
+                    e = obs[5 * k : 5 * k + 5, j]
+                    if nt:
+                        h, residual = _support(
+                            ca, px, py, e, angles[(agent * (z + 1) + k) * m + j], ds
+                        )
+                        g_list.append(residual)
+                        lbg.append(0.0)
+                        ubg.append(0.0)
+                        row.append(h)
+                    else:
+                        row.append(_cbf(ca, px, py, e, ds))
+                hs.append(row)
             for k in range(z):
                 for j in range(m):
                     row = hs[k + 1][j] - (1 - cfg.beta) * hs[k][j]
@@ -109,7 +170,7 @@ class IpoptMPC:
                     g_list.append(row)
                     lbg.append(0.0)
                     ubg.append(np.inf)
-        w = ca.vertcat(ca.reshape(u, -1, 1), ca.reshape(x, -1, 1), d)
+        w = ca.vertcat(ca.reshape(u, -1, 1), ca.reshape(x, -1, 1), d, angles)
         p = ca.vertcat(x0, vt, ca.reshape(ref, -1, 1), up, phi, ca.reshape(obs, -1, 1))
         nlp = {"x": w, "f": cost, "g": ca.vertcat(*g_list), "p": p}
         opts = {
@@ -142,9 +203,12 @@ class IpoptMPC:
             },
         )
         bound = cfg.input_bounds()
-        n = 6 * z + nd
-        self.lbx = np.concatenate([np.tile(-bound, z), np.full(3 * z, -np.inf), np.zeros(nd)])
-        self.ubx = np.concatenate([np.tile(bound, z), np.full(3 * z, np.inf), np.full(nd, np.inf)])
+        n = 6 * z + nd + nt
+        free = np.full(3 * z + nt, np.inf)
+        self.lbx = np.concatenate([np.tile(-bound, z), -free[: 3 * z], np.zeros(nd), -free[:nt]])
+        self.ubx = np.concatenate(
+            [np.tile(bound, z), free[: 3 * z], np.full(nd, np.inf), free[:nt]]
+        )
         self.lbg = np.asarray(lbg, dtype=float)
         self.ubg = np.asarray(ubg, dtype=float)
         self.n = n
@@ -165,6 +229,23 @@ class IpoptMPC:
         obs = np.asarray(obstacles, dtype=float).reshape(self.m, 5 * (z + 1)).T.ravel(order="F")
         return np.concatenate([x0, v_tgt, ref, u_prev, [cane_angle], obs])
 
+    def _angles(
+        self, states: NDArray[np.float64], obstacles: Any, cane_angle: float
+    ) -> NDArray[np.float64]:
+        """Starting boundary angles of the distance barrier along the starting states."""
+        if not self.nt:
+            return np.zeros(0)
+        cfg = self.config
+        obs = np.asarray(obstacles, dtype=float).reshape(self.m, self.z + 1, 5)
+        points = [states[:, :2]]
+        if self.agents == 2:
+            heading = states[:, 2] + cane_angle
+            points.append(points[0] - cfg.s * np.stack([np.cos(heading), np.sin(heading)], 1))
+        # (agent, k, j) in the order of the NLP's angle variables
+        return np.concatenate(
+            [_nearest_angles(p[:, None, :], obs.transpose(1, 0, 2)).ravel() for p in points]
+        )
+
     def solve(
         self,
         x0: NDArray[np.float64],
@@ -183,9 +264,15 @@ class IpoptMPC:
         p = self.params(x0, v_tgt, reference, obstacles, u_prev, cane_angle)
         if initial_inputs is None:
             initial_inputs = np.zeros((z, 3))
-        xs = rollout(np.asarray(x0, float), initial_inputs, self.config.dt)[1:]
+        states = rollout(np.asarray(x0, float), initial_inputs, self.config.dt)
+        xs = states[1:]
         w0 = np.concatenate(
-            [initial_inputs.T.ravel(order="F"), xs.T.ravel(order="F"), np.zeros(self.nd)]
+            [
+                initial_inputs.T.ravel(order="F"),
+                xs.T.ravel(order="F"),
+                np.zeros(self.nd),
+                self._angles(states, obstacles, cane_angle),
+            ]
         )
         args: Dict[str, Any] = dict(
             x0=w0, p=p, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg
@@ -204,4 +291,4 @@ class IpoptMPC:
         }
         u = w[: 3 * z].reshape(z, 3)
         x = w[3 * z : 6 * z].reshape(z, 3)
-        return u, x, w[6 * z :], float(out["f"]), ok
+        return u, x, w[6 * z : 6 * z + self.nd], float(out["f"]), ok

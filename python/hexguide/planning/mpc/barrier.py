@@ -1,9 +1,10 @@
 """The barrier values the QP needs each cycle (eqs. 18-20), on the C++ kernels.
 
-`barrier` chooses the clearance: "distance" (the Euclidean distance to the ellipse, the
-default) or "paper" (eq. 19); see hexguide.planning.cbf. `cbf_rows` follows
-`MPCConfig.barrier`; `barrier()` defaults to the distance, so the values the planner reports and
-ranks obstacles by are the true clearances whichever variant the QP's rows use.
+`MPCConfig.barrier` chooses the clearance: "distance" (the Euclidean distance to the ellipse,
+the default) or "paper" (eq. 19); see hexguide.planning.cbf. Every barrier of a planner follows
+it: the QP's rows, the exact evaluation of its plans (hexguide.planning.mpc.exact), the
+fallback's check and the obstacle selection, so a plan is certified on the barrier it was
+planned on. `barrier()` takes the variant explicitly for that reason.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ def barrier(
     user: bool,
     s: float,
     phi: float,
-    variant: str = "distance",
+    variant: str,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """h (m, T) and its gradient (m, T, 3) for states (T, 3) against obstacles (m, T, 5)."""
     return mpc_cbf(states, obs, d_safe, user, s, phi, variant)

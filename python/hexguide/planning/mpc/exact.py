@@ -41,7 +41,7 @@ def barrier_values(
     for agent in range(cfg.agents if agents is None else agents):
         user = agent == 1
         d_safe = cfg.d_safe_user if user else cfg.d_safe_robot
-        out.append(barrier(states, obs, d_safe, user, cfg.s, phi)[0])
+        out.append(barrier(states, obs, d_safe, user, cfg.s, phi, cfg.barrier)[0])
     return out
 
 
@@ -178,6 +178,7 @@ def evaluate(
         step,
         kappa_robot,
         kappa_user,
+        cfg.barrier,
     )
     worst, total, squares, slack_cost = summary
     if cfg.soft:
@@ -216,9 +217,9 @@ def evaluate_reference(
     h = []
     for agent in range(cfg.agents):
         if agent == 0:
-            h.append(_robot_cbf(states[None], obs, cfg.d_safe_robot)[0])
+            h.append(_robot_cbf(states[None], obs, cfg.d_safe_robot, cfg.barrier)[0])
         else:
-            h.append(_user_cbf(states[None], obs, cfg.d_safe_user, cfg.s, phi)[0])
+            h.append(_user_cbf(states[None], obs, cfg.d_safe_user, cfg.s, phi, cfg.barrier)[0])
     conditions = [barrier_conditions(cfg, values) for values in h] if obs.shape[0] else []
     shortfall = np.zeros((2, z))
     for agent, rows in enumerate(conditions):

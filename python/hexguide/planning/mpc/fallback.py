@@ -54,9 +54,9 @@ def plan_valid(
     if cfg.agents == 0 or obs.shape[0] == 0:
         return True
     states = rollout(x0, inputs, cfg.dt)
-    checks = [barrier(states, obs, cfg.d_safe_robot, False, cfg.s, phi)[0]]
+    checks = [barrier(states, obs, cfg.d_safe_robot, False, cfg.s, phi, cfg.barrier)[0]]
     if cfg.agents == 2:
-        checks.append(barrier(states, obs, cfg.d_safe_user, True, cfg.s, phi)[0])
+        checks.append(barrier(states, obs, cfg.d_safe_user, True, cfg.s, phi, cfg.barrier)[0])
     for h in checks:
         floor = np.minimum(h[:, :1], 0.0) - 1e-9
         if np.any(h[:, 1:] < floor):

@@ -231,12 +231,12 @@ class FCMPC:
         h_r = (
             exact.h[0]
             if cfg.agents
-            else barrier(states, obs_all, cfg.d_safe_robot, False, cfg.s, phi)[0]
+            else barrier(states, obs_all, cfg.d_safe_robot, False, cfg.s, phi, cfg.barrier)[0]
         )
         if cfg.agents == 2:
             h_u = exact.h[1]
         else:
-            h_u = barrier(states, obs_all, cfg.d_safe_user, True, cfg.s, phi)[0]
+            h_u = barrier(states, obs_all, cfg.d_safe_user, True, cfg.s, phi, cfg.barrier)[0]
         users = states[:, :2] - cfg.s * np.stack(
             [np.cos(states[:, 2] + phi), np.sin(states[:, 2] + phi)], axis=1
         )
@@ -309,10 +309,10 @@ class FCMPC:
             return np.zeros(0, dtype=np.int64), count
         cfg = self.config
         x_bar = rollout(x0, self._limit(nominal, u_prev), cfg.dt)
-        h_r, _ = barrier(x_bar, obs, cfg.d_safe_robot, False, cfg.s, phi)
+        h_r, _ = barrier(x_bar, obs, cfg.d_safe_robot, False, cfg.s, phi, cfg.barrier)
         ranks = [np.argsort(h_r.min(axis=1), kind="stable")]
         if cfg.agents == 2:
-            h_u, _ = barrier(x_bar, obs, cfg.d_safe_user, True, cfg.s, phi)
+            h_u, _ = barrier(x_bar, obs, cfg.d_safe_user, True, cfg.s, phi, cfg.barrier)
             ranks.append(np.argsort(h_u.min(axis=1), kind="stable"))
         turns = np.stack(ranks, axis=1).ravel()  # robot's 1st, user's 1st, robot's 2nd, ...
         _, first = np.unique(turns, return_index=True)
