@@ -119,6 +119,7 @@ void bind_bounding_ellipse(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("max_area_ratio", &CoverOptions::max_area_ratio)
       .def_readwrite("min_cell", &CoverOptions::min_cell)
+      .def_readwrite("min_split_length", &CoverOptions::min_split_length)
       .def_readwrite("max_ellipses", &CoverOptions::max_ellipses)
       .def_readwrite("footprint_x", &CoverOptions::footprint_x)
       .def_readwrite("footprint_y", &CoverOptions::footprint_y)
@@ -133,8 +134,8 @@ labels : (rows, cols) int32 cluster labels (-1 free/noise).
 cells : (n,) int32 flat indices of the occupied cells (only these are read).
 x0, y0, resolution : the grid's outer corner and cell side (world frame).
 options : CoverOptions: max_area_ratio (a piece is split while its ellipse's area exceeds this
-    times its cells' area), max_ellipses (the cap), and the robot's footprint disc, which no
-    ellipse may reach.
+    times its cells' area and the ellipse is longer than min_split_length), max_ellipses (the
+    cap), and the robot's footprint disc, which no ellipse may reach.
 
 Returns
 -------

@@ -19,6 +19,7 @@ struct Piece {
   std::vector<std::int32_t> xy;  // interleaved (ix, iy)
   Ellipse ellipse;
   bool footprint = false;  // the ellipse reaches into the footprint disc
+  bool whole = false;      // a short cluster: not split for area
   double excess = 0.0;     // area / (max_area_ratio * cell area); > 1 violates
   bool alive = true;
 };
@@ -33,7 +34,8 @@ class Coverer {
     piece.ellipse = cells_ellipse(piece.xy.data(), n, x0_, y0_, res_);
     const double area = kPi * piece.ellipse.a * piece.ellipse.b;
     const double cell = std::max(res_, options_.min_cell);
-    piece.excess = area / (options_.max_area_ratio * static_cast<double>(n) * cell * cell);
+    piece.excess =
+        piece.whole ? 0.0 : area / (options_.max_area_ratio * static_cast<double>(n) * cell * cell);
     piece.footprint = false;
     if (options_.footprint_radius > 0.0) {
       const EllipseDistance d =
@@ -109,6 +111,9 @@ std::vector<CoveredEllipse> cover_clusters(const std::int32_t* labels, std::ptrd
   if (!(options.min_cell >= 0.0) || !std::isfinite(options.min_cell)) {
     throw std::invalid_argument("min_cell must be finite and >= 0");
   }
+  if (!(options.min_split_length >= 0.0) || !std::isfinite(options.min_split_length)) {
+    throw std::invalid_argument("min_split_length must be finite and >= 0");
+  }
   if (options.max_ellipses < 1) {
     throw std::invalid_argument("max_ellipses must be >= 1");
   }
@@ -168,6 +173,10 @@ std::vector<CoveredEllipse> cover_clusters(const std::int32_t* labels, std::ptrd
   const Coverer coverer(x0, y0, resolution, options);
   for (Piece& piece : pieces) {
     coverer.fit(piece);
+    if (2.0 * std::max(piece.ellipse.a, piece.ellipse.b) <= options.min_split_length) {
+      piece.whole = true;
+      coverer.fit(piece);
+    }
   }
   // Footprint pieces first (whatever the cap), then the largest excess area.
   auto priority = [](const Piece& p) {
@@ -233,7 +242,7 @@ std::vector<CoveredEllipse> cover_clusters(const std::int32_t* labels, std::ptrd
   std::vector<CoveredEllipse> out;
   out.reserve(kept.size());
   for (const Piece* p : kept) {
-    st.over_ratio += p->excess > 1.0 ? 1 : 0;
+    st.over_ratio += p->excess > 1.0 ? 1 : 0;  // 0 for a whole short cluster
     out.push_back({p->ellipse, p->cluster, static_cast<std::int32_t>(p->xy.size() / 2)});
   }
   // In the order of the clusters, and along each cluster in the order its pieces were made.

@@ -190,6 +190,7 @@ def cluster_ellipses(
 class CoverOptions:
     max_area_ratio: float
     min_cell: float
+    min_split_length: float
     max_ellipses: int
     footprint_x: float
     footprint_y: float

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -145,6 +146,52 @@ TEST(ObstacleCover, AStraightBarIsSplitUntilEachPieceFitsTheRatio) {
   EXPECT_NEAR(kPi * out[0].ellipse.a * out[0].ellipse.b / (320 * res * res), kPi / 2, 1e-6);
 }
 
+TEST(ObstacleCover, APersonsShellStaysOneEllipse) {
+  // The half circle of returns a person of 0.3 m radius gives, in 5 cm cells: its ellipse has
+  // 4.6 times its cells' area, so the area rule alone would cut it in two, and whether it does
+  // would change from scan to scan with how much of the body is in view.
+  const double res = 0.05;
+  Grid g(60, 60);
+  std::vector<bool> seen(60 * 60, false);
+  for (int i = 0; i < 400; ++i) {
+    const double t = -kPi / 2 + kPi * i / 399.0;
+    const auto x = static_cast<std::ptrdiff_t>((1.5 + 0.3 * std::cos(t)) / res);
+    const auto y = static_cast<std::ptrdiff_t>((1.5 + 0.3 * std::sin(t)) / res);
+    if (!seen[y * 60 + x]) {
+      seen[y * 60 + x] = true;
+      g.set(y, x, 0);
+    }
+  }
+  CoverOptions options;
+  CoverStats stats;
+  auto out = cover_clusters(g.labels.data(), g.rows, g.cols, g.cells.data(), g.cells.size(), 0.0,
+                            0.0, res, options, &stats);
+  expect_covered(g, out, res);
+  ASSERT_EQ(out.size(), 1u);
+  const double area = kPi * out[0].ellipse.a * out[0].ellipse.b;
+  EXPECT_GT(area, options.max_area_ratio * static_cast<double>(g.cells.size()) * res * res);
+  EXPECT_LE(2.0 * std::max(out[0].ellipse.a, out[0].ellipse.b), options.min_split_length);
+  EXPECT_EQ(stats.over_ratio, 0);
+  options.min_split_length = 0.0;
+  out = cover_clusters(g.labels.data(), g.rows, g.cols, g.cells.data(), g.cells.size(), 0.0, 0.0,
+                       res, options, &stats);
+  expect_covered(g, out, res);
+  EXPECT_EQ(out.size(), 2u);
+  // The footprint still splits it.
+  options = CoverOptions{};
+  options.footprint_x = 1.5;
+  options.footprint_y = 1.5;
+  options.footprint_radius = 0.2;
+  out = cover_clusters(g.labels.data(), g.rows, g.cols, g.cells.data(), g.cells.size(), 0.0, 0.0,
+                       res, options, &stats);
+  expect_covered(g, out, res);
+  EXPECT_GE(out.size(), 2u);
+  for (const auto& c : out) {
+    const Ellipse& e = c.ellipse;
+    EXPECT_GE(ellipse_distance(1.5, 1.5, e.cx, e.cy, e.a, e.b, e.theta).distance, 0.2);
+  }
+}
+
 TEST(ObstacleCover, RejectsBadOptions) {
   Grid g(3, 3);
   g.set(1, 1, 0);
@@ -154,6 +201,10 @@ TEST(ObstacleCover, RejectsBadOptions) {
                std::invalid_argument);
   options = CoverOptions{};
   options.max_area_ratio = 0.0;
+  EXPECT_THROW(cover_clusters(g.labels.data(), 3, 3, g.cells.data(), 1, 0, 0, 0.1, options),
+               std::invalid_argument);
+  options = CoverOptions{};
+  options.min_split_length = -1.0;
   EXPECT_THROW(cover_clusters(g.labels.data(), 3, 3, g.cells.data(), 1, 0, 0, 0.1, options),
                std::invalid_argument);
   options = CoverOptions{};

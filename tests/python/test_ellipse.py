@@ -313,13 +313,16 @@ def test_cluster_ellipses_bad_input(labels, origin, res, error, match):
     ratio=st.floats(1.7, 10.0),
     cap=st.integers(1, 40),
     footprint=st.floats(0.0, 0.5),
+    whole=st.sampled_from([0.0, 0.5, 1.0, 1.5]),
 )
 def test_cover_contains_every_cell_keeps_the_ratio_the_cap_and_the_footprint(
-    seed, ratio, cap, footprint
+    seed, ratio, cap, footprint, whole
 ):
     """Random clusters of line segments, L-shapes and blobs: every corner of every cell lies in
     an ellipse of its own cluster, every ellipse keeps the area ratio unless it is counted as
-    left over for want of room, at most `cap` ellipses, none reaching the footprint disc."""
+    left over for want of room, at most `cap` ellipses, none reaching the footprint disc. A
+    cluster whose ellipse is at most `min_split_length` long and clear of the disc is one
+    ellipse, exempt from the area rule."""
     rng = np.random.default_rng(seed)
     res = 0.05
     n = 120
@@ -347,17 +350,42 @@ def test_cover_contains_every_cell_keeps_the_ratio_the_cap_and_the_footprint(
     options.max_ellipses = cap
     options.footprint_x, options.footprint_y = robot
     options.footprint_radius = footprint
+    options.min_split_length = whole
     ellipses, cluster, count, info = _core.cover_clusters(labels, cells, 0.0, 0.0, res, options)
     assert ellipses.shape[0] <= cap
     n_clusters = int(labels.max()) + 1
     assert info["clusters"] == n_clusters
+    d = ellipse_signed_distance(np.array([robot]), ellipses).reshape(-1)
+    # the short clusters (their own ellipse, from every cell corner, at most `whole` long) that
+    # stay clear of the footprint disc are one ellipse each, exempt from the area rule
+    iy, ix = np.nonzero(labels >= 0)
+    exempt = np.zeros(ellipses.shape[0], dtype=bool)
+    for label in range(n_clusters):
+        mine = labels[iy, ix] == label
+        corners = np.concatenate(
+            [
+                np.stack([(ix[mine] + dx) * res, (iy[mine] + dy) * res], axis=1)
+                for dx in (0, 1)
+                for dy in (0, 1)
+            ]
+        )
+        own = hexguide.min_bounding_ellipse(corners)
+        length = 2.0 * max(own[2], own[3])
+        if abs(length - whole) < 1e-6:
+            continue  # on the threshold: either reading is right
+        reaches = footprint > 0.0 and ellipse_signed_distance(np.array(robot), own) < footprint
+        if length < whole and not reaches:
+            # one ellipse (none if it was dropped for the cap)
+            assert (cluster == label).sum() == 1 or info["dropped"] > 0
+            assert (cluster == label).sum() <= 1
+            exempt |= cluster == label
     area = math.pi * ellipses[:, 2] * ellipses[:, 3]
-    over = area > ratio * count * res * res * (1 + 1e-9)
-    assert int(over.sum()) == info["over_ratio"]
+    over = (area > ratio * count * res * res * (1 + 1e-9)) & ~exempt
+    if info["dropped"] == 0:
+        assert int(over.sum()) == info["over_ratio"]
     if not info["cap_reached"]:
         assert not over.any()
     if footprint > 0 and ellipses.shape[0]:
-        d = ellipse_signed_distance(np.array([robot]), ellipses)
         assert (d >= footprint - 1e-9).all()
     if info["dropped"] == 0:
         for label in range(n_clusters):

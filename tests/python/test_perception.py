@@ -253,7 +253,12 @@ def test_each_ellipse_is_within_the_area_factor_and_the_cap_is_reported(scene_re
     area = math.pi * result.ellipses[:, 2] * result.ellipses[:, 3]
     cells = result.ellipse_cells * max(result.resolution, cfg.min_cell) ** 2
     assert not result.cap_reached and result.n_over_ratio == 0
-    assert (area <= cfg.max_area_ratio * cells * (1 + 1e-9)).all()
+    # a cluster no longer than min_split_length is one ellipse, exempt from the area rule
+    pieces = np.bincount(result.ellipse_clusters)[result.ellipse_clusters]
+    length = 2.0 * result.ellipses[:, 2:4].max(axis=1)
+    exempt = (pieces == 1) & (length <= cfg.min_split_length)
+    assert (area[~exempt] <= cfg.max_area_ratio * cells[~exempt] * (1 + 1e-9)).all()
+    assert ((area > cfg.max_area_ratio * cells) & exempt).any()  # the rule is exercised
     assert result.max_ellipses == cfg.max_ellipses
     capped = Perception(PerceptionConfig(max_ellipses=3))
     small, _, pose, _ = run_scans(clustering_scene(0), capped, 2)
@@ -348,6 +353,7 @@ def test_bad_poses():
         ({"sensor_height": 0.0}, ValueError, "sensor_height"),
         ({"memory_scans": -1}, ValueError, "memory_scans"),
         ({"max_area_ratio": 0.0}, ValueError, "max_area_ratio"),
+        ({"min_split_length": -1.0}, ValueError, "min_split_length"),
         ({"max_ellipses": 0}, ValueError, "max_ellipses"),
         ({"footprint_radius": -0.1}, ValueError, "footprint_radius"),
     ],

@@ -9,7 +9,13 @@
 //     cell counting as at least `min_cell` wide (so the rule means the same at every
 //     resolution: a one-cell shell of returns is as thick at 1.7 cm cells as at 5 cm),
 // by cutting it across its principal axis at the median of its cells, and each half gets its own
-// minimum ellipse. The pieces with the largest excess area are split first, and splitting for
+// minimum ellipse. A cluster whose own ellipse is at most `min_split_length` long (2a) is not
+// split for area: so short an ellipse cannot take much free space, and a person must stay one
+// ellipse from scan to scan. The curved shell of returns a person gives sits near the area
+// limit; split in some scans and not in others, it would give the tracker detections whose
+// centres jump by half a body width, spurious velocities of metres per second. (The footprint
+// still splits it, so no ellipse reaches into the robot's footprint.)
+// The pieces with the largest excess area are split first, and splitting for
 // area stops once `max_ellipses` ellipses exist, so the cap bounds the planner's work while the
 // worst pieces are still split. If more clusters than the cap are found, or the footprint splits
 // overflow it, the ellipses farthest from the robot are dropped; both are counted.
@@ -24,8 +30,10 @@
 namespace hexguide {
 
 struct CoverOptions {
-  double max_area_ratio = 4.0;  // ellipse area / area of its cells, at most
-  double min_cell = 0.05;       // m, cells finer than this count as this wide
+  double max_area_ratio = 4.0;    // ellipse area / area of its cells, at most
+  double min_cell = 0.05;         // m, cells finer than this count as this wide
+  double min_split_length = 1.0;  // m, a cluster whose ellipse is at most this long is not
+                                  // split for area
   std::int32_t max_ellipses = 64;
   double footprint_x = 0.0;  // centre of the robot's footprint disc (world)
   double footprint_y = 0.0;
@@ -42,8 +50,8 @@ struct CoverStats {
   std::int32_t clusters = 0;
   std::int32_t splits = 0;            // pieces split in two
   std::int32_t footprint_splits = 0;  // of which because they reached the footprint
-  std::int32_t over_ratio = 0;        // ellipses left above max_area_ratio (the cap was reached)
-  std::int32_t dropped = 0;           // ellipses dropped to stay within max_ellipses
+  std::int32_t over_ratio = 0;  // split ellipses left above max_area_ratio (the cap was reached)
+  std::int32_t dropped = 0;     // ellipses dropped to stay within max_ellipses
   bool cap_reached = false;
 };
 

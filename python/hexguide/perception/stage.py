@@ -73,6 +73,10 @@ class PerceptionConfig:
         the area of the piece's own cells, cells finer than `min_cell` counting as that wide.
     min_cell: see max_area_ratio (m); a shell of returns one cell thick is as thick at 1.7 cm
         cells as at 5 cm, so the rule asks the same of every resolution.
+    min_split_length: a cluster whose ellipse is at most this long (2a, m) is not split for
+        area (the footprint rule still applies): so short an ellipse cannot take much free
+        space, and a pedestrian stays one detection from scan to scan, so the tracker does not
+        see its centre jump by half a body width.
     max_ellipses: at most this many ellipses per frame (splitting stops there; beyond it the
         farthest are dropped); every result reports the cap and whether it was reached.
     """
@@ -98,6 +102,7 @@ class PerceptionConfig:
     footprint_radius: float = _MAP_DEFAULTS.footprint_radius
     max_area_ratio: float = _COVER_DEFAULTS.max_area_ratio
     min_cell: float = _COVER_DEFAULTS.min_cell
+    min_split_length: float = _COVER_DEFAULTS.min_split_length
     max_ellipses: int = _COVER_DEFAULTS.max_ellipses
 
     def __post_init__(self) -> None:
@@ -132,6 +137,7 @@ class PerceptionConfig:
         non_negative(self.footprint_radius, "footprint_radius")
         positive(self.max_area_ratio, "max_area_ratio")
         non_negative(self.min_cell, "min_cell")
+        non_negative(self.min_split_length, "min_split_length")
         integer_at_least(self.max_ellipses, "max_ellipses", 1)
 
     @property
@@ -182,7 +188,8 @@ class PerceptionResult:
     records of earlier scans binned into this frame.
     n_clusters: grid DBSCAN clusters; max_ellipses: the cap on the ellipses; cap_reached:
     whether it was reached (splitting stopped there); n_dropped: ellipses dropped beyond it
-    (the farthest); n_over_ratio: ellipses left above max_area_ratio for want of room.
+    (the farthest); n_over_ratio: ellipses left above max_area_ratio for want of room (those
+    of clusters no longer than min_split_length are exempt).
     map_stats: the local map's counters (remembered cells, cells cleared by rays, new cells
     refused as moving, ...).
     stage_seconds: wall time of each stage.
@@ -255,6 +262,7 @@ class Perception:
         self._cover = _core.CoverOptions()
         self._cover.max_area_ratio = float(config.max_area_ratio)
         self._cover.min_cell = float(config.min_cell)
+        self._cover.min_split_length = float(config.min_split_length)
         self._cover.max_ellipses = int(config.max_ellipses)
         self._cover.footprint_radius = float(config.footprint_radius)
 
