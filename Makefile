@@ -69,9 +69,8 @@ SANITIZE_TESTS ?= tests/python/test_hardening.py tests/python/test_route.py \
   tests/python/test_elevation.py tests/python/test_point_cloud.py tests/python/test_sobel.py \
   tests/python/test_tracking.py tests/python/test_fuzz.py tests/python/test_threads.py
 TSAN_TESTS ?= tests/python/test_threads.py tests/python/test_hardening.py
-SANITIZE_PENDING_CTEST ?= GridDbscan.WideReachUsesRunningSumsAndWideCounts
-SANITIZE_PENDING_PYTEST ?= --deselect tests/python/test_clustering.py::test_wide_reach_and_thresholds_match_sklearn \
-  -k "not voxel"
+SANITIZE_PENDING_CTEST ?=
+SANITIZE_PENDING_PYTEST ?= -k "not voxel"
 SAN := $(BUILD)/sanitize
 SAN_LOGS := $(abspath $(SAN))/logs
 # The interpreter does not link libstdc++: preloaded after the runtime, so that the runtime's
@@ -107,7 +106,7 @@ endef
 sanitize-asan: setup
 	$(call san_builds,asan,address)
 	rm -rf $(SAN_LOGS) && mkdir -p $(SAN_LOGS)
-	cd $(SAN)/asan-cpp && $(ASAN_ENV) ctest --output-on-failure -j $(JOBS) -E '$(SANITIZE_PENDING_CTEST)'
+	cd $(SAN)/asan-cpp && $(ASAN_ENV) ctest --output-on-failure -j $(JOBS) $(if $(SANITIZE_PENDING_CTEST),-E '$(SANITIZE_PENDING_CTEST)')
 	@$(SAN_CHECK)
 	LD_PRELOAD="$(ASAN_LIB)" $(ASAN_ENV) PYTHONPATH=$(SAN)/asan-py/python \
 	  $(PYTHON) -m pytest -q -p no:cacheprovider $(SANITIZE_TESTS) $(SANITIZE_PENDING_PYTEST)

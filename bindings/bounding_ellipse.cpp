@@ -34,7 +34,7 @@ py::array_t<double> cluster_ellipses_py(const py::handle& labels, double x0, dou
     throw py::type_error("labels must be a numpy int32 array");
   }
   auto arr = py::reinterpret_borrow<py::array>(labels);
-  if (!arr.dtype().is(py::dtype::of<std::int32_t>())) {
+  if (!has_dtype<std::int32_t>(arr)) {
     throw py::type_error("labels must have dtype int32, got " + std::string(py::str(arr.dtype())));
   }
   if (arr.ndim() != 2) {

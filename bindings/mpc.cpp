@@ -3,6 +3,7 @@
 #include <pybind11/pybind11.h>
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "arrays.hpp"
@@ -78,6 +79,9 @@ py::array_t<double> mpc_rollout(const py::object& state_obj, const py::object& i
   auto inputs = as_double_array(inputs_obj, "inputs");
   require_shape(state, "state", {3});
   require_shape(inputs, "inputs", {-1, 3});
+  if (!(std::isfinite(dt) && dt > 0.0)) {
+    throw py::value_error("dt must be finite and > 0, got " + std::to_string(dt));
+  }
   py::array_t<double> out({inputs.shape(0) + 1, static_cast<py::ssize_t>(3)});
   rollout(state.data(), inputs.data(), static_cast<std::size_t>(inputs.shape(0)), dt,
           out.mutable_data());

@@ -38,7 +38,7 @@ Points points_of(const py::handle& obj, const char* name) {
   Points points;
   if (py::isinstance<py::array>(obj)) {
     auto arr = py::reinterpret_borrow<py::array>(obj);
-    if (arr.dtype().is(py::dtype::of<float>())) {
+    if (has_dtype<float>(arr)) {
       require_shape(arr, name, {-1, 3});
       auto f = py::array_t<float, py::array::c_style>::ensure(arr);
       points.keep = f;

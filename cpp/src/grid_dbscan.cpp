@@ -56,10 +56,14 @@ void window_counts(const Count* column_sums, std::int32_t cols, std::int32_t rea
   for (std::int32_t d = 0; d < width; ++d) {
     sum += column_sums[d];
   }
+  // the padded array holds cols + 2 * reach sums, so the window slides only while a next column
+  // exists: column_sums[x + width] of the last column lies one past its end
   for (std::int32_t x = 0; x < cols; ++x) {
     counts[x] = static_cast<Count>(sum);
-    sum += column_sums[x + width];
-    sum -= column_sums[x];
+    if (x + 1 < cols) {
+      sum += column_sums[x + width];
+      sum -= column_sums[x];
+    }
   }
 }
 

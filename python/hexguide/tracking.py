@@ -12,8 +12,9 @@ once; this module validates the input and does the association.
 from __future__ import annotations
 
 import enum
+import threading
 from dataclasses import dataclass, field
-from typing import Any, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +43,15 @@ _FILTER_POSITIVE = (
     "min_axis",
 )
 _FILTER_NON_NEGATIVE = ("q_static", "q_velocity", "q_jerk", "q_axis", "q_theta")
+
+# Physical ranges: a detection outside them is a sensor or frame fault, and the filter's
+# covariances would overflow to NaN on it, so it is dropped and counted instead. A map coordinate
+# beyond 1e9 m, a semi-axis beyond 1e6 m, a prediction step beyond a minute and noise intensities
+# beyond 1e6 are no obstacle this robot can meet.
+_MAX_COORDINATE = 1e9
+_MAX_AXIS = 1e6
+_MAX_PREDICT_DT = 60.0
+_MAX_NOISE = 1e6
 
 # Cost of a pair outside the gate: large enough that the assignment first maximises the number
 # of pairs inside the gate, finite so scipy accepts it.
@@ -125,7 +135,13 @@ class TrackerConfig:
         for name in _FILTER_POSITIVE:
             positive(getattr(self, name), name)
         for name in _FILTER_NON_NEGATIVE:
-            non_negative(getattr(self, name), name)
+            value = non_negative(getattr(self, name), name)
+            if value > _MAX_NOISE:
+                raise ValueError(f"{name} must be <= {_MAX_NOISE:g}, got {value}")
+        for name in _FILTER_POSITIVE:
+            value = getattr(self, name)
+            if value > _MAX_AXIS:
+                raise ValueError(f"{name} must be <= {_MAX_AXIS:g}, got {value}")
         prior = _triple(self.initial_probability, "initial_probability")
         if any(p <= 0.0 for p in prior) or abs(sum(prior) - 1.0) > 1e-6:
             raise ValueError(f"initial_probability must be > 0 and sum to 1, got {prior}")
@@ -162,6 +178,9 @@ class TrackerStatus:
     """Frames ignored because their time stamp did not increase."""
     rows_dropped_nonfinite: int = 0
     """Ellipse rows ignored because they held NaN or inf."""
+    rows_dropped_out_of_range: int = 0
+    """Finite ellipse rows ignored because a centre lay beyond 1e9 m or a semi-axis beyond
+    1e6 m."""
     tracks_born: int = 0
     tracks_alive: int = 0
     tracks_confirmed: int = 0
@@ -192,6 +211,15 @@ class Prediction(tuple):
         self.status = status
         return self
 
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        # tuple's own reduction would call __new__ with the pair only
+        return (Prediction, (self[0], self[1], self.velocities, self.status))
+
+    def __deepcopy__(self, memo: Dict[int, Any]) -> Prediction:
+        return Prediction(
+            self[0].copy(), self[1].copy(), self.velocities.copy(), self.status.copy()
+        )
+
     @property
     def ids(self) -> NDArray[np.int64]:
         return self[0]
@@ -218,6 +246,10 @@ class Tracks:
 class ObstacleTracker:
     """Tracks the perception stage's ellipses and predicts them over the MPC horizon.
 
+    One tracker may be shared by threads: every call holds the tracker's lock, so calls are
+    serialised in the order they take it (a frame that arrives after a later one is counted
+    stale, never an error).
+
     >>> tracker = ObstacleTracker()
     >>> tracker.update(0.0, [[1.0, 2.0, 0.3, 0.2, 0.0]])  # doctest: +ELLIPSIS
     TrackerStatus(...)
@@ -236,7 +268,9 @@ class ObstacleTracker:
         self._frames = 0
         self._stale = 0
         self._nonfinite = 0
+        self._out_of_range = 0
         self._born0 = 0
+        self._lock = threading.RLock()
 
     @property
     def config(self) -> TrackerConfig:
@@ -244,27 +278,31 @@ class ObstacleTracker:
 
     def reset(self) -> None:
         """Forget every track, the clock and the counters (ids keep increasing)."""
-        self._set.clear()
-        self._frames = self._stale = self._nonfinite = 0
-        self._born0 = self._set.next_id
+        with self._lock:
+            self._set.clear()
+            self._frames = self._stale = self._nonfinite = self._out_of_range = 0
+            self._born0 = self._set.next_id
 
     @property
     def last_time(self) -> Optional[float]:
         """Stamp of the last frame taken (None before the first or after a reset)."""
-        return float(self._set.time) if self._set.has_time else None
+        with self._lock:
+            return float(self._set.time) if self._set.has_time else None
 
     @property
     def status(self) -> TrackerStatus:
-        statuses = self._set.statuses()
-        return TrackerStatus(
-            frames=self._frames,
-            frames_dropped_stale=self._stale,
-            rows_dropped_nonfinite=self._nonfinite,
-            tracks_born=int(self._set.next_id) - self._born0,
-            tracks_alive=int(statuses.size),
-            tracks_confirmed=int(np.count_nonzero(statuses != TrackStatus.TENTATIVE)),
-            last_time=self.last_time,
-        )
+        with self._lock:
+            statuses = self._set.statuses()
+            return TrackerStatus(
+                frames=self._frames,
+                frames_dropped_stale=self._stale,
+                rows_dropped_nonfinite=self._nonfinite,
+                rows_dropped_out_of_range=self._out_of_range,
+                tracks_born=int(self._set.next_id) - self._born0,
+                tracks_alive=int(statuses.size),
+                tracks_confirmed=int(np.count_nonzero(statuses != TrackStatus.TENTATIVE)),
+                last_time=self.last_time,
+            )
 
     def update(self, t: float, ellipses: Any) -> TrackerStatus:
         """Take the ellipses of the frame stamped ``t`` (s).
@@ -295,15 +333,23 @@ class ObstacleTracker:
             raise ValueError(
                 f"ellipses must have semi-axes a, b > 0; got {detections[bad].tolist()}"
             )
-        if self._set.has_time and t <= self._set.time:
-            self._stale += 1
+        in_range = (np.abs(detections[:, :2]) <= _MAX_COORDINATE).all(axis=1) & (
+            detections[:, 2:4] <= _MAX_AXIS
+        ).all(axis=1)
+        far = int(in_range.size - np.count_nonzero(in_range))
+        if far:
+            detections = np.ascontiguousarray(detections[in_range])
+        with self._lock:
+            if self._set.has_time and t <= self._set.time:
+                self._stale += 1
+                return self.status
+            self._nonfinite += dropped
+            self._out_of_range += far
+            self._set.advance(t)
+            track_rows, det_rows = self._associate(detections)
+            self._set.apply(track_rows, det_rows, detections)
+            self._frames += 1
             return self.status
-        self._nonfinite += dropped
-        self._set.advance(t)
-        track_rows, det_rows = self._associate(detections)
-        self._set.apply(track_rows, det_rows, detections)
-        self._frames += 1
-        return self.status
 
     def _associate(self, detections: NDArray[np.float64]) -> Tuple[NDArray[Any], NDArray[Any]]:
         n, m = self._set.size, detections.shape[0]
@@ -354,6 +400,8 @@ class ObstacleTracker:
         """
         steps = integer_at_least(steps, "steps", 0)
         dt = positive(dt, "dt")
+        if dt > _MAX_PREDICT_DT:
+            raise ValueError(f"dt must be <= {_MAX_PREDICT_DT:g} s, got {dt}")
         if inflate_sigmas is None:
             inflate_sigmas = self._config.inflate_sigmas
         inflate_sigmas = non_negative(inflate_sigmas, "inflate_sigmas")
@@ -361,18 +409,21 @@ class ObstacleTracker:
             include_tentative = self._config.include_tentative
         if not isinstance(include_tentative, (bool, np.bool_)):
             raise TypeError("include_tentative must be a bool")
-        ids, ellipses, velocities, status = self._set.predict(
-            steps, dt, inflate_sigmas, bool(include_tentative)
-        )
+        with self._lock:
+            ids, ellipses, velocities, status = self._set.predict(
+                steps, dt, inflate_sigmas, bool(include_tentative)
+            )
         return Prediction(ids, ellipses, velocities, status)
 
     def tracks(self) -> Tracks:
         """Every live track (tentative included) with its filter state."""
-        ids, status, hits, last_hit, states, probabilities = self._set.tracks()
+        with self._lock:
+            ids, status, hits, last_hit, states, probabilities = self._set.tracks()
         return Tracks(ids, status, hits, last_hit, states, probabilities)
 
     def __len__(self) -> int:
-        return int(self._set.size)
+        with self._lock:
+            return int(self._set.size)
 
     def __repr__(self) -> str:
         s = self.status

@@ -40,7 +40,6 @@ PROFILE = settings.get_profile(os.environ.get("HEXGUIDE_FUZZ_PROFILE", "suite"))
 #: (entry point, exception type) pairs of defects waiting in test_hardening_pending.py.
 KNOWN_PENDING: Dict[str, Tuple[type, ...]] = {
     "PerceptionConfig": (OverflowError,),  # test_perception_config_tiny_resolution...
-    "ForceEstimator": (AttributeError,),  # test_force_estimator_refuses_a_model_of_wrong_type
 }
 
 EXTREMES = [

@@ -4,6 +4,7 @@ issue's one-line reproducer and the behaviour now required of it."""
 
 from __future__ import annotations
 
+import copy
 import math
 import pickle
 import subprocess
@@ -265,3 +266,148 @@ def test_cli_errors_are_messages_with_exit_status_2(argv, fragment):
     assert result.returncode == 2, result.stderr
     assert "Traceback" not in result.stderr
     assert fragment in result.stderr
+
+
+# ------------------------------------------------------------------ shared objects, ranges, copies
+
+
+def test_fcmpc_shared_by_two_threads_serialises(run_in_threads):
+    m = h.FCMPC()
+    r = np.zeros((21, 3))
+    results: list = []
+
+    def f() -> None:
+        for _ in range(300):
+            results.append(m.solve((0, 0, 0), (0.3, 0, 0), r, [[1, 0.5, 0.3, 0.2, 0]]).inputs[0])
+
+    assert run_in_threads(f, 2) == []
+    reference = h.FCMPC().solve((0, 0, 0), (0.3, 0, 0), r, [[1, 0.5, 0.3, 0.2, 0]]).inputs[0]
+    assert np.isfinite(np.array(results)).all()
+    np.testing.assert_allclose(results[0], reference, atol=1e-9)
+
+
+def test_tracker_shared_by_four_threads_serialises(run_in_threads):
+    tracker = h.ObstacleTracker()
+    lock = threading.Lock()
+    clock = [0.0]
+
+    def f() -> None:
+        for _ in range(200):
+            with lock:
+                clock[0] += 0.1
+                t = clock[0]
+            tracker.update(t, [[1.0, 2.0, 0.3, 0.2, 0.0]])
+            tracker.predict(5, 0.1)
+
+    errors = run_in_threads(f, 4)
+    # a late frame is counted, never an error
+    assert errors == []
+
+
+@pytest.mark.parametrize(
+    "obstacle",
+    [[1, 0, 1e-200, 1e-200, 0], [1, 0, 1e300, 1e300, 0], [1e300, 1e300, 1, 1, 0]],
+)
+def test_fcmpc_recovers_after_one_extreme_cycle(obstacle):
+    m = h.FCMPC()
+    r = np.zeros((21, 3))
+    try:
+        m.solve((0, 0, 0), (0, 0, 0), r, [obstacle])
+    except ValueError:
+        pass
+    m.reset()
+    assert m.solve((0, 0, 0), (0.3, 0, 0), r).status == "solved"
+    fresh = h.FCMPC()
+    try:
+        m.solve((0, 0, 0), (0, 0, 0), r, [obstacle])
+    except ValueError:
+        pass
+    statuses = [m.solve((0, 0, 0), (0.3, 0, 0), r).status for _ in range(20)]
+    assert statuses.count("solved") >= 19, statuses
+    assert fresh.solve((0, 0, 0), (0.3, 0, 0), r).status == "solved"
+
+
+def test_fcmpc_recovers_after_huge_v_tgt():
+    m = h.FCMPC()
+    r = np.zeros((21, 3))
+    try:
+        m.solve((0, 0, 0), (1.7e308, 0, 0), r)
+    except ValueError:
+        pass
+    assert m.solve((0, 0, 0), (0.3, 0, 0), r).status == "solved"
+
+
+def test_cbf_robot_tiny_axes_is_not_nan():
+    try:
+        value, grad = h.cbf_robot([0, 0, 0], [1, 0, 1e-200, 1e-200, 0], 0.1)
+    except ValueError as error:
+        assert "ellipse" in str(error) or "axes" in str(error)
+        return
+    assert math.isfinite(value) and np.isfinite(grad).all()
+
+
+def test_rollout_refuses_nan_dt():
+    with pytest.raises(ValueError, match="dt"):
+        h.rollout((0, 0, 0), np.zeros((3, 3)), float("nan"))
+
+
+def test_tracker_never_predicts_nan():
+    with pytest.raises(ValueError, match="q_jerk"):
+        h.TrackerConfig(q_jerk=1e300)
+    tracker = h.ObstacleTracker()
+    for k in range(4):
+        tracker.update(0.1 * k, [[1.0, 0.0, 1.0, 1.0, 0.0]])
+    with pytest.raises(ValueError, match="dt"):
+        tracker.predict(2, 1e300)
+    far = h.ObstacleTracker()
+    for k in range(4):
+        far.update(0.1 * k, [[1e300, 0.0, 1.0, 1.0, 0.0]])
+    assert np.isfinite(far.predict(2, 0.1)[1]).all()
+
+
+def test_grid_dbscan_refuses_a_huge_grid_before_allocating():
+    huge = np.lib.stride_tricks.as_strided(np.zeros(1, dtype=bool), (1 << 16, 1 << 15), (0, 0))
+    with pytest.raises(ValueError, match="cells"):
+        h.grid_dbscan(huge)
+
+
+def test_prediction_pickles_and_copies():
+    tracker = h.ObstacleTracker()
+    for k in range(4):
+        tracker.update(0.1 * k, [[1.0, 0.0, 0.3, 0.2, 0.0]])
+    p = tracker.predict(3, 0.1)
+    for clone in (pickle.loads(pickle.dumps(p)), copy.copy(p), copy.deepcopy(p)):
+        np.testing.assert_array_equal(clone[1], p[1])
+
+
+def test_cluster_ellipses_accepts_a_pickled_int32_array():
+    labels = np.full((6, 6), -1, dtype=np.int32)
+    labels[2:4, 2:4] = 0
+    ours = h.cluster_ellipses(pickle.loads(pickle.dumps(labels)), (0.0, 0.0), 0.1)
+    np.testing.assert_array_equal(ours, h.cluster_ellipses(labels, (0.0, 0.0), 0.1))
+
+
+def test_separate_planners_in_four_threads_do_not_fall_back(run_in_threads):
+    r = np.zeros((21, 3))
+    statuses: list = []
+
+    def f() -> None:
+        m = h.FCMPC()
+        for _ in range(200):
+            statuses.append(m.solve((0, 0, 0), (0.3, 0, 0), r, [[1, 0.5, 0.3, 0.2, 0]]).status)
+
+    assert run_in_threads(f, 4) == []
+    assert statuses.count("solved") == len(statuses)
+
+
+def test_force_estimator_refuses_a_model_of_wrong_type():
+    pytest.importorskip("mujoco")
+    with pytest.raises(TypeError, match="dynamics"):
+        h.ForceEstimator(None, 0.0)
+
+
+def test_grid_dbscan_wide_reach_reads_inside_its_buffers():
+    rng = np.random.default_rng(3)
+    grid = rng.random((40, 160)) < 0.03
+    labels = h.grid_dbscan(grid, 11, 6)
+    assert labels.shape == (40, 160)

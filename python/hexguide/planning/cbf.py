@@ -27,6 +27,7 @@ from .._validation import finite, non_negative, positive, real_array
 __all__ = ["cbf_robot", "cbf_user", "ellipse_boundary_distance", "user_position"]
 
 _TINY = 1e-12
+_AXIS_RANGE = (1e-6, 1e6)
 
 
 def _point_cbf(
@@ -99,8 +100,12 @@ def _check_ellipses(ellipses: Any, name: str) -> NDArray[np.float64]:
         raise ValueError(
             f"{name} must have shape (..., 5) = (cx, cy, a, b, theta), got {array.shape}"
         )
-    if np.any(array[..., 2] <= 0.0) or np.any(array[..., 3] <= 0.0):
-        raise ValueError(f"{name} semi-axes a and b must be > 0")
+    axes = array[..., 2:4]
+    if np.any(axes < _AXIS_RANGE[0]) or np.any(axes > _AXIS_RANGE[1]):
+        # 1/a^2 overflows below ~1e-154 and the barrier would be NaN
+        raise ValueError(
+            f"{name} semi-axes a and b must be within [{_AXIS_RANGE[0]:g}, {_AXIS_RANGE[1]:g}] m"
+        )
     return array
 
 

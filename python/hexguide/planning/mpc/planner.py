@@ -8,8 +8,10 @@ plan on the exact problem with the barrier values along it. See docs/mpc.md.
 
 from __future__ import annotations
 
+import functools
+import threading
 import time
-from typing import Any, Optional, Tuple
+from typing import Any, Callable, Optional, Tuple, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +44,28 @@ def _finite(value: Any, name: str, shape: Tuple[Optional[int], ...]) -> NDArray[
     return v.real_array(value, name, shape=shape, allow_nonfinite=False)
 
 
+# Physical ranges of what a cycle takes: beyond them the QP's data overflow or lose all precision
+# (an axis of 1e-200 m squares to 0, one of 1e300 m to inf) and no robot meets such an obstacle,
+# so they are refused before anything reaches OSQP, whose workspace a non-finite matrix would
+# leave unusable.
+_MAX_COORDINATE = 1e9
+_AXIS_RANGE = (1e-6, 1e6)
+
+_Method = TypeVar("_Method", bound=Callable[..., Any])
+
+
+def _serialised(method: _Method) -> _Method:
+    """Run a planner method under the planner's lock: OSQP's workspace and the SQP's buffers are
+    not re-entrant, so threads sharing one planner take turns."""
+
+    @functools.wraps(method)
+    def locked(self: FCMPC, *args: Any, **kwargs: Any) -> Any:
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return locked  # type: ignore[return-value]
+
+
 def _shifted(plan: NDArray[np.float64]) -> NDArray[np.float64]:
     """A plan moved one step on, its last input repeated."""
     return np.concatenate([plan[1:], plan[-1:]])
@@ -61,6 +85,7 @@ class FCMPC:
         if not isinstance(config, MPCConfig):
             raise TypeError(f"config must be an MPCConfig, got {type(config).__name__}")
         self.config = config
+        self._lock = threading.RLock()
         self._sqp = SQP(config)
         self._qp = self._sqp.layout
         self.reset()
@@ -74,6 +99,7 @@ class FCMPC:
     def _osqp(self) -> OSQPCycle:
         return self._sqp.solver
 
+    @_serialised
     def reset(self) -> None:
         """Forget everything a cycle hands to the next (plan, duals, margins, OSQP's state): the
         next cycle plans exactly as a freshly built planner's first would."""
@@ -100,6 +126,8 @@ class FCMPC:
         cfg = self.config
         z = cfg.horizon
         x0 = _finite(state, "state", (3,))
+        if abs(x0[0]) > _MAX_COORDINATE or abs(x0[1]) > _MAX_COORDINATE:
+            raise ValueError(f"state position must be within {_MAX_COORDINATE:g} m, got {x0[:2]}")
         vt = _finite(v_tgt, "v_tgt", (3,))
         padded = False
         if reference is None:
@@ -130,6 +158,14 @@ class FCMPC:
                 )
             if (obs[..., 2:4] <= 0).any():
                 raise ValueError("obstacles semi-axes a and b must be > 0")
+            if obs.size and (
+                obs[..., 2:4].min() < _AXIS_RANGE[0] or obs[..., 2:4].max() > _AXIS_RANGE[1]
+            ):
+                raise ValueError(
+                    f"obstacles semi-axes must be within [{_AXIS_RANGE[0]:g}, {_AXIS_RANGE[1]:g}] m"
+                )
+            if obs.size and np.abs(obs[..., :2]).max() > _MAX_COORDINATE:
+                raise ValueError(f"obstacles centres must be within {_MAX_COORDINATE:g} m")
         phi = 0.0 if cane_angle is None else v.finite(cane_angle, "cane_angle")
         if u_prev is None:
             up = self._last_command.copy()
@@ -140,6 +176,7 @@ class FCMPC:
         return x0, vt, ref, padded, obs, phi, up
 
     # ---------------------------------------------------------------- the cycle
+    @_serialised
     def solve(
         self,
         state: Any,

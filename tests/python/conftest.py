@@ -1,0 +1,33 @@
+"""Fixtures shared by the Python tests."""
+
+from __future__ import annotations
+
+import threading
+from typing import Callable, List
+
+import pytest
+
+ThreadRunner = Callable[[Callable[[], None], int], List[BaseException]]
+
+
+def _run_in_threads(target: Callable[[], None], count: int) -> List[BaseException]:
+    errors: List[BaseException] = []
+
+    def run() -> None:
+        try:
+            target()
+        except Exception as error:
+            errors.append(error)
+
+    threads = [threading.Thread(target=run) for _ in range(count)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return errors
+
+
+@pytest.fixture
+def run_in_threads() -> ThreadRunner:
+    """Run a callable in several threads at once; returns the exceptions they raised."""
+    return _run_in_threads
