@@ -41,8 +41,29 @@ class Coverer {
       const EllipseDistance d =
           ellipse_distance(options_.footprint_x, options_.footprint_y, piece.ellipse.cx,
                            piece.ellipse.cy, piece.ellipse.a, piece.ellipse.b, piece.ellipse.theta);
-      piece.footprint = d.distance < options_.footprint_radius;
+      // Into the disc, and nearer the robot than the piece's own cells by more than a cell:
+      // only then does the ellipse cover free space the robot stands in (an L's inner corner).
+      // One that comes no nearer than the obstacle's returns (a post or a person beside the
+      // robot) stays whole, so the tracker keeps seeing one object where it matters most.
+      piece.footprint =
+          d.distance < options_.footprint_radius && d.distance < nearest_cell(piece) - res_;
     }
+  }
+
+  // Distance from the footprint's centre to the nearest point of the piece's cells.
+  double nearest_cell(const Piece& piece) const {
+    double best = std::numeric_limits<double>::infinity();
+    const std::size_t n = piece.xy.size() / 2;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double lo_x = x0_ + piece.xy[2 * i] * res_;
+      const double lo_y = y0_ + piece.xy[2 * i + 1] * res_;
+      const double dx =
+          std::max({lo_x - options_.footprint_x, 0.0, options_.footprint_x - (lo_x + res_)});
+      const double dy =
+          std::max({lo_y - options_.footprint_y, 0.0, options_.footprint_y - (lo_y + res_)});
+      best = std::min(best, std::hypot(dx, dy));
+    }
+    return best;
   }
 
   // Cuts the piece across the principal axis of its cell centres at their median.

@@ -320,9 +320,10 @@ def test_cover_contains_every_cell_keeps_the_ratio_the_cap_and_the_footprint(
 ):
     """Random clusters of line segments, L-shapes and blobs: every corner of every cell lies in
     an ellipse of its own cluster, every ellipse keeps the area ratio unless it is counted as
-    left over for want of room, at most `cap` ellipses, none reaching the footprint disc. A
-    cluster whose ellipse is at most `min_split_length` long and clear of the disc is one
-    ellipse, exempt from the area rule."""
+    left over for want of room, at most `cap` ellipses, none reaching into the footprint disc
+    nearer the robot than its cluster's cells by more than a cell. A cluster whose ellipse is at
+    most `min_split_length` long and clear of the disc is one ellipse, exempt from the area
+    rule."""
     rng = np.random.default_rng(seed)
     res = 0.05
     n = 120
@@ -386,7 +387,13 @@ def test_cover_contains_every_cell_keeps_the_ratio_the_cap_and_the_footprint(
     if not info["cap_reached"]:
         assert not over.any()
     if footprint > 0 and ellipses.shape[0]:
-        assert (d >= footprint - 1e-9).all()
+        # none reaches into the disc nearer the robot than its own cells by more than a cell
+        gap_x = np.maximum.reduce([ix * res - robot[0], 0 * ix, robot[0] - (ix + 1) * res])
+        gap_y = np.maximum.reduce([iy * res - robot[1], 0 * iy, robot[1] - (iy + 1) * res])
+        cell_d = np.hypot(gap_x, gap_y)
+        own = labels[iy, ix]
+        nearest = np.array([cell_d[own == label].min() for label in cluster])
+        assert (d >= np.minimum(footprint, nearest - res) - 1e-9).all()
     if info["dropped"] == 0:
         for label in range(n_clusters):
             mine = ellipses[cluster == label]

@@ -340,7 +340,8 @@ def test_bad_poses():
         ({"resolution": 0.0}, ValueError, "resolution"),
         ({"resolution": -0.05}, ValueError, "resolution"),
         ({"window_size": 0.0}, ValueError, "window_size"),
-        ({"resolution": 1e-4}, ValueError, "cells a side"),
+        ({"resolution": 1e-4}, ValueError, "resolution"),
+        ({"window_size": 500.0}, ValueError, "cells a side"),
         ({"z_min": 1.0, "z_max": 0.5}, ValueError, "z_min"),
         ({"cluster_reach": 0.0}, ValueError, "cluster_reach"),
         ({"min_pts": 0}, ValueError, "min_pts"),
@@ -417,3 +418,35 @@ def test_random_scenes_give_valid_frames(seed, n_shapes, cells, theta):
             for dy in (0, 1):
                 px, py = x0 + (ix + dx) * res, y0 + (iy + dy) * res
                 assert np.any([inside_ellipse(e, px, py) for e in mine], axis=0).all()
+
+
+def test_perception_config_tiny_resolution_is_a_value_error():
+    with pytest.raises(ValueError, match="resolution"):
+        PerceptionConfig(resolution=5e-324)
+    with pytest.raises(ValueError, match="resolution"):
+        PerceptionConfig(resolution=20.0)
+    with pytest.raises(ValueError, match="window_size"):
+        PerceptionConfig(window_size=1e308)
+
+
+def test_perception_shared_by_threads_gives_the_sequential_results(run_in_threads):
+    """Four threads on one stage: every frame's ellipses are those a stage of its own gives. The
+    stage keeps no memory here (memory_scans = 0, n_scans = 1), so a frame's result is that
+    frame's alone whatever came before it."""
+    world = clustering_scene()
+    lidar = Lidar(seed=0)
+    clouds = [lidar.scan(world, (0.0, 0.0, 0.0)) for _ in range(4)]
+    config = PerceptionConfig(memory_scans=0, n_scans=1)
+    shared = Perception(config)
+    expected = [Perception(config).process(c, (0.0, 0.0, 0.0)).ellipses for c in clouds]
+    wrong: list = []
+
+    def f() -> None:
+        for _ in range(30):
+            for cloud, ellipses in zip(clouds, expected):
+                got = shared.process(cloud, (0.0, 0.0, 0.0)).ellipses
+                if got.shape != ellipses.shape or not np.allclose(got, ellipses, atol=1e-9):
+                    wrong.append(1)
+
+    assert run_in_threads(f, 4) == []
+    assert wrong == []

@@ -1,10 +1,15 @@
 // Ellipses that cover the clusters of an obstacle grid tightly enough to plan with: a long or
 // non-convex cluster (a wall, an L-shaped corner) gets several ellipses instead of one that
-// spans its free inner corner, and no ellipse ever reaches into the robot's own footprint.
+// spans its free inner corner, and no ellipse covers free space the robot stands in.
 //
 // Each cluster starts as one minimum bounding ellipse of its cells (all four corners of every
 // cell inside). A piece is split in two while
-//   - its ellipse reaches into the footprint disc (always, whatever the cap), or
+//   - its ellipse reaches into the footprint disc and comes nearer the robot than the piece's
+//     own cells by more than one cell (always, whatever the cap): an L's inner corner, or an
+//     ellipse spanning the robot. One that comes no nearer than the obstacle's own returns (a
+//     post, a person, a wall beside the robot) stays whole: the tracker must keep seeing one
+//     object exactly when it is close, and pieces that come and go there are new tracks that
+//     are not reported yet. Or
 //   - its ellipse's area exceeds `max_area_ratio` times the area of the piece's own cells, a
 //     cell counting as at least `min_cell` wide (so the rule means the same at every
 //     resolution: a one-cell shell of returns is as thick at 1.7 cm cells as at 5 cm),
@@ -13,8 +18,7 @@
 // split for area: so short an ellipse cannot take much free space, and a person must stay one
 // ellipse from scan to scan. The curved shell of returns a person gives sits near the area
 // limit; split in some scans and not in others, it would give the tracker detections whose
-// centres jump by half a body width, spurious velocities of metres per second. (The footprint
-// still splits it, so no ellipse reaches into the robot's footprint.)
+// centres jump by half a body width, spurious velocities of metres per second.
 // The pieces with the largest excess area are split first, and splitting for
 // area stops once `max_ellipses` ellipses exist, so the cap bounds the planner's work while the
 // worst pieces are still split. If more clusters than the cap are found, or the footprint splits

@@ -11,6 +11,8 @@ reaching the robot's footprint, at most `max_ellipses` in all.
 
 from __future__ import annotations
 
+import math
+import threading
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Dict, Optional, Sequence
@@ -19,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from .._validation import finite, integer_at_least, non_negative, positive
+from .._validation import finite, in_interval, integer_at_least, non_negative, positive
 from .clustering import GridDbscan
 from .point_cloud import as_cloud, as_pose
 
@@ -107,9 +109,10 @@ class PerceptionConfig:
 
     def __post_init__(self) -> None:
         positive(self.window_size, "window_size")
-        positive(self.resolution, "resolution")
+        # a millimetre to ten metres: beyond that the grid's cell count overflows or means nothing
+        in_interval(self.resolution, "resolution", 1e-3, 10.0, False, False)
         cells = self.window_size / self.resolution
-        if not 3 <= round(cells) <= MAX_GRID_CELLS:
+        if not (math.isfinite(cells) and 3 <= round(cells) <= MAX_GRID_CELLS):
             raise ValueError(
                 f"window_size / resolution must give 3..{MAX_GRID_CELLS} cells a side, "
                 f"got {cells:.6g}"
@@ -265,10 +268,14 @@ class Perception:
         self._cover.min_split_length = float(config.min_split_length)
         self._cover.max_ellipses = int(config.max_ellipses)
         self._cover.footprint_radius = float(config.footprint_radius)
+        # The map, the label grid, the crop buffer and the cover's footprint are the stage's
+        # own state, rewritten by every frame: calls from several threads take turns.
+        self._lock = threading.Lock()
 
     def reset(self) -> None:
         """Forget the remembered ground and obstacles (after a relocalisation or a pose jump)."""
-        self._map.reset()
+        with self._lock:
+            self._map.reset()
 
     def process(self, cloud: Any, pose: Sequence[float]) -> PerceptionResult:
         """One frame: `cloud` (n, 3) float32/float64 in the robot's body frame (x forward, z up,
@@ -276,16 +283,23 @@ class Perception:
         theta) at the time of the scan -> PerceptionResult.
 
         Raises TypeError for a non-float cloud, ValueError for a wrong shape, an empty cloud or
-        a cloud without a single finite point.
+        a cloud without a single finite point. A stage shared by threads serves one frame at a
+        time; the grids of a result stay valid until the stage's next frame, whoever asks.
         """
-        clock = time.perf_counter
-        t0 = clock()
-        cfg = self.config
+        t0 = time.perf_counter()
         points = as_cloud(cloud, "cloud")
         x, y, theta = as_pose(pose, "pose")
-        n_points = int(points.shape[0])
-        if n_points == 0:
+        if points.shape[0] == 0:
             raise ValueError("cloud must contain at least one point, got an empty (0, 3) array")
+        with self._lock:
+            return self._process(points, x, y, theta, t0)
+
+    def _process(
+        self, points: NDArray[Any], x: float, y: float, theta: float, t0: float
+    ) -> PerceptionResult:
+        clock = time.perf_counter
+        cfg = self.config
+        n_points = int(points.shape[0])
         ox, oy, n = _core.centered_grid(x, y, cfg.window_size, cfg.resolution)
         res = cfg.resolution
         size = n * res
