@@ -5,8 +5,8 @@ to the local map around the robot; update the local obstacle map (C++ `LocalMap`
 lowest return per cell over a short window of ground, the ground reference of every cell on any
 terrain, obstacle cells as steps above it, and the memory of static structure kept until rays
 pass through it); cluster the obstacle cells by grid DBSCAN with a reach in metres; cover each
-cluster by one or more minimum bounding ellipses, splitting long and non-convex ones, none
-reaching the robot's footprint, at most `max_ellipses` in all.
+cluster by one or more minimum bounding ellipses, splitting long and non-convex ones and any
+that would cover the robot's footprint, at most `max_ellipses` in all.
 """
 
 from __future__ import annotations
@@ -70,7 +70,9 @@ class PerceptionConfig:
         scans saw through it (it did not move in).
     clear_margin: how far beyond a cell a ray must reach to count as passing through it (m).
     footprint_radius: the robot's own footprint: no obstacle cell within it (grown by half a
-        cell diagonal), no ellipse reaching into it.
+        cell diagonal), and no ellipse reaching into it nearer the robot than its own cells by
+        more than a cell (such an ellipse is split; one that comes no nearer than the
+        obstacle's returns, a post or a person beside the robot, stays whole).
     max_area_ratio: a cluster's piece is split while its ellipse's area exceeds this many times
         the area of the piece's own cells, cells finer than `min_cell` counting as that wide.
     min_cell: see max_area_ratio (m); a shell of returns one cell thick is as thick at 1.7 cm
