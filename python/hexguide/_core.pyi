@@ -1,6 +1,6 @@
 # Type stubs of the private C++ extension; the public API is the hexguide package.
 # Defaults are written in the C++ code only (`= ...` here), never repeated in these stubs.
-from typing import List, Tuple
+from typing import Any, List, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -102,7 +102,7 @@ class ObstacleFilter:
     @property
     def centre_sigma(self) -> float: ...
     def predict_horizon(
-        self, steps: int, dt: float, inflate_sigmas: float = ...
+        self, steps: int, dt: float, inflate_sigmas: float = ..., growth_sigmas: float = ...
     ) -> NDArray[np.float64]: ...
 
 class ObstacleTrackSet:
@@ -138,7 +138,12 @@ class ObstacleTrackSet:
         NDArray[np.float64],
     ]: ...
     def predict(
-        self, steps: int, dt: float, inflate_sigmas: float, include_tentative: bool
+        self,
+        steps: int,
+        dt: float,
+        inflate_sigmas: float,
+        include_tentative: bool,
+        growth_sigmas: float,
     ) -> Tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int8]]: ...
 
 def mpc_cbf(
@@ -148,6 +153,7 @@ def mpc_cbf(
     user: bool,
     s: float,
     cane_angle: float,
+    barrier: str = ...,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
 # grid_dbscan.cpp
@@ -179,6 +185,64 @@ def min_bounding_ellipse(
 def cluster_ellipses(
     labels: NDArray[np.int32], x0: float, y0: float, resolution: float
 ) -> NDArray[np.float64]: ...
+
+# bounding_ellipse.cpp: several ellipses per cluster
+class CoverOptions:
+    max_area_ratio: float
+    min_cell: float
+    min_split_length: float
+    max_ellipses: int
+    footprint_x: float
+    footprint_y: float
+    footprint_radius: float
+    def __init__(self) -> None: ...
+
+def cover_clusters(
+    labels: NDArray[np.int32],
+    cells: NDArray[np.int32],
+    x0: float,
+    y0: float,
+    resolution: float,
+    options: CoverOptions,
+) -> tuple[NDArray[np.float64], NDArray[np.int32], NDArray[np.int32], dict[str, Any]]: ...
+
+# local_map.cpp
+class LocalMapConfig:
+    size: float
+    resolution: float
+    sensor_height: float
+    step_height: float
+    tall_height: float
+    edge_reach: float
+    max_slope: float
+    roughness: float
+    ground_cell: float
+    ground_scans: int
+    memory_scans: int
+    free_scans: int
+    clear_margin: float
+    footprint_radius: float
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class LocalMap:
+    def __init__(self, config: LocalMapConfig) -> None: ...
+    def update(
+        self, points: NDArray[np.float32], robot_x: float, robot_y: float
+    ) -> dict[str, Any]: ...
+    def reset(self) -> None: ...
+    @property
+    def origin(self) -> tuple[float, float]: ...
+    @property
+    def cells(self) -> int: ...
+    @property
+    def elevation(self) -> NDArray[np.float32]: ...
+    @property
+    def height(self) -> NDArray[np.float32]: ...
+    @property
+    def binary(self) -> NDArray[np.bool_]: ...
+    @property
+    def obstacle_cells(self) -> NDArray[np.int32]: ...
 
 # perception.cpp
 class CropBox:
@@ -257,6 +321,7 @@ def mpc_cbf_rows(
     next: NDArray[np.float64],
     prev: NDArray[np.float64],
     lower: NDArray[np.float64],
+    barrier: str = ...,
 ) -> None: ...
 def mpc_rollout(
     state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float
@@ -281,6 +346,7 @@ def mpc_evaluate(
     step: NDArray[np.float64] | None = None,
     kappa_robot: float = ...,
     kappa_user: float = ...,
+    barrier: str = ...,
 ) -> Tuple[
     NDArray[np.float64],
     NDArray[np.float64],

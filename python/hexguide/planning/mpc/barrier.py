@@ -1,4 +1,11 @@
-"""The barrier values the QP needs each cycle (eqs. 18-20), on the C++ kernels when built."""
+"""The barrier values the QP needs each cycle (eqs. 18-20), on the C++ kernels.
+
+`MPCConfig.barrier` chooses the clearance: "distance" (the Euclidean distance to the ellipse,
+the default) or "paper" (eq. 19); see hexguide.planning.cbf. Every barrier of a planner follows
+it: the QP's rows, the exact evaluation of its plans (hexguide.planning.mpc.exact), the
+fallback's check and the obstacle selection, so a plan is certified on the barrier it was
+planned on. `barrier()` takes the variant explicitly for that reason.
+"""
 
 from __future__ import annotations
 
@@ -25,9 +32,10 @@ def barrier(
     user: bool,
     s: float,
     phi: float,
+    variant: str,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """h (m, T) and its gradient (m, T, 3) for states (T, 3) against obstacles (m, T, 5)."""
-    return mpc_cbf(states, obs, d_safe, user, s, phi)
+    return mpc_cbf(states, obs, d_safe, user, s, phi, variant)
 
 
 def cbf_rows(
@@ -58,6 +66,7 @@ def cbf_rows(
         next_out,
         prev_out,
         lower_out,
+        cfg.barrier,
     )
 
 
@@ -88,9 +97,9 @@ def cbf_rows_reference(
     if not m_act:
         return
     if user:
-        h, g = _user_cbf(x_bar[None], obs, d_safe, cfg.s, phi)
+        h, g = _user_cbf(x_bar[None], obs, d_safe, cfg.s, phi, cfg.barrier)
     else:
-        h, g = _robot_cbf(x_bar[None], obs, d_safe)
+        h, g = _robot_cbf(x_bar[None], obs, d_safe, cfg.barrier)
     g = g[..., :width]
     gx = (g * x_bar[:, :width]).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
     nxt[:m_act] = g[:, 1:]

@@ -1,0 +1,602 @@
+#include "hexguide/local_map.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace hexguide {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr float kInf = std::numeric_limits<float>::infinity();
+// Scans that must see a cell as an obstacle before it is remembered: a walker's surface moves
+// on within three scans (0.2 s: 0.3 m at 1.5 m/s), a static object's stays.
+constexpr std::int32_t kConfirm = 3;
+
+void require(bool ok, const char* message) {
+  if (!ok) {
+    throw std::invalid_argument(message);
+  }
+}
+
+bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
+
+std::int64_t floor_div(std::int64_t a, std::int64_t b) {
+  const std::int64_t q = a / b;
+  return (a % b != 0 && (a < 0) != (b < 0)) ? q - 1 : q;
+}
+
+double median(std::vector<float>& values) {
+  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), mid, values.end());
+  return *mid;
+}
+
+}  // namespace
+
+void LocalMapConfig::validate() const {
+  require(finite_positive(size), "size must be finite and > 0");
+  require(finite_positive(resolution), "resolution must be finite and > 0");
+  require(finite_positive(sensor_height), "sensor_height must be finite and > 0");
+  require(finite_positive(step_height), "step_height must be finite and > 0");
+  require(std::isfinite(tall_height) && tall_height >= step_height,
+          "tall_height must be finite and >= step_height");
+  require(std::isfinite(edge_reach) && edge_reach >= 0.0, "edge_reach must be finite and >= 0");
+  require(std::isfinite(roughness) && roughness >= 0.0, "roughness must be finite and >= 0");
+  require(std::isfinite(max_slope) && max_slope >= 0.0, "max_slope must be finite and >= 0");
+  require(finite_positive(ground_cell), "ground_cell must be finite and > 0");
+  require(ground_scans >= 0, "ground_scans must be >= 0");
+  require(memory_scans >= 0, "memory_scans must be >= 0");
+  require(free_scans >= 0, "free_scans must be >= 0");
+  require(std::isfinite(clear_margin) && clear_margin >= 0.0,
+          "clear_margin must be finite and >= 0");
+  require(std::isfinite(footprint_radius) && footprint_radius >= 0.0,
+          "footprint_radius must be finite and >= 0");
+  const double cells = std::round(size / resolution);
+  require(cells >= 3.0 && cells <= 8192.0, "size / resolution must give 3..8192 cells a side");
+}
+
+LocalMap::LocalMap(const LocalMapConfig& config) : config_(config) {
+  config_.validate();
+  n_ = static_cast<Eigen::Index>(std::round(config_.size / config_.resolution));
+  const auto cells = static_cast<std::size_t>(n_ * n_);
+  zmax_.assign(cells, kNaN);
+  zmin_.assign(cells, kNaN);
+  height_.assign(cells, kNaN);
+  binary_.assign(cells, 0);
+  count_.assign(cells, 0);
+  memory_at_.assign(cells, -1);
+  coarse_ = std::max(1, static_cast<int>(std::lround(config_.ground_cell / config_.resolution)));
+  inv_n_ = 1.0 / static_cast<double>(n_);
+  // One more coarse cell than n / coarse: the coarse lattice is aligned with the world, not
+  // with the window.
+  nc_ = (n_ + coarse_ - 1) / coarse_ + 1;
+  coarse_col_.resize(static_cast<std::size_t>(n_));
+  coarse_row_.resize(static_cast<std::size_t>(n_));
+  coarse_ground_.assign(static_cast<std::size_t>(nc_ * nc_), kInf);
+  near_lowest_.assign(coarse_ground_.size(), kInf);
+  scratch_.assign(coarse_ground_.size(), kInf);
+  ground_.configure(nc_, config_.ground_scans);
+  images_.resize(static_cast<std::size_t>(config_.free_scans) + 1);
+  geometry_ = centered_grid(0.0, 0.0, config_.size, config_.resolution);
+}
+
+void LocalMap::near_lowest() {
+  // The lowest return within edge_reach of every coarse cell (+inf where none): a separable
+  // minimum over a square of (2 w + 1) cells. Cells never seen do not count: between the rings
+  // of a sparse scan most cells are unknown, and a step is an edge only next to lower ground.
+  const auto w =
+      static_cast<Eigen::Index>(std::lround(config_.edge_reach / (config_.resolution * coarse_)));
+  const Eigen::Index n = nc_;
+  // Both passes as minima of shifted rows, so that every inner loop runs along memory.
+  const float* lowest = reference_.lowest_data();
+  for (Eigen::Index y = 0; y < n; ++y) {
+    const float* in = lowest + y * n;
+    float* out = near_lowest_.data() + y * n;
+    std::copy(in, in + n, out);
+    for (Eigen::Index d = 1; d <= w && d < n; ++d) {
+      for (Eigen::Index x = d; x < n; ++x) {
+        out[x] = std::min(out[x], in[x - d]);
+      }
+      for (Eigen::Index x = 0; x + d < n; ++x) {
+        out[x] = std::min(out[x], in[x + d]);
+      }
+    }
+  }
+  // The vertical pass row by row, so that the inner loop runs along memory (vectorised).
+  for (Eigen::Index y = 0; y < n; ++y) {
+    float* out = scratch_.data() + y * n;
+    const float* first = near_lowest_.data() + std::max<Eigen::Index>(0, y - w) * n;
+    std::copy(first, first + n, out);
+    for (Eigen::Index k = std::max<Eigen::Index>(0, y - w) + 1; k <= std::min(n - 1, y + w); ++k) {
+      const float* in = near_lowest_.data() + k * n;
+      for (Eigen::Index x = 0; x < n; ++x) {
+        out[x] = std::min(out[x], in[x]);
+      }
+    }
+  }
+  near_lowest_.swap(scratch_);
+}
+
+bool LocalMap::walkable(double x, double y, double z) const {
+  const double fx = (x - geometry_.origin_x) / config_.resolution;
+  const double fy = (y - geometry_.origin_y) / config_.resolution;
+  if (!(fx >= 0.0 && fx < static_cast<double>(n_) && fy >= 0.0 && fy < static_cast<double>(n_))) {
+    return false;
+  }
+  const auto cell =
+      static_cast<std::size_t>(static_cast<Eigen::Index>(fy) * n_ + static_cast<Eigen::Index>(fx));
+  return zmax_[cell] - zmin_[cell] <= config_.step_height &&
+         above_ground(x, y, z) <= config_.tall_height;
+}
+
+double LocalMap::above_ground(double x, double y, double z) const {
+  const double fx = (x - geometry_.origin_x) / config_.resolution;
+  const double fy = (y - geometry_.origin_y) / config_.resolution;
+  if (!(fx >= 0.0 && fx < static_cast<double>(n_) && fy >= 0.0 && fy < static_cast<double>(n_))) {
+    return 0.0;
+  }
+  const auto ix = static_cast<Eigen::Index>(fx);
+  const auto iy = static_cast<Eigen::Index>(fy);
+  return z - ground_at(static_cast<std::int32_t>(iy * n_ + ix), ix, iy);
+}
+
+void LocalMap::mark(double x, double y, float height, LocalMapStats& stats) {
+  const double fx = (x - geometry_.origin_x) / config_.resolution;
+  const double fy = (y - geometry_.origin_y) / config_.resolution;
+  if (!(fx >= 0.0 && fx < static_cast<double>(n_) && fy >= 0.0 && fy < static_cast<double>(n_))) {
+    return;
+  }
+  const auto ix = static_cast<Eigen::Index>(fx);
+  const auto iy = static_cast<Eigen::Index>(fy);
+  const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
+  if (binary_[cell] != 0) {
+    return;
+  }
+  if (in_footprint(ix, iy)) {
+    ++stats.footprint_cells;
+    return;
+  }
+  binary_[cell] = 1;
+  obstacles_.push_back(cell);
+  if (std::isnan(height_[cell])) {
+    touched_.push_back(cell);
+    height_[cell] = height;
+  } else {
+    height_[cell] = std::max(height_[cell], height);
+  }
+  ++stats.ray_edge_cells;
+}
+
+void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
+  // Pairs of neighbouring returns of the range image: consecutive rings of a column, and the
+  // same ring in neighbouring columns, a nearer return N and a farther F. On ground no steeper
+  // than max_slope and no rougher than `roughness`:
+  //   - F stands no more than step_height + max_slope * (its extra reach) above N; a return
+  //     that stands higher is a step up (a curb's face, however far the street's last ring);
+  //   - the ray to F passed (nearly) over N, so it would have met the ground no later than
+  //     where it comes down to the lowest such ground could be after N,
+  //     z_N - roughness - max_slope (r - r_N); a return beyond that, and lower than N by more
+  //     than a step, lies past a drop. The ground ended between N and the point where the ray
+  //     to F came down to N's height, and that stretch (a drop-off's lip and the shadow behind
+  //     it, the far edge of a raised curb) is marked.
+  const RangeImage& image = images_[newest_image_];
+  if (image.empty()) {
+    return;
+  }
+  const RangeImageLayout& layout = image.layout();
+  const int last_row = std::min(layout.elevation_bins - 1, image.row_of(0.05));
+  const int cols = layout.azimuth_bins;
+  const double sx = robot_x_;
+  const double sy = robot_y_;
+  const double h = config_.sensor_height;
+  const double step = config_.step_height;
+  const double slope = config_.max_slope;
+  const double rough = config_.roughness;
+  const double walk = 0.5 * config_.resolution;
+  constexpr double kRangeNoise = 0.05;
+  constexpr double kLongestLip = 1.5;
+  struct Return {
+    double x, y, z, r;
+  };
+  auto at = [&](std::int32_t i) {
+    return Return{xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2], image.range(i)};
+  };
+  auto compare = [&](const Return& a, const Return& b) {
+    const Return& n = a.r <= b.r ? a : b;
+    const Return& f = a.r <= b.r ? b : a;
+    if (!(f.r > n.r) || !(n.r > 0.0)) {
+      return;
+    }
+    if (f.z - n.z > step + slope * (f.r - n.r)) {
+      mark(f.x, f.y, static_cast<float>(f.z - n.z), stats);
+      return;
+    }
+    // N must lie on something walkable for the ground to have ended there: not on an upright
+    // surface (a person's side, a post: the ray beside it is no evidence of a drop).
+    if (!(n.z - f.z > step) || !(h > n.z) || !walkable(n.x, n.y, n.z)) {
+      return;
+    }
+    const double descent = (h - f.z) / f.r;  // the ray's drop per metre
+    const bool beyond =
+        descent > slope && f.r > (h - n.z + rough - slope * n.r) / (descent - slope) + kRangeNoise;
+    if (beyond || above_ground(n.x, n.y, n.z) > step) {
+      const double cross = std::min((h - n.z) / descent, n.r + kLongestLip);
+      const double ux = (n.x - sx) / n.r;
+      const double uy = (n.y - sy) / n.r;
+      for (double d = n.r; d <= cross; d += walk) {
+        mark(sx + d * ux, sy + d * uy, static_cast<float>(n.z - f.z), stats);
+      }
+    }
+  };
+  // One sweep up the rows (the image is stored row by row); the last return seen in each
+  // column is the ring below the current one.
+  below_.assign(static_cast<std::size_t>(cols), -1);
+  for (int row = 0; row <= last_row; ++row) {
+    for (int col = 0; col < cols; ++col) {
+      const std::int32_t i = image.nearest(row, col);
+      if (i < 0) {
+        continue;
+      }
+      const Return p = at(i);
+      std::int32_t& below = below_[static_cast<std::size_t>(col)];
+      if (below >= 0) {
+        compare(at(below), p);
+      }
+      const std::int32_t beside = image.nearest(row, col + 1 < cols ? col + 1 : 0);
+      if (beside >= 0) {
+        compare(p, at(beside));
+      }
+      below = i;
+    }
+  }
+}
+
+void LocalMap::reset() {
+  clear_last();
+  ground_.clear();
+  memory_.clear();
+  for (RangeImage& image : images_) {
+    image.clear();
+  }
+  images_filled_ = 0;
+}
+
+void LocalMap::clear_last() {
+  for (const std::int32_t cell : touched_) {
+    zmax_[cell] = kNaN;
+    zmin_[cell] = kNaN;
+    height_[cell] = kNaN;
+    count_[cell] = 0;
+  }
+  for (const std::int32_t cell : obstacles_) {
+    binary_[cell] = 0;
+  }
+  for (const std::int32_t cell : marked_) {
+    memory_at_[cell] = -1;
+  }
+  touched_.clear();
+  obstacles_.clear();
+  marked_.clear();
+  newest_cells_ = 0;
+}
+
+double LocalMap::centre_x(Eigen::Index ix) const {
+  return geometry_.origin_x + (static_cast<double>(ix) + 0.5) * config_.resolution;
+}
+
+double LocalMap::centre_y(Eigen::Index iy) const {
+  return geometry_.origin_y + (static_cast<double>(iy) + 0.5) * config_.resolution;
+}
+
+bool LocalMap::in_footprint(Eigen::Index ix, Eigen::Index iy) const {
+  if (config_.footprint_radius <= 0.0) {
+    return false;
+  }
+  // A cell whose circumcircle reaches the footprint could not be covered without an ellipse
+  // reaching it too.
+  const double reach = config_.footprint_radius + config_.resolution * std::sqrt(0.5);
+  const double dx = centre_x(ix) - robot_x_;
+  const double dy = centre_y(iy) - robot_y_;
+  return dx * dx + dy * dy < reach * reach;
+}
+
+float LocalMap::ground_at(std::int32_t cell, Eigen::Index ix, Eigen::Index iy) const {
+  const float coarse = reference_.at(coarse_col_[static_cast<std::size_t>(ix)],
+                                     coarse_row_[static_cast<std::size_t>(iy)]);
+  const float own = zmin_[cell];
+  return own < coarse ? own : coarse;  // NaN (no return in the cell) compares false
+}
+
+void LocalMap::place_reference() {
+  coarse_x0_ = floor_div(origin_ix_, coarse_);
+  coarse_y0_ = floor_div(origin_iy_, coarse_);
+  for (Eigen::Index i = 0; i < n_; ++i) {
+    coarse_col_[static_cast<std::size_t>(i)] =
+        static_cast<std::int32_t>(floor_div(origin_ix_ + i, coarse_) - coarse_x0_);
+    coarse_row_[static_cast<std::size_t>(i)] =
+        static_cast<std::int32_t>(floor_div(origin_iy_ + i, coarse_) - coarse_y0_);
+  }
+  reference_.reset(nc_, nc_, config_.resolution * coarse_);
+}
+
+LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, double robot_y) {
+  require(n == 0 || xyz != nullptr, "points must not be null");
+  require(std::isfinite(robot_x) && std::isfinite(robot_y), "the robot's position must be finite");
+  LocalMapStats stats;
+  clear_last();
+  ++scan_;
+  robot_x_ = robot_x;
+  robot_y_ = robot_y;
+  geometry_ = centered_grid(robot_x, robot_y, config_.size, config_.resolution);
+  const double res = config_.resolution;
+  origin_ix_ = std::llround(geometry_.origin_x / res);
+  origin_iy_ = std::llround(geometry_.origin_y / res);
+  place_reference();
+  const double inv_res = 1.0 / res;
+  const auto nd = static_cast<double>(n_);
+  const double half = res * std::sqrt(0.5);
+  const double sensor_z = config_.sensor_height;
+
+  // The newest scan's free-space evidence.
+  newest_image_ = (newest_image_ + 1) % images_.size();
+  images_[newest_image_].build(xyz, n, robot_x, robot_y, sensor_z);
+  images_filled_ = std::min(images_filled_ + 1, images_.size());
+
+  // 1. The newest scan's highest and lowest return per cell: the cell of every return in a
+  // vectorised pass over the range image's offsets from the sensor, then the scatter.
+  cells_.resize(n);
+  {
+    const float* ex = images_[newest_image_].offsets_x();
+    const float* ey = images_[newest_image_].offsets_y();
+    const auto shift_x = static_cast<float>((robot_x - geometry_.origin_x) * inv_res);
+    const auto shift_y = static_cast<float>((robot_y - geometry_.origin_y) * inv_res);
+    const auto scale = static_cast<float>(inv_res);
+    const auto side = static_cast<float>(n_);
+    const auto stride = static_cast<std::int32_t>(n_);
+    std::int32_t* __restrict out = cells_.data();
+    // NaN fails every comparison; a non-finite z is dropped in the scatter below.
+    for (std::size_t i = 0; i < n; ++i) {
+      const float fx = shift_x + ex[i] * scale;
+      const float fy = shift_y + ey[i] * scale;
+      const bool inside = fx >= 0.0f && fx < side && fy >= 0.0f && fy < side;
+      const std::int32_t cell =
+          static_cast<std::int32_t>(fy) * stride + static_cast<std::int32_t>(fx);
+      out[i] = inside ? cell : -1;
+    }
+  }
+  {
+    float* __restrict lo = zmin_.data();
+    float* __restrict hi = zmax_.data();
+    std::uint8_t* __restrict seen = count_.data();
+    const std::int32_t* cells = cells_.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::int32_t cell = cells[i];
+      if (cell < 0) {
+        continue;
+      }
+      const float z = xyz[3 * i + 2];
+      if (!std::isfinite(z)) {
+        cells_[i] = -1;
+        continue;
+      }
+      const std::uint8_t count = seen[cell];
+      if (count == 0) {
+        touched_.push_back(cell);
+        lo[cell] = z;
+        hi[cell] = z;
+      } else {
+        lo[cell] = std::min(lo[cell], z);
+        hi[cell] = std::max(hi[cell], z);
+      }
+      seen[cell] = static_cast<std::uint8_t>(count + (count < 255 ? 1 : 0));
+    }
+  }
+  newest_cells_ = touched_.size();
+  for (std::size_t k = 0; k < newest_cells_; ++k) {
+    const std::int32_t cell = touched_[k];
+    Eigen::Index ix = 0;
+    Eigen::Index iy = 0;
+    locate(cell, ix, iy);
+    reference_.add(coarse_col_[static_cast<std::size_t>(ix)],
+                   coarse_row_[static_cast<std::size_t>(iy)], zmin_[cell]);
+  }
+  stats.known_cells = newest_cells_;
+
+  // 2. The remembered ground joins the reference, re-levelled against the newest scan where
+  // both have a return (the newest cells' lowest returns include obstacles; the median is the
+  // ground's shift).
+  ground_.place(coarse_x0_, coarse_y0_, scan_);
+  if (config_.ground_scans > 0) {
+    std::vector<float>& differences = differences_;
+    differences.clear();
+    for (Eigen::Index cy = 0; cy < nc_ && differences.size() < 512; ++cy) {
+      for (Eigen::Index cx = 0; cx < nc_; ++cx) {
+        const float newest = reference_.lowest(cx, cy);
+        const float known = ground_.at(cx, cy);
+        if (newest < kInf && known < kInf) {
+          differences.push_back(newest - known);
+        }
+      }
+    }
+    if (differences.size() >= 8) {
+      const auto offset = static_cast<float>(std::clamp(median(differences), -0.2, 0.2));
+      ground_.shift(offset);
+      stats.ground_offset = offset;
+    }
+    for (Eigen::Index cy = 0; cy < nc_; ++cy) {
+      for (Eigen::Index cx = 0; cx < nc_; ++cx) {
+        const float known = ground_.at(cx, cy);
+        if (known < kInf) {
+          reference_.add(cx, cy, known);
+          ++stats.ground_records;
+        }
+      }
+    }
+  }
+  // The ground below the robot is z = 0 by definition.
+  {
+    const double fx = std::clamp((robot_x - geometry_.origin_x) * inv_res, 0.0, nd - 1.0);
+    const double fy = std::clamp((robot_y - geometry_.origin_y) * inv_res, 0.0, nd - 1.0);
+    reference_.add(coarse_col_[static_cast<std::size_t>(fx)],
+                   coarse_row_[static_cast<std::size_t>(fy)], 0.0f);
+  }
+  reference_.solve(config_.max_slope);
+  near_lowest();
+
+  // 3. Heights above the ground and the obstacle cells; the rest of the newest scan's cells
+  // are ground, remembered per coarse cell for the next scans.
+  const auto step = static_cast<float>(config_.step_height);
+  const auto tall = static_cast<float>(config_.tall_height);
+  const bool keep_ground = config_.ground_scans > 0;
+  for (std::size_t k = 0; k < newest_cells_; ++k) {
+    const std::int32_t cell = touched_[k];
+    const float zmin = zmin_[cell];
+    const float zmax = zmax_[cell];
+    Eigen::Index ix = 0;
+    Eigen::Index iy = 0;
+    locate(cell, ix, iy);
+    const float h = zmax - ground_at(cell, ix, iy);
+    height_[cell] = h;
+    const auto coarse = static_cast<std::size_t>(coarse_row_[static_cast<std::size_t>(iy)] * nc_ +
+                                                 coarse_col_[static_cast<std::size_t>(ix)]);
+    const bool obstacle =
+        zmax - zmin > step || h > tall || (h > step && near_lowest_[coarse] < zmax - step);
+    if (obstacle) {
+      if (in_footprint(ix, iy)) {
+        ++stats.footprint_cells;
+        continue;
+      }
+      binary_[cell] = 1;
+      obstacles_.push_back(cell);
+    } else if (keep_ground) {
+      float& lowest = coarse_ground_[coarse];
+      lowest = std::min(lowest, zmin);
+    }
+  }
+  if (keep_ground) {
+    for (Eigen::Index cy = 0; cy < nc_; ++cy) {
+      float* row = coarse_ground_.data() + cy * nc_;
+      for (Eigen::Index cx = 0; cx < nc_; ++cx) {
+        if (row[cx] < kInf) {
+          ground_.observe(cx, cy, row[cx]);
+          row[cx] = kInf;
+        }
+      }
+    }
+  }
+
+  // Edges along the rays: consecutive returns of a column of the range image.
+  ray_edges(xyz, stats);
+
+  // 4. The memory of obstacle cells.
+  if (config_.memory_scans > 0) {
+    const RangeImage& newest = images_[newest_image_];
+    const double bottom_lift = 0.25 * config_.step_height;
+    // Rays crossing a column up to the sensor's height tell whether it stands (the range image
+    // holds no higher rays). An overhang (a table top) is cleared by the rays beneath it and
+    // found again in the scans that see it.
+    const double column = config_.sensor_height;
+    std::size_t kept = 0;
+    for (std::size_t r = 0; r < memory_.size(); ++r) {
+      const Remembered m = memory_[r];
+      const std::int64_t ix = m.gx - origin_ix_;
+      const std::int64_t iy = m.gy - origin_iy_;
+      // A cell seen fewer than kConfirm times is only a candidate, dropped unless seen again
+      // within free_scans.
+      const std::int64_t limit =
+          m.hits >= kConfirm ? config_.memory_scans : std::max(config_.free_scans, 1);
+      if (ix < 0 || iy < 0 || ix >= n_ || iy >= n_ || scan_ - m.seen > limit) {
+        continue;
+      }
+      const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
+      // A cell this scan sees as an obstacle stands; others are cleared when this scan sees
+      // their ground (two returns or more in the cell, none higher than half the remembered
+      // top), or when rays pass through them below that top. The rays are asked of half the
+      // cells each scan, in turn: a cell is cleared within two scans at half the cost.
+      const bool ask_rays = ((m.gx + m.gy + scan_) & 1) == 0;
+      if (binary_[cell] == 0) {
+        const double ground = ground_at(cell, ix, iy);
+        if (count_[cell] >= 2 && zmax_[cell] < ground + 0.5 * m.height) {
+          ++stats.cleared;
+          continue;
+        }
+        if (ask_rays && newest.seen_through(centre_x(ix), centre_y(iy), half, ground + bottom_lift,
+                                            ground + std::min<double>(m.height, column),
+                                            config_.clear_margin)) {
+          ++stats.cleared;
+          continue;
+        }
+      }
+      memory_[kept] = m;
+      memory_at_[cell] = static_cast<std::int32_t>(kept);
+      marked_.push_back(cell);
+      ++kept;
+    }
+    memory_.resize(kept);
+    // This scan's obstacle cells: refresh the remembered ones, remember the new ones unless an
+    // earlier scan saw through them (they moved in).
+    for (const std::int32_t cell : obstacles_) {
+      Eigen::Index ix = 0;
+      Eigen::Index iy = 0;
+      locate(cell, ix, iy);
+      const std::int32_t at = memory_at_[cell];
+      if (at >= 0) {
+        Remembered& m = memory_[at];
+        m.height = height_[cell];
+        m.hits += m.seen < scan_ ? 1 : 0;
+        m.seen = scan_;
+        continue;
+      }
+      const double ground = ground_at(cell, ix, iy);
+      const double top = ground + std::min<double>(height_[cell], column);
+      bool moving = false;
+      for (std::size_t back = 1; back < images_filled_ && !moving; ++back) {
+        const RangeImage& earlier =
+            images_[(newest_image_ + images_.size() - back) % images_.size()];
+        moving = earlier.seen_through(centre_x(ix), centre_y(iy), half, ground + bottom_lift, top,
+                                      config_.clear_margin);
+      }
+      if (moving) {
+        ++stats.refused_moving;
+        continue;
+      }
+      memory_at_[cell] = static_cast<std::int32_t>(memory_.size());
+      marked_.push_back(cell);
+      memory_.push_back({static_cast<std::int32_t>(origin_ix_ + ix),
+                         static_cast<std::int32_t>(origin_iy_ + iy), height_[cell], scan_, 1});
+      ++stats.remembered_new;
+    }
+    // Remembered cells this scan did not see as obstacles are obstacles too.
+    std::size_t remembered = 0;
+    for (const Remembered& m : memory_) {
+      if (m.hits < kConfirm) {
+        continue;
+      }
+      ++remembered;
+      const Eigen::Index ix = m.gx - origin_ix_;
+      const Eigen::Index iy = m.gy - origin_iy_;
+      const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
+      if (binary_[cell] != 0) {
+        continue;
+      }
+      if (in_footprint(ix, iy)) {
+        ++stats.footprint_cells;
+        continue;
+      }
+      binary_[cell] = 1;
+      obstacles_.push_back(cell);
+      if (std::isnan(height_[cell])) {
+        height_[cell] = m.height;
+        touched_.push_back(cell);
+      }
+    }
+    stats.remembered = remembered;
+  }
+  stats.obstacle_cells = obstacles_.size();
+  return stats;
+}
+
+}  // namespace hexguide
