@@ -3,6 +3,7 @@
 #include <pybind11/pybind11.h>
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "arrays.hpp"
@@ -13,6 +14,16 @@
 
 namespace hexguide::bindings {
 namespace {
+
+BarrierKind barrier_kind(const std::string& name) {
+  if (name == "distance") {
+    return BarrierKind::kDistance;
+  }
+  if (name == "paper") {
+    return BarrierKind::kPaper;
+  }
+  throw py::value_error("barrier must be 'distance' or 'paper', got '" + name + "'");
+}
 
 // The user point of a barrier call; `headings` (one per state) is required when `length` != 0
 // and kept alive by `held` for the duration of the call.
@@ -37,7 +48,7 @@ CbfPoint barrier_point(bool user, double s, double cane_angle, double length,
 
 py::tuple mpc_cbf(const py::object& states_obj, const py::object& ellipses_obj, double d_safe,
                   bool user, double s, double cane_angle, double length,
-                  const py::object& headings_obj) {
+                  const py::object& headings_obj, const std::string& barrier) {
   auto states = as_double_array(states_obj, "states");
   auto ellipses = as_double_array(ellipses_obj, "ellipses");
   require_shape(states, "states", {-1, 3});
@@ -47,8 +58,8 @@ py::tuple mpc_cbf(const py::object& states_obj, const py::object& ellipses_obj, 
   py::array_t<double> h({ellipses.shape(0), states.shape(0)});
   py::array_t<double> grad({ellipses.shape(0), states.shape(0), static_cast<py::ssize_t>(3)});
   py::array_t<double, py::array::c_style> held;
-  const CbfPoint point =
-      barrier_point(user, s, cane_angle, length, headings_obj, states.shape(0), held);
+  CbfPoint point = barrier_point(user, s, cane_angle, length, headings_obj, states.shape(0), held);
+  point.barrier = barrier_kind(barrier);
   // A few microseconds of work: releasing the GIL would cost more than it saves.
   ellipse_cbf(states.data(), steps, ellipses.data(), count, d_safe, point, h.mutable_data(),
               grad.mutable_data());
@@ -69,7 +80,7 @@ void mpc_cbf_rows(const py::object& states_obj, const py::object& ellipses_obj, 
                   bool user, double s, double cane_angle, double beta, double margin,
                   double infinity, std::size_t slots, py::array_t<double> next,
                   py::array_t<double> prev, py::array_t<double> lower, double length,
-                  const py::object& headings_obj) {
+                  const py::object& headings_obj, const std::string& barrier) {
   auto states = as_double_array(states_obj, "states");
   auto ellipses = as_double_array(ellipses_obj, "ellipses");
   require_shape(states, "states", {-1, 3});
@@ -87,8 +98,8 @@ void mpc_cbf_rows(const py::object& states_obj, const py::object& ellipses_obj, 
   double* prev_out = output(prev, "prev", slots * (z > 0 ? z - 1 : 0) * width);
   double* lower_out = output(lower, "lower", slots * z);
   py::array_t<double, py::array::c_style> held;
-  const CbfPoint point =
-      barrier_point(user, s, cane_angle, length, headings_obj, states.shape(0), held);
+  CbfPoint point = barrier_point(user, s, cane_angle, length, headings_obj, states.shape(0), held);
+  point.barrier = barrier_kind(barrier);
   cbf_rows(states.data(), z, ellipses.data(), count, slots, d_safe, point, beta, margin, infinity,
            next_out, prev_out, lower_out);
 }
@@ -99,6 +110,9 @@ py::array_t<double> mpc_rollout(const py::object& state_obj, const py::object& i
   auto inputs = as_double_array(inputs_obj, "inputs");
   require_shape(state, "state", {3});
   require_shape(inputs, "inputs", {-1, 3});
+  if (!(std::isfinite(dt) && dt > 0.0)) {
+    throw py::value_error("dt must be finite and > 0, got " + std::to_string(dt));
+  }
   py::array_t<double> out({inputs.shape(0) + 1, static_cast<py::ssize_t>(3)});
   rollout(state.data(), inputs.data(), static_cast<std::size_t>(inputs.shape(0)), dt,
           out.mutable_data());
@@ -125,7 +139,8 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
                        const py::object& v_tgt_obj, const py::object& reference_obj,
                        const py::object& u_prev_obj, const py::object& bounds_obj,
                        const py::object& step_obj, double kappa_robot, double kappa_user,
-                       bool trailer, double hinge_offset, double cane_length, double cane_bound) {
+                       bool trailer, double hinge_offset, double cane_length, double cane_bound,
+                       const std::string& barrier) {
   if (trailer && !(cane_length > 0.0)) {
     throw py::value_error("cane_length must be > 0 for the trailer");
   }
@@ -184,6 +199,7 @@ py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj
   barriers.hinge_offset = hinge_offset;
   barriers.cane_length = cane_length;
   barriers.cane_bound = cane_bound;
+  barriers.barrier = barrier_kind(barrier);
   PlanWeights w;
   w.q = weights.data();
   w.q_terminal = weights.data() + 9;
@@ -223,7 +239,7 @@ void bind_mpc(py::module_& module) {
              py::arg("u_prev"), py::arg("bounds") = py::none(), py::arg("step") = py::none(),
              py::arg("kappa_robot") = 0.0, py::arg("kappa_user") = 0.0, py::arg("trailer") = false,
              py::arg("hinge_offset") = 0.0, py::arg("cane_length") = 0.0,
-             py::arg("cane_bound") = 0.0,
+             py::arg("cane_bound") = 0.0, py::arg("barrier") = "distance",
              R"doc(A plan evaluated on the exact FC-MPC problem (eqs. 12, 20, 22).
 
 Parameters
@@ -240,6 +256,7 @@ kappa_robot, kappa_user : slack weights of the slack cost below.
 trailer : place the user as a trailer (hinge_offset behind the centre, cane_length behind the
     hinge, pulled along the cane from the cane angle) instead of on the rigid cane s; with the
     user's barrier on, |wrap(psi_k - theta_k)| <= cane_bound joins the user's shortfall.
+barrier : "distance" (default) or "paper" (eq. 19), as in mpc_cbf.
 
 Returns
 -------
@@ -276,6 +293,7 @@ Returns
              py::arg("beta"), py::arg("margin"), py::arg("infinity"), py::arg("slots"),
              py::arg("next").noconvert(), py::arg("prev").noconvert(), py::arg("lower").noconvert(),
              py::arg("length") = 0.0, py::arg("headings") = py::none(),
+             py::arg("barrier") = "distance",
              R"doc(The linearised barrier rows of eq. 20 for one agent, written in place.
 
 Parameters
@@ -289,11 +307,12 @@ slots : obstacle slots of the QP (m_max).
 next : (slots * Z * w,) coefficients of x_{k+1}, w = 3 for the user, 2 for the robot (output).
 prev : (slots * (Z-1) * w,) coefficients of x_k, k >= 1 (output).
 lower : (slots * Z,) lower bounds (output).
-length, headings : as in mpc_cbf.)doc");
+length, headings : as in mpc_cbf.
+barrier : "distance" (default) or "paper" (eq. 19), as in mpc_cbf.)doc");
   module.def("mpc_cbf", &mpc_cbf, py::arg("states"), py::arg("ellipses"), py::arg("d_safe"),
              py::arg("user"), py::arg("s"), py::arg("cane_angle"), py::arg("length") = 0.0,
-             py::arg("headings") = py::none(),
-             R"doc(Robot or user barrier h (eq. 19) and its gradient w.r.t. the robot state.
+             py::arg("headings") = py::none(), py::arg("barrier") = "distance",
+             R"doc(Robot or user barrier h and its gradient w.r.t. the robot state.
 
 Parameters
 ----------
@@ -305,6 +324,8 @@ s : cane length (user only).
 cane_angle : cane joint angle phi (user only).
 length : with headings (T,) psi_k, the user sits a further `length` behind along
     -(cos psi_k, sin psi_k), held (the trailer: s = hinge offset, cane_angle = 0).
+barrier : "distance" (default): h = signed distance to the ellipse - d_safe, never above the
+    true clearance; "paper": eq. 19, ||p - c|| - d(p) - d_safe with d(p) along the ray.
 
 Returns
 -------

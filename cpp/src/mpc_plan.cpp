@@ -84,7 +84,8 @@ double evaluate_plan(const double* state, const double* inputs, std::size_t z, d
   std::fill(shortfall, shortfall + 2 * z, 0.0);
   const double keep = 1.0 - barriers.beta;
   for (std::size_t agent = 0; agent < barriers.agents && count > 0; ++agent) {
-    const CbfPoint point = agent == 1 ? user_point(barriers, headings) : CbfPoint{};
+    CbfPoint point = agent == 1 ? user_point(barriers, headings) : CbfPoint{};
+    point.barrier = barriers.barrier;
     const double d_safe = point.user ? barriers.d_safe_user : barriers.d_safe_robot;
     double* ha = h + agent * count * steps;
     // the barrier kernel writes gradients too; this evaluation has no use for them

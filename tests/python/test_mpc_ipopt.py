@@ -1,8 +1,9 @@
 """The SQP on OSQP, converged, against IPOPT on the exact nonlinear program (CasADi).
 
 The reference NLP (hexguide/bench/_mpc_nlp.py) has the exact kinematics of eq. 12 as equality
-constraints and the exact barrier expressions of eqs. 19-20, and the trailer user's heading as a
-function of the whole trajectory; it shares no code with the QP."""
+constraints, the exact barriers of eq. 20 (the distance to the ellipse through a boundary point
+it solves for, or eq. 19 in closed form), and the trailer user's heading as a function of the
+whole trajectory; it shares no code with the QP."""
 
 from __future__ import annotations
 
@@ -22,7 +23,9 @@ M = 3
 INSTANCES_PER_VARIANT = 20  # x 4 variants = 80 instances, every one with obstacles
 
 
-def _config(cbf: str, constraint: str, z: int = Z, m: int = M) -> MPCConfig:
+def _config(
+    cbf: str, constraint: str, z: int = Z, m: int = M, barrier: str = "distance"
+) -> MPCConfig:
     return MPCConfig(
         horizon=z,
         m_max=m,
@@ -41,6 +44,7 @@ def _config(cbf: str, constraint: str, z: int = Z, m: int = M) -> MPCConfig:
         osqp_max_iter=50000,
         osqp_polish=True,
         cbf_margin=0.0,  # the NLP has no back-off
+        barrier=barrier,
     )
 
 
@@ -79,14 +83,14 @@ def _violation(cfg: MPCConfig, x0, inputs, slack, obstacles, u_prev) -> float:
     worst = float(np.max(np.abs(inputs) - cfg.input_bounds()))
     du = np.diff(np.concatenate([u_prev[None], inputs]), axis=0)
     worst = max(worst, float(np.max(np.abs(du) - cfg.accel_bounds() * cfg.dt)))
-    hs = [cbf_robot(states[None], obstacles, cfg.d_safe_robot)[0]]
+    hs = [cbf_robot(states[None], obstacles, cfg.d_safe_robot, cfg.barrier)[0]]
     if cfg.agents == 2 and not cfg.trailer:
-        hs.append(cbf_user(states[None], obstacles, cfg.d_safe_user, cfg.s)[0])
+        hs.append(cbf_user(states[None], obstacles, cfg.d_safe_user, cfg.s, None, cfg.barrier)[0])
     elif cfg.agents == 2:
         # the trailer's user along the plan (cane angle 0 at the start), and its cane bound
         users, angles = trailer_user_positions(states, cfg.hinge_offset, cfg.cane_length)
         point = np.column_stack([users, states[:, 2]])[None]
-        hs.append(cbf_robot(point, obstacles, cfg.d_safe_user)[0])
+        hs.append(cbf_robot(point, obstacles, cfg.d_safe_user, cfg.barrier)[0])
         worst = max(worst, float(np.max(np.abs(angles[1:]) - cfg.cane_bound - slack[1])))
     for i, h in enumerate(hs):
         rows = h[:, 1:] - (1 - cfg.beta) * h[:, :-1] + slack[i][None, :]
@@ -96,25 +100,29 @@ def _violation(cfg: MPCConfig, x0, inputs, slack, obstacles, u_prev) -> float:
 
 
 @pytest.mark.parametrize(
-    "cbf,constraint,z,m,count,model",
+    "cbf,constraint,z,m,count,model,barrier",
     [
-        ("robot", "hard", Z, M, INSTANCES_PER_VARIANT, "trailer"),
-        ("robot", "soft", Z, M, INSTANCES_PER_VARIANT, "trailer"),
-        ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT, "trailer"),
-        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "trailer"),
-        ("robot_user", "soft", 20, 6, 8, "trailer"),  # the real-time horizon, more obstacles
-        ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT, "rigid"),
-        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "rigid"),
+        ("robot", "hard", Z, M, INSTANCES_PER_VARIANT, "trailer", "distance"),
+        ("robot", "soft", Z, M, INSTANCES_PER_VARIANT, "trailer", "distance"),
+        ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT, "trailer", "distance"),
+        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "trailer", "distance"),
+        # the real-time horizon, more obstacles
+        ("robot_user", "soft", 20, 6, 8, "trailer", "distance"),
+        ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT, "rigid", "distance"),
+        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "rigid", "distance"),
+        # the paper's formulation: eq. 19 on the rigid cane
+        ("robot", "hard", Z, M, INSTANCES_PER_VARIANT, "rigid", "paper"),
+        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "rigid", "paper"),
     ],
 )
 def test_sqp_matches_ipopt(
-    cbf: str, constraint: str, z: int, m: int, count: int, model: str
+    cbf: str, constraint: str, z: int, m: int, count: int, model: str, barrier: str
 ) -> None:
     """The converged SQP against IPOPT: feasible on the exact problem, and within 1 % of
     IPOPT's cost. The trailer user's SQP holds the user's headings within each linearisation,
     so its fixed point need not be the NLP's: with the user's barrier it may miss the 1 % on two
     instances of each set (1, 1 and 2 did when measured; docs/mpc.md, "Held headings")."""
-    cfg = replace(_config(cbf, constraint, z, m), user_model=model)
+    cfg = replace(_config(cbf, constraint, z, m, barrier), user_model=model)
     misses = 0
     reference_solver = IpoptMPC(cfg, m)
     rng = np.random.default_rng({"robot": 11, "robot_user": 23}[cbf] + len(constraint) + z)
@@ -142,7 +150,7 @@ def test_sqp_matches_ipopt(
         else:
             assert abs(sol.cost - cost_ip) <= 0.01 * cost_ip, (sol.cost, cost_ip)
         states = rollout(x0, sol.inputs, cfg.dt)
-        h = cbf_robot(states[None], obstacles, cfg.d_safe_robot)[0]
+        h = cbf_robot(states[None], obstacles, cfg.d_safe_robot, cfg.barrier)[0]
         rows = h[:, 1:] - (1 - cfg.beta) * h[:, :-1] + sol.slack[0][None, :]
         active += int(np.min(rows) < 1e-4)
         compared += 1

@@ -36,7 +36,8 @@ struct PlanBarriers {
   bool trailer = false;
   double hinge_offset = 0.0;
   double cane_length = 0.0;
-  double cane_bound = 0.0;  // |cane angle| limit (rad), trailer only
+  double cane_bound = 0.0;                       // |cane angle| limit (rad), trailer only
+  BarrierKind barrier = BarrierKind::kDistance;  // the clearance h measures (mpc_cbf.hpp)
 };
 
 // Input limits of eq. 15 and, optionally, the acceleration limits relative to the previous input.

@@ -1,4 +1,10 @@
-"""The barrier values the QP needs each cycle (eqs. 18-20), on the C++ kernels when built.
+"""The barrier values the QP needs each cycle (eqs. 18-20), on the C++ kernels.
+
+`MPCConfig.barrier` chooses the clearance: "distance" (the Euclidean distance to the ellipse,
+the default) or "paper" (eq. 19); see hexguide.planning.cbf. Every barrier of a planner follows
+it: the QP's rows, the exact evaluation of its plans (hexguide.planning.mpc.exact), the
+fallback's check and the obstacle selection, so a plan is certified on the barrier it was
+planned on; every function here takes the planner's configuration for that reason.
 
 Where the user is (the user model: the rigid cane of eq. 18 or the trailer, docs/mpc.md) is kept
 apart from the barrier of a point: `user_point` gives the point's parameters for the kernels, which
@@ -84,14 +90,15 @@ def barrier(
     headings: Optional[NDArray[np.float64]] = None,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """h (m, T) and its gradient (m, T, 3) of the robot's or the user's barrier for states
-    (T, 3) against obstacles (m, T, 5); the user's headings are predicted along the states
-    unless given (held: the gradient then reaches the user through the hinge only)."""
+    (T, 3) against obstacles (m, T, 5), on the configuration's barrier; the user's headings are
+    predicted along the states unless given (held: the gradient then reaches the user through
+    the hinge only)."""
     if not user:
-        return mpc_cbf(states, obs, cfg.d_safe_robot, False, 0.0, 0.0)
+        return mpc_cbf(states, obs, cfg.d_safe_robot, False, 0.0, 0.0, barrier=cfg.barrier)
     if headings is None:
         headings = user_headings(cfg, states, phi)
     s, angle, length, held = user_point(cfg, phi, headings)
-    return mpc_cbf(states, obs, cfg.d_safe_user, True, s, angle, length, held)
+    return mpc_cbf(states, obs, cfg.d_safe_user, True, s, angle, length, held, cfg.barrier)
 
 
 def cbf_rows(
@@ -126,6 +133,7 @@ def cbf_rows(
         lower_out,
         length,
         held,
+        cfg.barrier,
     )
 
 
@@ -157,9 +165,11 @@ def cbf_rows_reference(
         return
     if user:
         s, angle, length, held = user_point(cfg, phi, headings)
-        h, g = _user_cbf(x_bar[None], obs, cfg.d_safe_user, s, angle, length, held)
+        h, g = _user_cbf(
+            x_bar[None], obs, cfg.d_safe_user, s, angle, length, held, barrier=cfg.barrier
+        )
     else:
-        h, g = _robot_cbf(x_bar[None], obs, cfg.d_safe_robot)
+        h, g = _robot_cbf(x_bar[None], obs, cfg.d_safe_robot, cfg.barrier)
     g = g[..., :width]
     gx = (g * x_bar[:, :width]).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
     nxt[:m_act] = g[:, 1:]

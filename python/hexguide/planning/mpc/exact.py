@@ -196,6 +196,7 @@ def evaluate(
         cfg.hinge_offset,
         cfg.cane_length,
         cfg.cane_bound,
+        cfg.barrier,
     )
     worst, total, squares, slack_cost = summary
     if cfg.soft:
@@ -236,10 +237,14 @@ def evaluate_reference(
     h = []
     for agent in range(cfg.agents):
         if agent == 0:
-            h.append(_robot_cbf(states[None], obs, cfg.d_safe_robot)[0])
+            h.append(_robot_cbf(states[None], obs, cfg.d_safe_robot, cfg.barrier)[0])
         else:
             s, angle, length, held = user_point(cfg, phi, headings)
-            h.append(_user_cbf(states[None], obs, cfg.d_safe_user, s, angle, length, held)[0])
+            h.append(
+                _user_cbf(
+                    states[None], obs, cfg.d_safe_user, s, angle, length, held, barrier=cfg.barrier
+                )[0]
+            )
     conditions = [barrier_conditions(cfg, values) for values in h] if obs.shape[0] else []
     shortfall = np.zeros((2, z))
     for agent, rows in enumerate(conditions):
