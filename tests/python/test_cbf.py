@@ -325,15 +325,15 @@ def test_cpp_kernel_matches_numpy(barrier):
     )
     ell[0, 0, :2] = states[0, :2]  # one point exactly at a centre
     ell[1, 1, 2] = ell[1, 1, 3]  # a circle
-    h, g = core.mpc_cbf(states, ell, 0.3, False, 0.9, 0.2, barrier)
+    h, g = core.mpc_cbf(states, ell, 0.3, False, 0.9, 0.2, barrier=barrier)
     h_ref, g_ref = cbf_robot(states, ell, 0.3, barrier)
     np.testing.assert_allclose(h, h_ref, atol=1e-12)
     np.testing.assert_allclose(g, g_ref, atol=1e-12)
-    h, g = core.mpc_cbf(states, ell, 0.25, True, 0.9, 0.2, barrier)
+    h, g = core.mpc_cbf(states, ell, 0.25, True, 0.9, 0.2, barrier=barrier)
     h_ref, g_ref = cbf_user(states, ell, 0.25, 0.9, 0.2, barrier)
     np.testing.assert_allclose(h, h_ref, atol=1e-12)
     np.testing.assert_allclose(g, g_ref, atol=1e-12)
     with pytest.raises(ValueError, match="ellipses"):
-        core.mpc_cbf(states, ell[:, :5], 0.3, False, 0.9, 0.0, barrier)
+        core.mpc_cbf(states, ell[:, :5], 0.3, False, 0.9, 0.0, barrier=barrier)
     with pytest.raises(ValueError, match="barrier"):
-        core.mpc_cbf(states, ell, 0.3, False, 0.9, 0.0, "ray")
+        core.mpc_cbf(states, ell, 0.3, False, 0.9, 0.0, barrier="ray")
