@@ -62,8 +62,8 @@ clean:
 # AddressSanitizer + UndefinedBehaviorSanitizer (LeakSanitizer on), both suites run with them;
 # then ThreadSanitizer on the C++ suite and the threaded Python tests. SANITIZE_TESTS is the
 # Python set run under ASan (the whole suite: SANITIZE_TESTS=tests/python). The reports go to
-# $(SAN)/logs; any report fails the target. SANITIZE_PENDING_* leave out the findings that wait
-# for the perception merge (tests/python/test_hardening_pending.py); empty them once fixed.
+# $(SAN)/logs; any report fails the target. SANITIZE_PENDING_* leave out the findings not yet
+# fixed (docs/reliability.md, "Sanitizers"); empty them once fixed.
 SANITIZE_TESTS ?= tests/python/test_hardening.py tests/python/test_route.py \
   tests/python/test_force_rls.py tests/python/test_clustering.py tests/python/test_ellipse.py \
   tests/python/test_elevation.py tests/python/test_point_cloud.py tests/python/test_sobel.py \

@@ -8,9 +8,7 @@ ValueError/TypeError; anything else, or a crash, is a finding (libFuzzer keeps t
     make fuzz-atheris                  # 20000 runs
     python tests/fuzz/fuzz_entry_points.py -atheris_runs=100000 -max_len=4096
 
-Findings and run counts are in docs/reliability.md. KNOWN_PENDING lists the exception types of
-the defects waiting in tests/python/test_hardening_pending.py, tolerated here so the fuzzer
-looks further.
+Findings and run counts are in docs/reliability.md.
 """
 
 from __future__ import annotations
@@ -25,8 +23,6 @@ with atheris.instrument_imports():
     import numpy as np
 
     import hexguide as h
-
-KNOWN_PENDING: Dict[str, Tuple[type, ...]] = {"PerceptionConfig": (OverflowError,)}
 
 
 def _floats(fdp: atheris.FuzzedDataProvider, n: int, dtype: Any = np.float64) -> np.ndarray:
@@ -120,8 +116,6 @@ def one_input(data: bytes) -> None:
             warnings.simplefilter("ignore")
             TARGETS[name](fdp)
     except (ValueError, TypeError):
-        pass
-    except KNOWN_PENDING.get(name, ()):
         pass
 
 

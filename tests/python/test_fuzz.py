@@ -9,9 +9,8 @@ commands) are finite. In the suite each test runs the `suite` profile's budget; 
 
     make fuzz-long        # HEXGUIDE_FUZZ_PROFILE=long, 20x the examples per test
 
-with its case count and findings in docs/reliability.md. Findings in the planner, perception,
-barrier and tracker are tests in test_hardening_pending.py; they are tolerated here, by entry
-point and exception type only, in KNOWN_PENDING.
+with its case count and findings in docs/reliability.md; each finding, once fixed, is a
+regression test in test_hardening.py or the module's own test file.
 """
 
 from __future__ import annotations
@@ -36,11 +35,6 @@ settings.register_profile(
     "long", max_examples=500, deadline=None, suppress_health_check=list(HealthCheck)
 )
 PROFILE = settings.get_profile(os.environ.get("HEXGUIDE_FUZZ_PROFILE", "suite"))
-
-#: (entry point, exception type) pairs of defects waiting in test_hardening_pending.py.
-KNOWN_PENDING: Dict[str, Tuple[type, ...]] = {
-    "PerceptionConfig": (OverflowError,),  # test_perception_config_tiny_resolution...
-}
 
 EXTREMES = [
     0.0,
@@ -104,14 +98,12 @@ def hostile_values() -> st.SearchStrategy:
     )
 
 
-def _call(name: str, fn: Callable[..., Any], *args: Any) -> Any:
+def _call(fn: Callable[..., Any], *args: Any) -> Any:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             return fn(*args)
     except (ValueError, TypeError):
-        return None
-    except KNOWN_PENDING.get(name, ()):
         return None
 
 
@@ -127,7 +119,7 @@ def test_every_entry_point_takes_hostile_arguments(name):
     @settings(PROFILE)
     @given(st.lists(hostile_values(), max_size=4))
     def check(args: List[Any]) -> None:
-        _call(name, fn, *args)
+        _call(fn, *args)
 
     check()
 
@@ -154,12 +146,11 @@ def _methods() -> Dict[str, Callable[[], Tuple[Any, str]]]:
 def test_every_stateful_method_takes_hostile_arguments(name):
     obj, method = _methods()[name]()
     fn = getattr(obj, method)
-    owner = name.split(".")[0]
 
     @settings(PROFILE)
     @given(st.lists(hostile_values(), max_size=6))
     def check(args: List[Any]) -> None:
-        out = _call(owner, fn, *args)
+        out = _call(fn, *args)
         if name == "GuideController.step" and out is not None:
             assert np.isfinite(out[0]).all()
 

@@ -235,6 +235,21 @@ def test_ragged_lists_name_the_argument():
         v.real_array([2**80], "x")
 
 
+def test_perception_ragged_lists_name_the_argument():
+    with pytest.raises(ValueError, match="points must be a rectangular array"):
+        h.crop_points([[0.0, 0.0, 0.0], [1.0, 2.0]], (0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="cloud must be a rectangular array"):
+        h.Perception().process([[0.0, 0.0, 0.0], [1.0, 2.0]], (0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="elevation must be a rectangular array"):
+        h.sobel_gradient([[0.0, 1.0], [1.0]], 0.1)
+    with pytest.raises(ValueError, match="gradient must be a rectangular array"):
+        h.binarize([[0.0, 1.0]], [[0.0, 1.0], [1.0]], 0.1, 1.0)
+    with pytest.raises(ValueError, match="occupancy must be a rectangular array"):
+        h.grid_dbscan([[1, 0], [1]])
+    with pytest.raises(ValueError, match="labels must be a rectangular array"):
+        h.cluster_ellipses([[0, -1], [0]], (0.0, 0.0), 0.1)
+
+
 def test_output_buffer_dtype_compared_by_value_after_pickle():
     out = pickle.loads(pickle.dumps(np.full((4, 4), 7, dtype=np.int32)))
     assert out.dtype is not np.dtype(np.int32)  # the pickle made a distinct dtype object

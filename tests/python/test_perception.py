@@ -450,3 +450,57 @@ def test_perception_shared_by_threads_gives_the_sequential_results(run_in_thread
 
     assert run_in_threads(f, 4) == []
     assert wrong == []
+
+
+def _relative(ellipses: np.ndarray, x0: float, y0: float) -> np.ndarray:
+    """The ellipses with their centres relative to (x0, y0)."""
+    local = ellipses.copy()
+    local[:, 0] -= x0
+    local[:, 1] -= y0
+    return local
+
+
+# 5e6 + 0.0137 m: a position off the grid's lattice in world coordinates.
+@pytest.mark.parametrize("offset", [1e5, 1e6, 5e6, 5e6 + 0.0137])
+def test_perception_results_do_not_depend_on_the_map_origin(offset):
+    """The same scans walked at the world origin and at (offset, offset), a UTM-like position at
+    5e6 m, give the same ellipses relative to the robot: the map works relative to an anchor near
+    the robot, in float64 until the crop. Before, 1e5 m put the centres 5.5 cm off, 1e6 m found
+    222 obstacles and (5e6, 5e6) none. Three frames, so that the remembered map moves too."""
+    world = clustering_scene()
+    lidar = Lidar(seed=0)
+    poses = [(0.0, 0.0, 0.0), (0.2, 0.05, 0.1), (0.4, 0.1, 0.2)]
+    clouds = [lidar.scan(world, pose) for pose in poses]
+    near, far = Perception(), Perception()
+    for cloud, (x, y, theta) in zip(clouds, poses):
+        a = near.process(cloud, (x, y, theta))
+        b = far.process(cloud, (x + offset, y + offset, theta))
+    assert len(a.ellipses) > 5
+    assert b.ellipses.shape == a.ellipses.shape
+    np.testing.assert_allclose(_relative(b.ellipses, offset, offset), a.ellipses, atol=1e-6)
+    assert b.origin[0] - offset == pytest.approx(a.origin[0], abs=1e-6)
+    assert b.origin[1] - offset == pytest.approx(a.origin[1], abs=1e-6)
+    np.testing.assert_array_equal(b.binary, a.binary)
+
+
+def test_perception_moves_its_anchor_and_starts_a_new_map_beyond_the_anchor_reach():
+    """A robot moved farther than ANCHOR_REACH from the first pose gets the ellipses a new stage
+    gives there: the old map is forgotten rather than kept in coordinates that lose precision."""
+    from hexguide.perception.stage import ANCHOR_REACH
+
+    world = clustering_scene()
+    lidar = Lidar(seed=0)
+    first, second = lidar.scan(world, (0.0, 0.0, 0.0)), lidar.scan(world, (0.0, 0.0, 0.0))
+    jump = 1.5 * ANCHOR_REACH
+    moved = Perception()
+    moved.process(first, (0.0, 0.0, 0.0))
+    got = moved.process(second, (jump, 0.0, 0.0)).ellipses
+    fresh = Perception().process(second, (jump, 0.0, 0.0)).ellipses
+    assert got.shape == fresh.shape
+    np.testing.assert_allclose(got, fresh)
+
+
+def test_perception_refuses_a_pose_beyond_the_map():
+    cloud = np.ones((5, 3), dtype=np.float32)
+    with pytest.raises(ValueError, match="pose"):
+        Perception().process(cloud, (0.0, -2e9, 0.0))

@@ -168,3 +168,14 @@ def test_crop_rejects_bad_center():
         hexguide.crop_points(cloud, center=1.0)
     with pytest.raises(ValueError, match=r"center\[0\]"):
         hexguide.crop_points(cloud, center=(math.nan, 0.0))
+
+
+@pytest.mark.parametrize("pose", [(1e39, 0.0, 0.0), (0.0, -1.0000001e9, 0.0)])
+def test_crop_points_refuses_a_pose_beyond_the_map(pose):
+    """A pose beyond 1e9 m is refused by name: at x = 1e39 the float32 points were inf."""
+    cloud = np.ones((5, 3), dtype=np.float32)
+    with pytest.raises(ValueError, match="pose"):
+        hexguide.crop_points(cloud, pose)
+    # The limit itself is a position like any other.
+    kept = hexguide.crop_points(cloud, (1e9, 0.0, 0.0), window_size=1e3).points
+    assert kept.shape == (5, 3) and np.isfinite(kept).all()

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from .._validation import integer_at_least
+from .._validation import as_numeric_array, integer_at_least
 
 # Reaches beyond any grid's side behave alike; the cap keeps the value a C int.
 _MAX_PARAMETER = 2**31 - 1
@@ -26,7 +26,7 @@ _MAX_PARAMETER = 2**31 - 1
 def _occupancy(value: Any, name: str = "occupancy") -> NDArray[Any]:
     if isinstance(value, (str, bytes)) or value is None:
         raise TypeError(f"{name} must be a 2-D array of bool or uint8, got {type(value).__name__}")
-    grid = value if isinstance(value, np.ndarray) else np.asarray(value)
+    grid = value if isinstance(value, np.ndarray) else as_numeric_array(value, name)
     if grid.dtype != np.bool_ and grid.dtype != np.uint8:
         raise TypeError(f"{name} must have dtype bool or uint8, got {grid.dtype}")
     if grid.ndim != 2:

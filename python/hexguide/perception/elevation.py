@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from .._validation import finite, finite_tuple, grid_shape, positive
+from .._validation import as_numeric_array, finite, finite_tuple, grid_shape, positive
 from .point_cloud import as_cloud
 
 
@@ -30,7 +30,7 @@ def as_grid(grid: Any, name: str) -> NDArray[np.float32]:
     """A 2-D float32 grid (NaN allowed, inf not)."""
     if isinstance(grid, (str, bytes)) or grid is None:
         raise TypeError(f"{name} must be a 2-D float array, got {type(grid).__name__}")
-    array = np.asarray(grid)
+    array = as_numeric_array(grid, name)
     if array.dtype == object or array.dtype.kind not in "fiu":
         raise TypeError(f"{name} must hold real numbers, got dtype {array.dtype}")
     if array.ndim != 2:

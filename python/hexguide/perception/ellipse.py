@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from .._validation import finite_tuple, positive, real_array
+from .._validation import as_numeric_array, finite_tuple, positive, real_array
 
 
 def min_bounding_ellipse(points: Any) -> tuple[float, float, float, float, float]:
@@ -59,7 +59,7 @@ def cluster_ellipses(labels: Any, origin: Any, resolution: float) -> NDArray[np.
     """
     if isinstance(labels, (str, bytes)) or labels is None:
         raise TypeError(f"labels must be a 2-D integer array, got {type(labels).__name__}")
-    grid = labels if isinstance(labels, np.ndarray) else np.asarray(labels)
+    grid = labels if isinstance(labels, np.ndarray) else as_numeric_array(labels, "labels")
     if grid.dtype.kind not in "iu":
         raise TypeError(f"labels must have an integer dtype, got {grid.dtype}")
     if grid.ndim != 2:

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from .._validation import finite_tuple, positive, real
+from .._validation import as_numeric_array, finite_tuple, positive, real
 
 Pose = Tuple[float, float, float]
 
@@ -42,7 +42,7 @@ def as_cloud(points: Any, name: str = "points") -> NDArray[Any]:
     """
     if isinstance(points, (str, bytes)) or points is None:
         raise TypeError(f"{name} must be an (n, 3) float array, got {type(points).__name__}")
-    array = points if isinstance(points, np.ndarray) else np.asarray(points)
+    array = points if isinstance(points, np.ndarray) else as_numeric_array(points, name)
     if array.dtype not in (np.float32, np.float64):
         raise TypeError(f"{name} must have dtype float32 or float64, got {array.dtype}")
     if array.ndim != 2 or array.shape[1] != 3:
@@ -50,9 +50,18 @@ def as_cloud(points: Any, name: str = "points") -> NDArray[Any]:
     return np.ascontiguousarray(array)
 
 
+#: Positions farther from the world origin than this are refused: beyond it a float32 point
+#: loses more than a metre (at 1e39 it overflows), and no map of the Earth needs it.
+MAX_POSITION = 1.0e9
+
+
 def as_pose(pose: Any, name: str = "pose") -> Pose:
-    """A finite (x, y, theta) triple."""
+    """A finite (x, y, theta) triple with |x|, |y| <= MAX_POSITION."""
     x, y, theta = finite_tuple(pose, name, ("x", "y", "theta"))
+    if max(abs(x), abs(y)) > MAX_POSITION:
+        raise ValueError(
+            f"{name} x and y must be within {MAX_POSITION:g} m of the world origin, got ({x}, {y})"
+        )
     return x, y, theta
 
 

@@ -28,6 +28,11 @@ from .point_cloud import as_cloud, as_pose
 #: Grids larger than this a side are refused (900 x 900 is the paper's finest).
 MAX_GRID_CELLS = 4096
 
+#: The map works in a frame whose origin (the anchor) lies near the robot: its points are float32
+#: and its cells int32, exact to a millimetre only within about 10 km of that origin. Farther
+#: from the anchor than this, the stage moves the anchor to the robot and starts a new map.
+ANCHOR_REACH = 1.0e4
+
 # The window and height band default to the C++ crop box's, the local map's and the ellipse
 # cover's fields to their C++ structs, so each is written once (cpp/include/hexguide/
 # point_cloud.hpp, local_map.hpp, obstacle_cover.hpp).
@@ -270,6 +275,7 @@ class Perception:
         self._cover.min_split_length = float(config.min_split_length)
         self._cover.max_ellipses = int(config.max_ellipses)
         self._cover.footprint_radius = float(config.footprint_radius)
+        self._anchor: Optional[tuple[float, float]] = None
         # The map, the label grid, the crop buffer and the cover's footprint are the stage's
         # own state, rewritten by every frame: calls from several threads take turns.
         self._lock = threading.Lock()
@@ -278,6 +284,20 @@ class Perception:
         """Forget the remembered ground and obstacles (after a relocalisation or a pose jump)."""
         with self._lock:
             self._map.reset()
+            self._anchor = None
+
+    def _local(self, x: float, y: float) -> tuple[float, float]:
+        """The anchor of the map's frame for a robot at world (x, y), set on the first frame and
+        moved (with a new map) when the robot is more than ANCHOR_REACH from it."""
+        anchor = self._anchor
+        if anchor is None or max(abs(x - anchor[0]), abs(y - anchor[1])) > ANCHOR_REACH:
+            if anchor is not None:
+                self._map.reset()
+            # The robot's own position, so that the grid's cells, fine and coarse, lie where
+            # they would at any other place on Earth for the same walk.
+            anchor = (x, y)
+            self._anchor = anchor
+        return anchor
 
     def process(self, cloud: Any, pose: Sequence[float]) -> PerceptionResult:
         """One frame: `cloud` (n, 3) float32/float64 in the robot's body frame (x forward, z up,
@@ -302,6 +322,10 @@ class Perception:
         clock = time.perf_counter
         cfg = self.config
         n_points = int(points.shape[0])
+        # Everything below works relative to the anchor, in float64 until the crop; world
+        # coordinates come back only in the ellipses' centres and the grid's origin.
+        ax, ay = self._local(x, y)
+        x, y = x - ax, y - ay
         ox, oy, n = _core.centered_grid(x, y, cfg.window_size, cfg.resolution)
         res = cfg.resolution
         size = n * res
@@ -335,6 +359,8 @@ class Perception:
         ellipses, clusters, cells, info = _core.cover_clusters(
             self._labels, self._map.obstacle_cells, ox, oy, res, cover
         )
+        ellipses[:, 0] += ax
+        ellipses[:, 1] += ay
         t4 = clock()
 
         return PerceptionResult(
@@ -345,7 +371,7 @@ class Perception:
             height=self._map.height,
             binary=binary,
             labels=_read_only(self._labels),
-            origin=(float(ox), float(oy)),
+            origin=(float(ax + ox), float(ay + oy)),
             resolution=res,
             n_points=n_points,
             n_non_finite=int(n_non_finite),
