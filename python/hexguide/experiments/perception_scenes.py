@@ -19,7 +19,8 @@ The robot walks straight for `--scans` scans at 10 Hz; the last scan is scored:
 - free area lost: the share of the truly free cells within 5 m (farther than one cell from
   every footprint; the ground beyond a drop-off is the drop-off's) inside an ellipse;
 - ellipses reaching into the robot's footprint, and the largest ratio of an ellipse's area to
-  its cells' area (cells finer than PerceptionConfig.min_cell counted as that wide).
+  its cells' area (cells finer than PerceptionConfig.min_cell counted as that wide), apart for
+  the clusters no longer than min_split_length, which the cover leaves whole.
 
 The same scans go through the front end as the paper describes it (eq. 24 on absolute heights
 and the Sobel slope, grid DBSCAN k = 1, one minimum ellipse per cluster, a window of ground
@@ -114,7 +115,8 @@ class SceneScore:
     false_obstacles: int = 0
     free_lost: float = 0.0
     footprint_ellipses: int = 0
-    worst_area_ratio: float = 0.0
+    worst_area_ratio: float = 0.0  # ellipses of clusters longer than min_split_length
+    worst_short_area_ratio: float = 0.0  # those of shorter clusters (kept whole)
     ellipses: int = 0
     clusters: int = 0
     cap_reached: bool = False
@@ -272,7 +274,12 @@ def run_scene(
     if result.n_ellipses:
         area = math.pi * result.ellipses[:, 2] * result.ellipses[:, 3]
         cell = max(resolution, config.min_cell)
-        mine.worst_area_ratio = float((area / (result.ellipse_cells * cell * cell)).max())
+        ratio = area / (result.ellipse_cells * cell * cell)
+        # A cluster's length is that of its own minimum ellipse, as the cover measures it.
+        whole = _core.cluster_ellipses(np.array(result.labels), *result.origin, resolution)
+        short = 2.0 * whole[result.ellipse_clusters, 2:4].max(axis=1) <= config.min_split_length
+        mine.worst_area_ratio = float(ratio[~short].max(initial=0.0))
+        mine.worst_short_area_ratio = float(ratio[short].max(initial=0.0))
     theirs = None
     if paper is not None and paper_ellipses is not None:
         theirs = score(
@@ -309,6 +316,7 @@ def summarize(scores: Sequence[SceneScore]) -> Dict[str, Any]:
         "free_lost_p90": float(np.percentile([s.free_lost for s in scores], 90)) if scores else 0.0,
         "footprint_ellipses": sum(s.footprint_ellipses for s in scores),
         "worst_area_ratio": max((s.worst_area_ratio for s in scores), default=0.0),
+        "worst_short_area_ratio": max((s.worst_short_area_ratio for s in scores), default=0.0),
         "cap_reached": sum(1 for s in scores if s.cap_reached),
         "ellipses_median": statistics.median(s.ellipses for s in scores) if scores else 0,
     }
@@ -348,7 +356,9 @@ def run(args: argparse.Namespace) -> int:
     table = (
         f"{len(runs)} scenes (seeds {args.first_seed}..{args.first_seed + args.scenes - 1}), "
         f"{args.scans} scans each, {args.resolution * 100:g} cm cells; largest ellipse area / "
-        f"its cells' area {ours['worst_area_ratio']:.2f}; ellipse cap "
+        f"its cells' area {ours['worst_area_ratio']:.2f} (clusters no longer than "
+        f"{PerceptionConfig().min_split_length:g} m, kept whole: "
+        f"{ours['worst_short_area_ratio']:.2f}); ellipse cap "
         f"{PerceptionConfig().max_ellipses} reached in {ours['cap_reached']} scenes; "
         f"{statistics.mean(r.seconds for r in runs):.1f} s per scene\n\n"
         + markdown_table(headers, rows)
