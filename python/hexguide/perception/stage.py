@@ -28,6 +28,13 @@ from .point_cloud import as_cloud, as_pose
 #: Grids larger than this a side are refused (900 x 900 is the paper's finest).
 MAX_GRID_CELLS = 4096
 
+#: The crop keeps returns this far beyond the window's edge too: the map places none of them in
+#: a cell, but its free-space evidence needs the rays that end there, which pass through the
+#: cells near the edge (without them a walker's trail 6-7.5 m away is never cleared). On the
+#: scene suite 1.5 m cleared most such trails; 3 m and 7.5 m gave more false obstacles on flat
+#: ground and reached the ellipse cap (docs/perception.md).
+FREE_SPACE_MARGIN = 1.5
+
 #: The map works in a frame whose origin (the anchor) lies near the robot: its points are float32
 #: and its cells int32, exact to a millimetre only within about 10 km of that origin. Farther
 #: from the anchor than this, the stage moves the anchor to the robot and starts a new map.
@@ -194,8 +201,9 @@ class PerceptionResult:
     the stage's buffers, valid until its next `process` call; `copy()` keeps them.
     origin: world (x0, y0) of the grid's outer corner; resolution: cell side.
     n_points: rows of the input cloud; n_non_finite: its NaN/inf rows (no-returns, dropped);
-    n_kept: points of the newest scan inside the window and band; n_history: remembered ground
-    records of earlier scans binned into this frame.
+    n_kept: points of the newest scan inside the band and the window grown by
+    FREE_SPACE_MARGIN on every side (those beyond the window only clear the map);
+    n_history: remembered ground records of earlier scans binned into this frame.
     n_clusters: grid DBSCAN clusters; max_ellipses: the cap on the ellipses; cap_reached:
     whether it was reached (splitting stopped there); n_dropped: ellipses dropped beyond it
     (the farthest); n_over_ratio: ellipses left above max_area_ratio for want of room (those
@@ -335,7 +343,7 @@ class Perception:
             points,
             (x, y, theta),
             (ox + 0.5 * size, oy + 0.5 * size),
-            size,
+            size + 2.0 * FREE_SPACE_MARGIN,
             cfg.z_min,
             cfg.z_max,
             self._crop_buffer[:n_points],
