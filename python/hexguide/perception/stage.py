@@ -289,7 +289,8 @@ class Perception:
         self._lock = threading.Lock()
 
     def reset(self) -> None:
-        """Forget the remembered ground and obstacles (after a relocalisation or a pose jump)."""
+        """Forget the remembered ground and obstacles (after a relocalisation or a pose jump);
+        the next frame sets a new anchor."""
         with self._lock:
             self._map.reset()
             self._anchor = None
