@@ -320,9 +320,7 @@ def test_disjoint_safe_sets_put_the_user_first():
     world = World(
         statics=(Box((0.95, 0.0), (0.3, 3.0), 0.0, 1.5), Box((-1.65, 0.0), (0.3, 3.0), 0.0, 1.5))
     )
-    config = _config(
-        d_safe_robot=0.75, d_safe_user=0.75, Q=0.0, Q_terminal=0.0, cane_angle_max=0.3
-    )
+    config = _config(d_safe_robot=0.75, d_safe_user=0.75, Q=0.0, Q_terminal=0.0, cane_angle_max=0.3)
     run = _run(
         lambda t, inputs: None,
         6.0,
