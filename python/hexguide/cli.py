@@ -79,6 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _add_table(subparsers: argparse._SubParsersAction) -> None:
+    from .experiments.scenario import add_override_argument
+
     table = subparsers.add_parser(
         "table",
         help="seeded trials of a scenario under the four CBF variants (Tables III and IV)",
@@ -93,6 +95,7 @@ def _add_table(subparsers: argparse._SubParsersAction) -> None:
     table.add_argument(
         "--cbf", action="append", help="only this variant (repeatable; default: all four)"
     )
+    add_override_argument(table)
     table.add_argument("--json", action="store_true", help="print every trial as JSON")
     table.set_defaults(handler=_run_table)
 

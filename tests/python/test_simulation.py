@@ -14,6 +14,7 @@ from hexguide.sim.pedestrians import Agent, Crowd
 from hexguide.sim.scenario import (
     ScenarioError,
     builtin_scenarios,
+    config_overrides,
     load_scenario,
     scenario_from_mapping,
 )
@@ -79,6 +80,8 @@ def test_every_builtin_scenario_loads_and_draws_reproducibly():
             "statics[0].polygon.points",
             "the polygon",
         ),
+        ({"config": {"mpc": {"barier": "paper"}}}, "mpc.barier", "unknown key"),
+        ({"config": {"mpc": {"barrier": "ray"}}}, "mpc.barrier", "must be one of"),
     ],
 )
 def test_bad_scenario_files_name_the_file_the_key_and_the_problem(tmp_path, change, key, problem):
@@ -91,6 +94,39 @@ def test_bad_scenario_files_name_the_file_the_key_and_the_problem(tmp_path, chan
     message = str(error.value)
     assert message.startswith(str(path)), message
     assert key in message and problem in message, message
+
+
+def test_config_overrides_nest_dotted_keys_and_read_yaml_values():
+    assert config_overrides(["mpc.barrier=paper", "mpc.S=[0.2, 0.2, 0.2]", "user.radius=0.3"]) == {
+        "mpc": {"barrier": "paper", "S": [0.2, 0.2, 0.2]},
+        "user": {"radius": 0.3},
+    }
+    assert config_overrides([]) == {}
+    for bad in ("mpc.barrier", "mpc..barrier=paper", "=3", "mpc.S=[0.2,"):
+        with pytest.raises(ValueError, match="assignments"):
+            config_overrides([bad])
+    scenario = load_scenario("q4", seed=None).with_config(config_overrides(["mpc.barrier=paper"]))
+    assert scenario.config["mpc"]["barrier"] == "paper"
+    assert scenario.config["mpc"]["d_safe_user"] == 0.5  # the file's own keys are kept
+    with pytest.raises(ScenarioError, match=r"mpc\.barier: unknown key"):
+        load_scenario("q4", seed=None).with_config(config_overrides(["mpc.barier=paper"]))
+
+
+def test_table_overrides_reach_every_trial():
+    # a bad key fails once, before any trial runs; a good one changes what the trial does (q1
+    # is the compliance experiment: a twentieth of the input weight R follows the user worse)
+    from hexguide.sim.table import trial_job
+
+    with pytest.raises(ScenarioError, match="unknown key"):
+        run_table("q1", 1, variants=("robot-user-soft",), overrides={"mpc": {"nope": 1}})
+    plain = trial_job(("q1", 0, "robot-user-soft", {}))
+    same = trial_job(("q1", 0, "robot-user-soft", {"mpc": {"R": [1.0, 1.0, 1.0]}}))
+    light = trial_job(("q1", 0, "robot-user-soft", {"mpc": {"R": [0.05, 0.05, 0.05]}}))
+    timing = ("compute_p50", "compute_p99", "missed_deadlines", "real_time_factor")
+    assert {k: v for k, v in same.items() if k not in timing} == {
+        k: v for k, v in plain.items() if k not in timing
+    }  # R = 1 is the default
+    assert light["compliance_error"] > 1.5 * plain["compliance_error"]
 
 
 def test_not_yaml_and_missing_files_are_rejected(tmp_path):

@@ -19,6 +19,18 @@ NAME = "scenario"
 HELP = "one seeded closed-loop trial of a scenario (built-in name or YAML file)"
 
 
+def add_override_argument(parser: argparse.ArgumentParser) -> None:
+    """`--set KEY=VALUE` (repeatable), read by `hexguide.sim.scenario.config_overrides`."""
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a configuration key of the scenario, e.g. mpc.barrier=paper (repeatable)",
+    )
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="built-in name (q1..q5, crowd) or a scenario file")
     parser.add_argument("--cbf", default=None, help="CBF variant (default: the scenario's)")
@@ -26,6 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="FILE", help="write the top-down trajectory figure")
     parser.add_argument("--animate", metavar="FILE", help="write an animation (.gif or .mp4)")
     parser.add_argument("--figures", metavar="DIR", help="write every figure into DIR")
+    add_override_argument(parser)
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
@@ -63,9 +76,11 @@ def timed_trial(scenario: Any, seed: int, keep_records: bool) -> Tuple[Any, Dict
 
 def run(args: argparse.Namespace) -> int:
     from ..sim import plots
-    from ..sim.scenario import load_scenario
+    from ..sim.scenario import config_overrides, load_scenario
 
     scenario = load_scenario(args.scenario, seed=None)
+    if args.overrides:
+        scenario = scenario.with_config(config_overrides(args.overrides))
     if args.cbf is not None:
         scenario = scenario.with_cbf(args.cbf)
     want_records = bool(args.plot or args.animate or args.figures)

@@ -9,6 +9,7 @@ import sys
 import time
 
 from ..bench._timing import markdown_table
+from ..sim.scenario import config_overrides
 from ..sim.table import VARIANT_ORDER, run_table, summarise
 from .scenario import json_ready
 
@@ -24,7 +25,13 @@ def run(args: argparse.Namespace) -> int:
     variants = tuple(args.cbf) if args.cbf else VARIANT_ORDER
     started = time.perf_counter()
     results = run_table(
-        args.scenario, args.trials, args.workers, args.scheduler, variants, args.first_seed
+        args.scenario,
+        args.trials,
+        args.workers,
+        args.scheduler,
+        variants,
+        args.first_seed,
+        config_overrides(args.overrides),
     )
     wall = time.perf_counter() - started
     rows = summarise(results)

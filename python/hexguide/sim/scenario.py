@@ -18,6 +18,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from ..controller.config import GuideConfig
 from ..controller.config_tree import ConfigError
 from .pedestrians import Agent
 from .user import Intent, Push
@@ -28,6 +29,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "builtin_scenarios",
+    "config_overrides",
     "load_scenario",
     "scenario_from_mapping",
 ]
@@ -68,6 +70,31 @@ def merge_mappings(base: Mapping[str, Any], extra: Mapping[str, Any]) -> Dict[st
             out[key] = merge_mappings(out[key], value)
         else:
             out[key] = copy.deepcopy(value)
+    return out
+
+
+def config_overrides(assignments: Sequence[str]) -> Dict[str, Any]:
+    """The nested configuration mapping of `KEY=VALUE` assignments, KEY a dotted path in the
+    configuration tree (``mpc.barrier=paper``), VALUE read as YAML (``mpc.S=[0.2, 0.2, 0.2]``).
+    The keys are checked when the scenario is built from them, with the scenario's messages."""
+    import yaml
+
+    out: Dict[str, Any] = {}
+    for assignment in assignments:
+        if not isinstance(assignment, str) or "=" not in assignment:
+            raise ValueError(f"assignments: expected KEY=VALUE, got {assignment!r}")
+        key, text = assignment.split("=", 1)
+        parts = key.strip().split(".")
+        if not all(parts):
+            raise ValueError(f"assignments: bad key {key!r} in {assignment!r}")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as error:
+            raise ValueError(f"assignments: {key}: the value is not YAML: {error}") from None
+        nested: Any = value
+        for part in reversed(parts):
+            nested = {part: nested}
+        out = merge_mappings(out, nested)
     return out
 
 
@@ -518,6 +545,11 @@ def _build(data: Any, raw: Any, source: str) -> Scenario:
     config = r.raw("config", {}) or {}
     if not isinstance(config, Mapping):
         raise ScenarioError("config: must be a mapping of GuideConfig sections")
+    try:
+        # checked here, so that a bad key fails when the file is read, not in a worker's trial
+        GuideConfig.from_mapping(config)
+    except (ConfigError, ValueError, TypeError) as error:
+        raise ScenarioError(f"config: {error}") from None
     scenario = Scenario(
         name=r.text("name", Path(source).stem if source else "scenario"),
         description=r.text("description", ""),

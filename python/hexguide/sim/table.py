@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import statistics
 from concurrent.futures import ProcessPoolExecutor
-from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from .scenario import CBF_VARIANTS, load_scenario
 from .trial import run_trial
@@ -23,10 +23,14 @@ __all__ = ["VARIANT_ORDER", "run_table", "summarise", "trial_job"]
 VARIANT_ORDER = ("robot-hard", "robot-user-hard", "robot-soft", "robot-user-soft")
 
 
-def trial_job(job: Tuple[str, int, str]) -> Dict[str, Any]:
-    """One trial: (scenario name or path, seed, CBF variant) -> its metrics as plain values."""
-    source, seed, variant = job
-    scenario = load_scenario(source, seed=None).with_cbf(variant)
+def trial_job(job: Tuple[str, int, str, Mapping[str, Any]]) -> Dict[str, Any]:
+    """One trial: (scenario name or path, seed, CBF variant, configuration overrides) -> its
+    metrics as plain values."""
+    source, seed, variant, overrides = job
+    scenario = load_scenario(source, seed=None)
+    if overrides:
+        scenario = scenario.with_config(overrides)
+    scenario = scenario.with_cbf(variant)
     result = run_trial(scenario, seed)
     out = result.metrics.to_dict()
     out.update({"scenario": result.scenario, "seed": seed, "cbf": variant})
@@ -48,8 +52,10 @@ def run_table(
     scheduler: Optional[str] = None,
     variants: Sequence[str] = VARIANT_ORDER,
     first_seed: int = 0,
+    overrides: Optional[Mapping[str, Any]] = None,
 ) -> List[Dict[str, Any]]:
-    """Every (variant, seed) trial's metrics, sorted by variant then seed."""
+    """Every (variant, seed) trial's metrics, sorted by variant then seed; `overrides` are
+    merged into the scenario's configuration (`config_overrides`)."""
     for variant in variants:
         if variant not in CBF_VARIANTS:
             raise ValueError(f"variants: unknown CBF variant {variant!r}")
@@ -57,8 +63,15 @@ def run_table(
         raise ValueError(f"trials must be >= 1, got {trials}")
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    load_scenario(source, seed=None)  # a bad file fails here, once, with its message
-    jobs = [(source, seed, v) for v in variants for seed in range(first_seed, first_seed + trials)]
+    extra = dict(overrides or {})
+    checked = load_scenario(source, seed=None)  # a bad file fails here, once, with its message
+    if extra:
+        checked.with_config(extra)  # and so do bad overrides
+    jobs = [
+        (source, seed, v, extra)
+        for v in variants
+        for seed in range(first_seed, first_seed + trials)
+    ]
     label = f"{source}: {len(jobs)} trials"
     if scheduler is not None:
         from distributed import Client, as_completed
