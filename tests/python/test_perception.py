@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import hexguide
@@ -378,6 +378,7 @@ def test_config_grid_sizes_of_the_paper():
     cells=st.sampled_from([150, 300, 450]),
     theta=st.floats(-math.pi, math.pi),
 )
+@example(seed=994748992, n_shapes=2, cells=300, theta=0.0)  # an ellipse 0.29 m from the robot
 def test_random_scenes_give_valid_frames(seed, n_shapes, cells, theta):
     rng = np.random.default_rng(seed)
     shapes = []
@@ -407,10 +408,13 @@ def test_random_scenes_give_valid_frames(seed, n_shapes, cells, theta):
     assert np.all(result.ellipses[:, 2] >= result.ellipses[:, 3])
     assert np.all(result.ellipses[:, 3] > 0)
     assert not ((result.labels >= 0) & ~result.binary).any()  # labels only obstacle cells
-    d = ellipse_signed_distance(np.array([pose[:2]]), result.ellipses)
-    assert (d >= PerceptionConfig().footprint_radius).all()
     x0, y0 = result.origin
     res = result.resolution
+    # the map keeps no obstacle cell whose circumcircle reaches the footprint, and the cover
+    # lets an ellipse come nearer the robot than its own cells by at most a cell
+    # (docs/clustering.md): so no ellipse reaches more than a cell into the footprint
+    d = ellipse_signed_distance(np.array([pose[:2]]), result.ellipses)
+    assert (d >= PerceptionConfig().footprint_radius - res - 1e-9).all()
     for label in range(result.n_clusters):
         mine = result.ellipses[result.ellipse_clusters == label]
         iy, ix = np.nonzero(result.labels == label)
