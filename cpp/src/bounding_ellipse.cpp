@@ -363,6 +363,28 @@ void check_options(const EllipseOptions& options) {
   }
 }
 
+// The ellipse of cell corners (row, col), fitted in cell units, where their hull is exact, then
+// mapped to the world: rows start `row_offset` cells above the grid's origin (x0, y0).
+Ellipse world_ellipse_of_corners(const std::vector<Point<std::int32_t>>& corners,
+                                 const EllipseOptions& options, double x0, double y0,
+                                 double resolution, double row_offset, const char* overflow) {
+  const auto hull = convex_hull_of_sorted(corners);
+  std::vector<Eigen::Vector2d> vertices;
+  vertices.reserve(hull.size());
+  for (const auto& h : hull) {
+    vertices.emplace_back(static_cast<double>(h[1]), static_cast<double>(h[0]));
+  }
+  Ellipse e = ellipse_of_hull(vertices, options);
+  e.cx = x0 + resolution * e.cx;
+  e.cy = y0 + resolution * (e.cy + row_offset);
+  e.a *= resolution;
+  e.b *= resolution;
+  if (!std::isfinite(e.cx) || !std::isfinite(e.cy) || !std::isfinite(e.a)) {
+    throw std::invalid_argument(overflow);
+  }
+  return e;
+}
+
 }  // namespace
 
 double wrap_half_turn(double angle) {
@@ -527,23 +549,9 @@ std::vector<Ellipse> cluster_ellipses(const std::int32_t* labels, std::ptrdiff_t
                                   ": clusters must be numbered 0..n-1");
     }
     flush(cluster);
-    const auto hull = convex_hull_of_sorted(corners[cluster]);
-    // Fitted in cell units, where the hull is exact, then mapped to the world.
-    std::vector<Eigen::Vector2d> vertices;
-    vertices.reserve(hull.size());
-    for (const auto& h : hull) {
-      vertices.emplace_back(static_cast<double>(h[1]), static_cast<double>(h[0]));
-    }
-    Ellipse e = ellipse_of_hull(vertices, options);
-    e.cx = x0 + resolution * e.cx;
-    e.cy = y0 + resolution * e.cy;
-    e.a *= resolution;
-    e.b *= resolution;
-    if (!std::isfinite(e.cx) || !std::isfinite(e.cy) || !std::isfinite(e.a)) {
-      throw std::invalid_argument(
-          "origin and resolution put the cluster beyond the largest double: the ellipse overflows");
-    }
-    ellipses[cluster] = e;
+    ellipses[cluster] = world_ellipse_of_corners(
+        corners[cluster], options, x0, y0, resolution, 0.0,
+        "origin and resolution put the cluster beyond the largest double: the ellipse overflows");
   }
   return ellipses;
 }
@@ -595,21 +603,8 @@ Ellipse cells_ellipse(const std::int32_t* cells, std::size_t n, double x0, doubl
     corners.push_back({y + 1, left});
     corners.push_back({y + 1, right});
   }
-  const auto hull = convex_hull_of_sorted(corners);
-  std::vector<Eigen::Vector2d> vertices;
-  vertices.reserve(hull.size());
-  for (const auto& h : hull) {
-    vertices.emplace_back(static_cast<double>(h[1]), static_cast<double>(h[0]));
-  }
-  Ellipse e = ellipse_of_hull(vertices, options);
-  e.cx = x0 + resolution * e.cx;
-  e.cy = y0 + resolution * (e.cy + static_cast<double>(y_low));
-  e.a *= resolution;
-  e.b *= resolution;
-  if (!std::isfinite(e.cx) || !std::isfinite(e.cy) || !std::isfinite(e.a)) {
-    throw std::invalid_argument("the cells' ellipse overflows a double");
-  }
-  return e;
+  return world_ellipse_of_corners(corners, options, x0, y0, resolution, static_cast<double>(y_low),
+                                  "the cells' ellipse overflows a double");
 }
 
 }  // namespace hexguide

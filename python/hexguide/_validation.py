@@ -12,6 +12,13 @@ from typing import Any, Optional, Sequence, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
+#: The physical ranges every entry point holds positions and ellipses to. A map coordinate
+#: beyond 1e9 m loses more than a metre in float32 (at 1e39 it overflows) and no map of the
+#: Earth needs it; an ellipse semi-axis outside [1e-6, 1e6] m squares to 0 or to inf in the
+#: barrier and the filters, and no obstacle is that small or that large.
+MAX_COORDINATE = 1e9
+AXIS_RANGE = (1e-6, 1e6)
+
 
 def real_array(
     value: Any,

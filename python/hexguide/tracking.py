@@ -21,7 +21,16 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from . import _core
-from ._validation import finite, integer_at_least, non_negative, positive, real, real_array
+from ._validation import (
+    AXIS_RANGE,
+    MAX_COORDINATE,
+    finite,
+    integer_at_least,
+    non_negative,
+    positive,
+    real,
+    real_array,
+)
 
 __all__ = [
     "ObstacleTracker",
@@ -44,12 +53,9 @@ _FILTER_POSITIVE = (
 )
 _FILTER_NON_NEGATIVE = ("q_static", "q_velocity", "q_jerk", "q_axis", "q_theta")
 
-# Physical ranges: a detection outside them is a sensor or frame fault, and the filter's
-# covariances would overflow to NaN on it, so it is dropped and counted instead. A map coordinate
-# beyond 1e9 m, a semi-axis beyond 1e6 m, a prediction step beyond a minute and noise intensities
-# beyond 1e6 are no obstacle this robot can meet.
-_MAX_COORDINATE = 1e9
-_MAX_AXIS = 1e6
+# A detection outside _validation's ranges (centre, semi-axes) is a sensor or frame fault, and the
+# filter's covariances would overflow to NaN on it, so it is dropped and counted instead; a
+# prediction step beyond a minute and noise intensities beyond 1e6 are refused.
 _MAX_PREDICT_DT = 60.0
 _MAX_NOISE = 1e6
 
@@ -149,8 +155,8 @@ class TrackerConfig:
                 raise ValueError(f"{name} must be <= {_MAX_NOISE:g}, got {value}")
         for name in _FILTER_POSITIVE:
             value = getattr(self, name)
-            if value > _MAX_AXIS:
-                raise ValueError(f"{name} must be <= {_MAX_AXIS:g}, got {value}")
+            if value > AXIS_RANGE[1]:
+                raise ValueError(f"{name} must be <= {AXIS_RANGE[1]:g}, got {value}")
         prior = _triple(self.initial_probability, "initial_probability")
         if any(p <= 0.0 for p in prior) or abs(sum(prior) - 1.0) > 1e-6:
             raise ValueError(f"initial_probability must be > 0 and sum to 1, got {prior}")
@@ -342,8 +348,8 @@ class ObstacleTracker:
             raise ValueError(
                 f"ellipses must have semi-axes a, b > 0; got {detections[bad].tolist()}"
             )
-        in_range = (np.abs(detections[:, :2]) <= _MAX_COORDINATE).all(axis=1) & (
-            detections[:, 2:4] <= _MAX_AXIS
+        in_range = (np.abs(detections[:, :2]) <= MAX_COORDINATE).all(axis=1) & (
+            detections[:, 2:4] <= AXIS_RANGE[1]
         ).all(axis=1)
         far = int(in_range.size - np.count_nonzero(in_range))
         if far:

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from .._validation import as_numeric_array, finite_tuple, positive, real
+from .._validation import MAX_COORDINATE, as_numeric_array, finite_tuple, positive, real
 
 Pose = Tuple[float, float, float]
 
@@ -50,17 +50,13 @@ def as_cloud(points: Any, name: str = "points") -> NDArray[Any]:
     return np.ascontiguousarray(array)
 
 
-#: Positions farther from the world origin than this are refused: beyond it a float32 point
-#: loses more than a metre (at 1e39 it overflows), and no map of the Earth needs it.
-MAX_POSITION = 1.0e9
-
-
 def as_pose(pose: Any, name: str = "pose") -> Pose:
-    """A finite (x, y, theta) triple with |x|, |y| <= MAX_POSITION."""
+    """A finite (x, y, theta) triple with |x|, |y| <= MAX_COORDINATE."""
     x, y, theta = finite_tuple(pose, name, ("x", "y", "theta"))
-    if max(abs(x), abs(y)) > MAX_POSITION:
+    if max(abs(x), abs(y)) > MAX_COORDINATE:
         raise ValueError(
-            f"{name} x and y must be within {MAX_POSITION:g} m of the world origin, got ({x}, {y})"
+            f"{name} x and y must be within {MAX_COORDINATE:g} m of the world origin, "
+            f"got ({x}, {y})"
         )
     return x, y, theta
 

@@ -34,7 +34,7 @@ from typing import Any, Optional, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validation import finite, non_negative, positive, real_array
+from .._validation import AXIS_RANGE, finite, non_negative, positive, real_array
 
 __all__ = [
     "BARRIERS",
@@ -51,7 +51,6 @@ __all__ = [
 BARRIERS = ("distance", "paper")
 
 _TINY = 1e-12
-_AXIS_RANGE = (1e-6, 1e6)
 _NEWTON_ITERATIONS = 200
 _CONVERGED = 1e-15
 
@@ -269,10 +268,10 @@ def _check_ellipses(ellipses: Any, name: str) -> NDArray[np.float64]:
             f"{name} must have shape (..., 5) = (cx, cy, a, b, theta), got {array.shape}"
         )
     axes = array[..., 2:4]
-    if np.any(axes < _AXIS_RANGE[0]) or np.any(axes > _AXIS_RANGE[1]):
+    if np.any(axes < AXIS_RANGE[0]) or np.any(axes > AXIS_RANGE[1]):
         # 1/a^2 overflows below ~1e-154 and the barrier would be NaN
         raise ValueError(
-            f"{name} semi-axes a and b must be within [{_AXIS_RANGE[0]:g}, {_AXIS_RANGE[1]:g}] m"
+            f"{name} semi-axes a and b must be within [{AXIS_RANGE[0]:g}, {AXIS_RANGE[1]:g}] m"
         )
     return array
 

@@ -28,6 +28,7 @@ from scipy import ndimage
 
 from .. import _core
 from .. import _validation as v
+from .._validation import MAX_COORDINATE
 
 __all__ = [
     "MAX_COORDINATE",
@@ -42,7 +43,6 @@ __all__ = [
 ]
 
 #: The largest |x| or |y| (m) a route, a map origin or a query point may have.
-MAX_COORDINATE = 1e9
 #: The largest grid `astar` searches: it keeps 13 bytes per cell.
 MAX_GRID_CELLS = 1 << 28
 

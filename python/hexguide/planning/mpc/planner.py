@@ -44,12 +44,8 @@ def _finite(value: Any, name: str, shape: Tuple[Optional[int], ...]) -> NDArray[
     return v.real_array(value, name, shape=shape, allow_nonfinite=False)
 
 
-# Physical ranges of what a cycle takes: beyond them the QP's data overflow or lose all precision
-# (an axis of 1e-200 m squares to 0, one of 1e300 m to inf) and no robot meets such an obstacle,
-# so they are refused before anything reaches OSQP, whose workspace a non-finite matrix would
-# leave unusable.
-_MAX_COORDINATE = 1e9
-_AXIS_RANGE = (1e-6, 1e6)
+# Positions and axes outside _validation's physical ranges are refused before anything reaches
+# OSQP, whose workspace a non-finite matrix would leave unusable.
 # A compliance velocity beyond this is a fault upstream, not a user's push; in the cost it would
 # overflow (v_tgt^2) and poison the QP.
 _MAX_SPEED = 1e3
@@ -129,8 +125,8 @@ class FCMPC:
         cfg = self.config
         z = cfg.horizon
         x0 = _finite(state, "state", (3,))
-        if abs(x0[0]) > _MAX_COORDINATE or abs(x0[1]) > _MAX_COORDINATE:
-            raise ValueError(f"state position must be within {_MAX_COORDINATE:g} m, got {x0[:2]}")
+        if abs(x0[0]) > v.MAX_COORDINATE or abs(x0[1]) > v.MAX_COORDINATE:
+            raise ValueError(f"state position must be within {v.MAX_COORDINATE:g} m, got {x0[:2]}")
         vt = _finite(v_tgt, "v_tgt", (3,))
         if np.abs(vt).max() > _MAX_SPEED:
             raise ValueError(f"v_tgt must be within {_MAX_SPEED:g} (m/s, rad/s), got {vt}")
@@ -161,16 +157,16 @@ class FCMPC:
                     f"obstacles must have shape (m, {z + 1}, 5) (or (m, 5) for static ones), "
                     f"got {obs.shape}"
                 )
-            if (obs[..., 2:4] <= 0).any():
-                raise ValueError("obstacles semi-axes a and b must be > 0")
-            if obs.size and (
-                obs[..., 2:4].min() < _AXIS_RANGE[0] or obs[..., 2:4].max() > _AXIS_RANGE[1]
-            ):
-                raise ValueError(
-                    f"obstacles semi-axes must be within [{_AXIS_RANGE[0]:g}, {_AXIS_RANGE[1]:g}] m"
-                )
-            if obs.size and np.abs(obs[..., :2]).max() > _MAX_COORDINATE:
-                raise ValueError(f"obstacles centres must be within {_MAX_COORDINATE:g} m")
+            if obs.size:
+                # every cycle: one pass for the smallest and one for the largest axis
+                smallest = float(obs[..., 2:4].min())
+                if smallest <= 0.0:
+                    raise ValueError("obstacles semi-axes a and b must be > 0")
+                low, high = v.AXIS_RANGE
+                if smallest < low or float(obs[..., 2:4].max()) > high:
+                    raise ValueError(f"obstacles semi-axes must be within [{low:g}, {high:g}] m")
+                if np.abs(obs[..., :2]).max() > v.MAX_COORDINATE:
+                    raise ValueError(f"obstacles centres must be within {v.MAX_COORDINATE:g} m")
         phi = 0.0 if cane_angle is None else v.finite(cane_angle, "cane_angle")
         if u_prev is None:
             up = self._last_command.copy()
