@@ -80,7 +80,8 @@ void mpc_cbf_rows(const py::object& states_obj, const py::object& ellipses_obj, 
                   bool user, double s, double cane_angle, double beta, double margin,
                   double infinity, std::size_t slots, py::array_t<double> next,
                   py::array_t<double> prev, py::array_t<double> lower, double length,
-                  const py::object& headings_obj, const std::string& barrier) {
+                  const py::object& headings_obj, const std::string& barrier,
+                  bool heading_variable) {
   auto states = as_double_array(states_obj, "states");
   auto ellipses = as_double_array(ellipses_obj, "ellipses");
   require_shape(states, "states", {-1, 3});
@@ -93,13 +94,17 @@ void mpc_cbf_rows(const py::object& states_obj, const py::object& ellipses_obj, 
   if (count > slots) {
     throw py::value_error("ellipses has more obstacles than slots");
   }
-  const std::size_t width = user ? 3 : 2;
-  double* next_out = output(next, "next", slots * z * width);
-  double* prev_out = output(prev, "prev", slots * (z > 0 ? z - 1 : 0) * width);
-  double* lower_out = output(lower, "lower", slots * z);
   py::array_t<double, py::array::c_style> held;
   CbfPoint point = barrier_point(user, s, cane_angle, length, headings_obj, states.shape(0), held);
   point.barrier = barrier_kind(barrier);
+  point.heading_variable = heading_variable;
+  if (heading_variable && !(user && length != 0.0)) {
+    throw py::value_error("heading_variable needs the user with length != 0 and headings");
+  }
+  const std::size_t width = cbf_row_width(point);
+  double* next_out = output(next, "next", slots * z * width);
+  double* prev_out = output(prev, "prev", slots * (z > 0 ? z - 1 : 0) * width);
+  double* lower_out = output(lower, "lower", slots * z);
   cbf_rows(states.data(), z, ellipses.data(), count, slots, d_safe, point, beta, margin, infinity,
            next_out, prev_out, lower_out);
 }
@@ -130,6 +135,30 @@ py::array_t<double> mpc_user_headings(const py::object& states_obj, double psi0,
   trailer_headings(states.data(), static_cast<std::size_t>(states.shape(0)), psi0, hinge_offset,
                    cane_length, out.mutable_data());
   return out;
+}
+
+void mpc_trailer_rows(const py::object& states_obj, const py::object& headings_obj,
+                      double hinge_offset, double cane_length, py::array_t<double> next,
+                      py::array_t<double> prev, py::array_t<double> rhs) {
+  auto states = as_double_array(states_obj, "states");
+  require_shape(states, "states", {-1, 3});
+  if (states.shape(0) < 1) {
+    throw py::value_error("states must have at least one row");
+  }
+  auto headings = as_double_array(headings_obj, "headings");
+  require_shape(headings, "headings", {states.shape(0)});
+  if (!(cane_length > 0.0) || !std::isfinite(cane_length)) {
+    throw py::value_error("cane_length must be finite and > 0");
+  }
+  if (!std::isfinite(hinge_offset)) {
+    throw py::value_error("hinge_offset must be finite");
+  }
+  const auto z = static_cast<std::size_t>(states.shape(0) - 1);
+  double* next_out = output(next, "next", 3 * z);
+  double* prev_out = output(prev, "prev", 4 * (z > 0 ? z - 1 : 0));
+  double* rhs_out = output(rhs, "rhs", z);
+  trailer_rows(states.data(), headings.data(), z, hinge_offset, cane_length, next_out, prev_out,
+               rhs_out);
 }
 
 py::tuple mpc_evaluate(const py::object& state_obj, const py::object& inputs_obj, double dt,
@@ -293,7 +322,7 @@ Returns
              py::arg("beta"), py::arg("margin"), py::arg("infinity"), py::arg("slots"),
              py::arg("next").noconvert(), py::arg("prev").noconvert(), py::arg("lower").noconvert(),
              py::arg("length") = 0.0, py::arg("headings") = py::none(),
-             py::arg("barrier") = "distance",
+             py::arg("barrier") = "distance", py::arg("heading_variable") = false,
              R"doc(The linearised barrier rows of eq. 20 for one agent, written in place.
 
 Parameters
@@ -304,11 +333,27 @@ d_safe, user, s, cane_angle : as in mpc_cbf.
 beta : CBF decay rate; margin : back-off added to every lower bound.
 infinity : the lower bound of the unused slots (-infinity).
 slots : obstacle slots of the QP (m_max).
-next : (slots * Z * w,) coefficients of x_{k+1}, w = 3 for the user, 2 for the robot (output).
+next : (slots * Z * w,) coefficients of x_{k+1}, w = 3 for the user, 2 for the robot, 4 for the
+    user with heading_variable (x, y, theta, psi) (output).
 prev : (slots * (Z-1) * w,) coefficients of x_k, k >= 1 (output).
 lower : (slots * Z,) lower bounds (output).
 length, headings : as in mpc_cbf.
-barrier : "distance" (default) or "paper" (eq. 19), as in mpc_cbf.)doc");
+barrier : "distance" (default) or "paper" (eq. 19), as in mpc_cbf.
+heading_variable : the user's headings psi_k are QP variables (the trailer linearised): the rows
+    get a coefficient on psi as well, about the nominal `headings`.)doc");
+  module.def("mpc_trailer_rows", &mpc_trailer_rows, py::arg("states"), py::arg("headings"),
+             py::arg("hinge_offset"), py::arg("cane_length"), py::arg("next").noconvert(),
+             py::arg("prev").noconvert(), py::arg("rhs").noconvert(),
+             R"doc(The trailer equation linearised as equality rows, written in place.
+
+Rows psi_{k+1} + next_k . x_{k+1} + prev_k . (x_k, psi_k) = rhs_k, k = 0..Z-1, about nominal
+states and headings (x_0, psi_0 data: the first row has no prev).
+
+Parameters
+----------
+states : (Z+1, 3) nominal robot states; headings : (Z+1,) nominal user headings along them.
+hinge_offset : robot centre to hinge (m); cane_length : hinge to user (m), > 0.
+next : (Z * 3,) (output); prev : ((Z-1) * 4,) (output); rhs : (Z,) (output).)doc");
   module.def("mpc_cbf", &mpc_cbf, py::arg("states"), py::arg("ellipses"), py::arg("d_safe"),
              py::arg("user"), py::arg("s"), py::arg("cane_angle"), py::arg("length") = 0.0,
              py::arg("headings") = py::none(), py::arg("barrier") = "distance",

@@ -38,10 +38,10 @@ void paper_barrier(double px, double py, const double* e, double d_safe, double 
   gy = radial * ry + scale * (s * mx + c * my);
 }
 
-}  // namespace
-
-void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses, std::size_t count,
-                 double d_safe, const CbfPoint& point, double* h, double* grad) {
+// ellipse_cbf with `stride` gradient entries per row: 3, or 4 with dh/dpsi_k last.
+void barrier_values(const double* states, std::size_t steps, const double* ellipses,
+                    std::size_t count, double d_safe, const CbfPoint& point, double* h,
+                    double* grad, std::size_t stride) {
   constexpr double kTiny = 1e-12;
   for (std::size_t k = 0; k < steps; ++k) {
     const double* st = states + 3 * k;
@@ -49,6 +49,8 @@ void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses
     double py = st[1];
     double ch = 0.0;
     double sh = 0.0;
+    double cp = 0.0;
+    double sp = 0.0;
     if (point.user) {
       const double heading = st[2] + point.cane_angle;
       ch = std::cos(heading);
@@ -56,8 +58,10 @@ void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses
       px -= point.s * ch;
       py -= point.s * sh;
       if (point.length != 0.0) {
-        px -= point.length * std::cos(point.headings[k]);
-        py -= point.length * std::sin(point.headings[k]);
+        cp = std::cos(point.headings[k]);
+        sp = std::sin(point.headings[k]);
+        px -= point.length * cp;
+        py -= point.length * sp;
       }
     }
     for (std::size_t j = 0; j < count; ++j) {
@@ -75,14 +79,32 @@ void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses
         paper_barrier(px, py, e, d_safe, kTiny, value, gx, gy);
       }
       h[idx] = value;
-      double* out = grad + 3 * idx;
+      double* out = grad + stride * idx;
       out[0] = gx;
       out[1] = gy;
       // d p_user / d theta = s (sin, -cos) of heading + cane angle; the robot's centre and the
-      // held user heading do not move with it
+      // user's heading psi_k do not move with it
       out[2] = point.user ? point.s * (gx * sh - gy * ch) : 0.0;
+      if (stride == 4) {
+        // d p_user / d psi_k = length (sin, -cos) of psi_k
+        out[3] = point.length * (gx * sp - gy * cp);
+      }
     }
   }
+}
+
+}  // namespace
+
+std::size_t cbf_row_width(const CbfPoint& point) {
+  if (!point.user) {
+    return 2;
+  }
+  return point.heading_variable && point.length != 0.0 ? 4 : 3;
+}
+
+void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses, std::size_t count,
+                 double d_safe, const CbfPoint& point, double* h, double* grad) {
+  barrier_values(states, steps, ellipses, count, d_safe, point, h, grad, 3);
 }
 
 void cbf_rows(const double* states, std::size_t horizon, const double* ellipses, std::size_t count,
@@ -90,20 +112,24 @@ void cbf_rows(const double* states, std::size_t horizon, const double* ellipses,
               double infinity, double* next, double* prev, double* lower) {
   const std::size_t z = horizon;
   const std::size_t steps = z + 1;
-  const std::size_t width = point.user ? 3 : 2;
+  const std::size_t width = cbf_row_width(point);
+  const std::size_t stride = width == 4 ? 4 : 3;
   const std::size_t n_prev = z > 0 ? z - 1 : 0;
   std::vector<double> h(count * steps);
-  std::vector<double> grad(count * steps * 3);
-  ellipse_cbf(states, steps, ellipses, count, d_safe, point, h.data(), grad.data());
+  std::vector<double> grad(count * steps * stride);
+  barrier_values(states, steps, ellipses, count, d_safe, point, h.data(), grad.data(), stride);
   const double keep = 1.0 - beta;
   std::vector<double> gx(steps);
   for (std::size_t j = 0; j < count; ++j) {
     const double* hj = h.data() + j * steps;
-    const double* gj = grad.data() + j * steps * 3;
+    const double* gj = grad.data() + j * steps * stride;
     for (std::size_t k = 0; k < steps; ++k) {
       double dot = 0.0;
-      for (std::size_t c = 0; c < width; ++c) {
-        dot += gj[3 * k + c] * states[3 * k + c];
+      for (std::size_t c = 0; c < std::min<std::size_t>(width, 3); ++c) {
+        dot += gj[stride * k + c] * states[3 * k + c];
+      }
+      if (width == 4) {
+        dot += gj[stride * k + 3] * point.headings[k];
       }
       gx[k] = dot;
     }
@@ -112,7 +138,7 @@ void cbf_rows(const double* states, std::size_t horizon, const double* ellipses,
     double* lj = lower + j * z;
     for (std::size_t k = 0; k < z; ++k) {
       for (std::size_t c = 0; c < width; ++c) {
-        nj[k * width + c] = gj[3 * (k + 1) + c];
+        nj[k * width + c] = gj[stride * (k + 1) + c];
       }
       double bound = gx[k + 1] - hj[k + 1] + margin;
       if (k == 0) {
@@ -120,7 +146,7 @@ void cbf_rows(const double* states, std::size_t horizon, const double* ellipses,
       } else {
         bound += keep * (hj[k] - gx[k]);
         for (std::size_t c = 0; c < width; ++c) {
-          pj[(k - 1) * width + c] = -keep * gj[3 * k + c];
+          pj[(k - 1) * width + c] = -keep * gj[stride * k + c];
         }
       }
       lj[k] = bound;

@@ -326,6 +326,16 @@ def mpc_cbf_rows(
     length: float = ...,
     headings: NDArray[np.float64] | None = ...,
     barrier: str = ...,
+    heading_variable: bool = ...,
+) -> None: ...
+def mpc_trailer_rows(
+    states: NDArray[np.float64],
+    headings: NDArray[np.float64],
+    hinge_offset: float,
+    cane_length: float,
+    next: NDArray[np.float64],
+    prev: NDArray[np.float64],
+    rhs: NDArray[np.float64],
 ) -> None: ...
 def mpc_rollout(
     state: NDArray[np.float64], inputs: NDArray[np.float64], dt: float

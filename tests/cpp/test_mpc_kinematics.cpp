@@ -57,5 +57,77 @@ TEST(MpcKinematics, SidewaysInputMovesAlongTheLeftOfTheHeading) {
   EXPECT_EQ(out[5], 0.3);
 }
 
+// psi_{k+1} of one closed-form trailer step from (x_k, psi_k) to x_{k+1}
+double trailer_step(const double* a, const double* b, double psi, double offset, double length) {
+  const double pair[6] = {a[0], a[1], a[2], b[0], b[1], b[2]};
+  double out[2];
+  trailer_headings(pair, 2, psi, offset, length, out);
+  return out[1];
+}
+
+TEST(MpcKinematics, TrailerRowsAreTheCentralDifferencesOfTheStep) {
+  // pulled, pushed (psi - alpha near pi, where the trailer is unstable) and sideways steps
+  const double offset = 0.3;
+  const double length = 0.6;
+  const double states[12] = {0.0, 0.0, 0.2, 0.05, 0.01, 0.3, 0.02, 0.0, 0.1, 0.02, -0.04, 0.15};
+  const double headings_in[4] = {0.5, 0.0, 0.0, 0.0};
+  double headings[4];
+  trailer_headings(states, 4, headings_in[0], offset, length, headings);
+  double next[9];
+  double prev[8];
+  double rhs[3];
+  trailer_rows(states, headings, 3, offset, length, next, prev, rhs);
+  const double eps = 1e-6;
+  for (int k = 0; k < 3; ++k) {
+    const double* a = states + 3 * k;
+    const double* b = states + 3 * (k + 1);
+    for (int c = 0; c < 3; ++c) {
+      double up[3] = {b[0], b[1], b[2]};
+      double down[3] = {b[0], b[1], b[2]};
+      up[c] += eps;
+      down[c] -= eps;
+      const double derivative = (trailer_step(a, up, headings[k], offset, length) -
+                                 trailer_step(a, down, headings[k], offset, length)) /
+                                (2 * eps);
+      EXPECT_NEAR(next[3 * k + c], -derivative, 1e-7) << "k " << k << " c " << c;
+    }
+    if (k == 0) {
+      continue;
+    }
+    for (int c = 0; c < 3; ++c) {
+      double up[3] = {a[0], a[1], a[2]};
+      double down[3] = {a[0], a[1], a[2]};
+      up[c] += eps;
+      down[c] -= eps;
+      const double derivative = (trailer_step(up, b, headings[k], offset, length) -
+                                 trailer_step(down, b, headings[k], offset, length)) /
+                                (2 * eps);
+      EXPECT_NEAR(prev[4 * (k - 1) + c], -derivative, 1e-7) << "k " << k << " c " << c;
+    }
+    const double derivative = (trailer_step(a, b, headings[k] + eps, offset, length) -
+                               trailer_step(a, b, headings[k] - eps, offset, length)) /
+                              (2 * eps);
+    EXPECT_NEAR(prev[4 * (k - 1) + 3], -derivative, 1e-7);
+  }
+  // at the nominal point the rows read psi_{k+1} exactly
+  EXPECT_NEAR(rhs[0], headings[1] + next[0] * states[3] + next[1] * states[4] + next[2] * states[5],
+              1e-14);
+}
+
+TEST(MpcKinematics, TrailerRowsWithoutTravelAreTheirLimit) {
+  // a hinge that does not move (the robot turning about it): d psi = -(e_psi x d hinge) / L
+  const double offset = 0.0;
+  const double length = 0.6;
+  const double states[6] = {1.0, 2.0, 0.4, 1.0, 2.0, 0.9};
+  const double headings[2] = {0.7, 0.7};
+  double next[3];
+  double rhs[1];
+  trailer_rows(states, headings, 1, offset, length, next, nullptr, rhs);
+  EXPECT_NEAR(next[0], std::sin(0.7) / length, 1e-12);
+  EXPECT_NEAR(next[1], -std::cos(0.7) / length, 1e-12);
+  EXPECT_NEAR(next[2], 0.0, 1e-12);
+  EXPECT_TRUE(std::isfinite(rhs[0]));
+}
+
 }  // namespace
 }  // namespace hexguide

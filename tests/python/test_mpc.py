@@ -332,8 +332,9 @@ def test_in_place_updates_match_a_fresh_set_up():
     st.integers(1, 12),
     st.integers(0, 4),
     st.sampled_from(["trailer", "rigid"]),
+    st.sampled_from(["held", "coupled"]),
 )
-def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act, model):
+def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act, model, heading):
     """The C++ kernel of the linearised eq. 20 rows against the numpy version of the same rows,
     unused slots included (stale values in the output buffers must be overwritten)."""
     from hexguide.planning.mpc.barrier import cbf_rows, cbf_rows_reference
@@ -346,6 +347,7 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act, model):
         d_safe_user=0.3,
         d_safe_robot=0.3,
         user_model=model,
+        user_heading=heading,
         hinge_offset=rng.uniform(0.0, 0.6),
     )
     slots = 4
@@ -358,9 +360,10 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act, model):
         ],
         axis=2,
     )
-    width = 3 if user else 2
+    # the trailer user's rows carry the heading variable's coefficient too
+    width = (4 if cfg.heading_variables else 3) if user else 2
     phi = rng.uniform(-0.5, 0.5)
-    headings = x_bar[:, 2] + rng.uniform(-1.0, 1.0, z + 1)  # held, whatever they are
+    headings = x_bar[:, 2] + rng.uniform(-1.0, 1.0, z + 1)  # nominal, whatever they are
     outs = []
     for rows in (cbf_rows, cbf_rows_reference):
         buffers = [
@@ -387,13 +390,14 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act, model):
         h = cbf_robot(np.column_stack([point, x_bar[:, 2]]), obs, 0.3)[0]
     nxt = outs[0][0].reshape(slots, z, width)[:m_act]
     prv = outs[0][1].reshape(slots, z - 1, width)[:m_act]
-    lhs = np.einsum("mkc,kc->mk", nxt, x_bar[1:, :width])
-    lhs[:, 1:] += np.einsum("mkc,kc->mk", prv, x_bar[1:z, :width])
+    nominal = np.column_stack([x_bar, headings])[:, :width]
+    lhs = np.einsum("mkc,kc->mk", nxt, nominal[1:])
+    lhs[:, 1:] += np.einsum("mkc,kc->mk", prv, nominal[1:z])
     np.testing.assert_allclose(
         lhs - lower[:m_act], h[:, 1:] - (1 - cfg.beta) * h[:, :-1] - cfg.cbf_margin, atol=1e-10
     )
     if user and m_act and model == "trailer":
-        # with the headings held the user point moves with theta through the hinge alone:
+        # at fixed headings the user point moves with theta through the hinge alone:
         # the theta coefficient is the finite difference of h at fixed headings
         eps = 1e-6
         moved = x_bar.copy()
@@ -404,6 +408,15 @@ def test_cbf_rows_kernel_matches_numpy(seed, user, z, m_act, model):
         point = hinge - cfg.cane_length * np.stack([np.cos(headings), np.sin(headings)], axis=1)
         h2 = cbf_robot(np.column_stack([point, moved[:, 2]]), obs, 0.3)[0]
         np.testing.assert_allclose(nxt[:, :, 2], (h2 - h)[:, 1:] / eps, atol=1e-4)
+    if user and m_act and cfg.heading_variables:
+        # and with the robot held, the psi coefficient is the finite difference in the headings
+        turned = headings + eps
+        hinge = x_bar[:, :2] - cfg.hinge_offset * np.stack(
+            [np.cos(x_bar[:, 2]), np.sin(x_bar[:, 2])], axis=1
+        )
+        point = hinge - cfg.cane_length * np.stack([np.cos(turned), np.sin(turned)], axis=1)
+        h3 = cbf_robot(np.column_stack([point, x_bar[:, 2]]), obs, 0.3)[0]
+        np.testing.assert_allclose(nxt[:, :, 3], (h3 - h)[:, 1:] / eps, atol=1e-4)
 
 
 @settings(max_examples=30, deadline=None)

@@ -108,6 +108,9 @@ def _violation(cfg: MPCConfig, x0, inputs, slack, obstacles, u_prev) -> float:
         ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "trailer", "distance"),
         # the real-time horizon, more obstacles
         ("robot_user", "soft", 20, 6, 8, "trailer", "distance"),
+        # the trailer's headings as QP variables: the SQP's fixed point is the NLP's
+        ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT, "coupled", "distance"),
+        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "coupled", "distance"),
         ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT, "rigid", "distance"),
         ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "rigid", "distance"),
         # the paper's formulation: eq. 19 on the rigid cane
@@ -121,8 +124,14 @@ def test_sqp_matches_ipopt(
     """The converged SQP against IPOPT: feasible on the exact problem, and within 1 % of
     IPOPT's cost. The trailer user's SQP holds the user's headings within each linearisation,
     so its fixed point need not be the NLP's: with the user's barrier it may miss the 1 % on two
-    instances of each set (1, 1 and 2 did when measured; docs/mpc.md, "Held headings")."""
-    cfg = replace(_config(cbf, constraint, z, m, barrier), user_model=model)
+    instances of each set (1, 1 and 2 did when measured; docs/mpc.md, "Held headings"). The
+    coupled trailer ("coupled": the headings are QP variables) must match on every one."""
+    heading = "coupled" if model == "coupled" else "held"
+    cfg = replace(
+        _config(cbf, constraint, z, m, barrier),
+        user_model="rigid" if model == "rigid" else "trailer",
+        user_heading=heading,
+    )
     misses = 0
     reference_solver = IpoptMPC(cfg, m)
     rng = np.random.default_rng({"robot": 11, "robot_user": 23}[cbf] + len(constraint) + z)
@@ -145,7 +154,7 @@ def test_sqp_matches_ipopt(
         slack_ip[: cfg.agents if soft else 0] = d_ip.reshape(-1, z) if soft else 0.0
         assert _violation(cfg, x0, u_ip, slack_ip, obstacles, u_prev) < 1e-6
         assert _violation(cfg, x0, sol.inputs, sol.slack, obstacles, u_prev) < 1e-3
-        if cfg.agents == 2 and cfg.trailer:
+        if cfg.agents == 2 and cfg.trailer and heading == "held":
             misses += int(abs(sol.cost - cost_ip) > 0.01 * cost_ip)
         else:
             assert abs(sol.cost - cost_ip) <= 0.01 * cost_ip, (sol.cost, cost_ip)

@@ -27,7 +27,7 @@ def _problem(seed: int, cbf: str, constraint: str, z: int):
     and around the user) at cycle 0, with its configuration."""
     cfg = mpc_quality.real_time_config(cbf, constraint, z)
     rng = np.random.default_rng(seed)
-    scene = mpc_quality.scene(rng, constraint == "hard", cfg.s, cfg.d_safe_user, cfg.d_safe_robot)
+    scene = mpc_quality.scene(rng, constraint == "hard", cfg)
     return cfg, scene, mpc_quality.problem(scene, cfg, 0, scene.start, scene.u_prev)
 
 

@@ -5,6 +5,7 @@ trailer rollout of the planner's plans."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,8 +16,9 @@ from scipy.integrate import solve_ivp
 from hexguide import _core
 from hexguide.planning.cbf import trailer_headings
 from hexguide.planning.mpc import FCMPC, MPCConfig
-from hexguide.planning.mpc.barrier import user_headings, user_positions
+from hexguide.planning.mpc.barrier import barrier, user_headings, user_positions
 from hexguide.planning.mpc.kinematics import rollout_reference
+from hexguide.planning.mpc.layout import QPLayout
 
 
 def _users(states, psi, o, length):
@@ -179,3 +181,77 @@ def test_plans_keep_the_cane_bound_and_the_robot_user_distance_on_the_trailer_ro
     assert np.abs(_wrap(psi - rigid.states[:, 2])).max() > cfg.cane_bound + 0.1
     users = _users(rigid.states, psi, cfg.hinge_offset, cfg.cane_length)
     assert np.hypot(*(rigid.states[:, :2] - users).T).min() < cfg.d_user_robot
+
+
+@pytest.mark.parametrize("heading", ["held", "coupled"])
+def test_coupled_rows_hold_the_plan_of_the_same_scene(heading):
+    """The backing scene's plan keeps the cane bound and the robot-user distance whichever way
+    the QP sees the headings."""
+    cfg, scene = _backing_scene("trailer")
+    cfg = replace(cfg, user_heading=heading)
+    sol = FCMPC(cfg).solve(**scene)
+    assert sol.status == "solved"
+    psi = trailer_headings(sol.states, cfg.hinge_offset, cfg.cane_length, scene["cane_angle"])
+    assert np.all(np.abs(_wrap(psi - sol.states[:, 2]))[1:] <= cfg.cane_bound + 1e-3)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10_000), st.booleans())
+def test_coupled_qp_rows_are_the_first_order_model_of_the_exact_problem(seed, elastic):
+    """Every row of the coupled QP (dynamics, the trailer's rows, the cane rows and both agents'
+    barrier rows), evaluated at the exact rollout of perturbed inputs with the trailer's exact
+    headings, differs from the exact value by O(eps^2): the rows are the problem's
+    linearisation, the trailer's included (halving eps quarters the error)."""
+    rng = np.random.default_rng(seed)
+    cfg = MPCConfig(
+        horizon=int(rng.integers(2, 12)),
+        m_max=3,
+        user_heading="coupled",
+        hinge_offset=rng.uniform(0.1, 0.4),
+        cbf_constraint="hard" if elastic else "soft",
+    )
+    layout = QPLayout(cfg, elastic=elastic)
+    z = cfg.horizon
+    x0 = np.array([0.0, 0.0, rng.uniform(-np.pi, np.pi)])
+    phi = rng.uniform(-0.6, 0.6)
+    u_bar = rng.uniform(-0.4, 0.4, (z, 3))
+    u_bar[:, 0] += 0.3
+    x_bar = rollout_reference(x0, u_bar, cfg.dt)
+    psi_bar = user_headings(cfg, x_bar, phi)
+    obs = np.zeros((2, z + 1, 5))
+    obs[..., :2] = rng.uniform(-2.0, 2.0, (2, 1, 2))
+    obs[..., 2] = rng.uniform(0.3, 0.8, (2, 1))
+    obs[..., 3] = rng.uniform(0.1, 0.3, (2, 1))
+    obs[..., 4] = rng.uniform(-np.pi, np.pi, (2, 1))
+    ax = layout.assemble(
+        x0, x_bar, u_bar, np.zeros(3), np.zeros((z + 1, 3)), obs, phi, psi_bar, np.zeros(3), None
+    )
+    a = layout.a_pattern.copy()
+    a.data[:] = ax
+    r = layout.rows
+    direction = rng.normal(size=(z, 3))
+
+    def errors(eps):
+        u = u_bar + eps * direction
+        x = rollout_reference(x0, u, cfg.dt)
+        psi = user_headings(cfg, x, phi)
+        w = np.zeros(layout.n)
+        w[: 3 * z] = u.ravel()
+        w[3 * z : 6 * z] = x[1:].ravel()
+        w[layout.op : layout.od] = psi[1:]
+        rows = a @ w - layout.lower
+        out = [np.abs(rows[r["dyn"] : r["hdg"]]).max()]  # equalities: 0 when exact
+        cane = rows[r["cane"] : r["cbf"]].reshape(2, z)
+        angle = _wrap(psi[1:] - x[1:, 2])
+        # theta - psi >= -bound and psi - theta >= -bound, as values above the bound
+        out.append(np.abs(cane[0] - (cfg.cane_bound - angle)).max())
+        out.append(np.abs(cane[1] - (cfg.cane_bound + angle)).max())
+        cbf = rows[r["cbf"] :].reshape(2, layout.m, z)[:, :2]
+        for agent in (0, 1):
+            h = barrier(cfg, x, obs, agent == 1, phi)[0]
+            exact = h[:, 1:] - (1.0 - cfg.beta) * h[:, :-1]
+            out.append(np.abs(cbf[agent] - exact).max())
+        return np.array(out)
+
+    coarse, fine = errors(2e-3), errors(1e-3)
+    assert np.all(fine <= 0.3 * coarse + 1e-10), (coarse, fine)

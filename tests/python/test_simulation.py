@@ -102,6 +102,11 @@ def test_config_overrides_nest_dotted_keys_and_read_yaml_values():
         "user": {"radius": 0.3},
     }
     assert config_overrides([]) == {}
+    # exponents without a dot are numbers, as meant (YAML 1.1 alone reads them as strings)
+    assert config_overrides(["mpc.kappa_robot=1e5", "mpc.R=[1, 2E-1, 1]", "x.name=1e5x"]) == {
+        "mpc": {"kappa_robot": 1e5, "R": [1, 0.2, 1]},
+        "x": {"name": "1e5x"},
+    }
     for bad in ("mpc.barrier", "mpc..barrier=paper", "=3", "mpc.S=[0.2,"):
         with pytest.raises(ValueError, match="assignments"):
             config_overrides([bad])

@@ -19,7 +19,9 @@ enum class BarrierKind : int { kDistance = 0, kPaper = 1 };
 // The rigid cane of eq. 18 is s = cane length, cane_angle = phi, length = 0: the user swings with
 // the heading. The trailer is s = hinge offset, cane_angle = 0, length = hinge-to-user length and
 // psi_k the user's heading (user to hinge) at step k, held: the user point then moves with the
-// heading only through the hinge.
+// heading only through the hinge, unless the headings are variables of the QP themselves
+// (`heading_variable`: the trailer's headings linearised with the robot's states, the rows then
+// carry a fourth coefficient, on psi_k).
 struct CbfPoint {
   bool user = false;
   double s = 0.0;
@@ -27,7 +29,12 @@ struct CbfPoint {
   double length = 0.0;
   const double* headings = nullptr;  // psi_k per step, read when length != 0
   BarrierKind barrier = BarrierKind::kDistance;
+  bool heading_variable = false;  // read when length != 0
 };
+
+// Coefficients per state of one agent's barrier rows: (x, y) for the robot, (x, y, theta) for the
+// user, (x, y, theta, psi) for a user whose headings are QP variables.
+std::size_t cbf_row_width(const CbfPoint& point);
 
 // h = clearance(p, E) - d_safe (see BarrierKind) and dh/d(x, y, theta) of the robot state, for
 // every ellipse at every step.
@@ -48,8 +55,9 @@ void ellipse_cbf(const double* states, std::size_t steps, const double* ellipses
 //   in h_0)
 // (the slack, when there is one, has the constant coefficient 1 and is not written here).
 //   states   : (Z+1) x 3, ellipses : count x (Z+1) x 5
-//   next     : slots x Z x width coefficients of x_{k+1}; width 2 (x, y) for the robot, 3 for the
-//              user, whose position moves with the heading
+//   next     : slots x Z x width coefficients of x_{k+1}, width = cbf_row_width(point): 2 (x, y)
+//              for the robot, 3 for the user, whose position moves with the heading, 4 when the
+//              user's heading psi_{k+1} is a variable too (its nominal is point.headings)
 //   prev     : slots x (Z-1) x width coefficients of x_k, k >= 1
 //   lower    : slots x Z
 // Slots count..slots-1 (no obstacle this cycle) get zero coefficients and lower = -infinity.

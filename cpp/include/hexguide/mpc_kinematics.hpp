@@ -24,4 +24,16 @@ void rollout(const double* state, const double* inputs, std::size_t steps, doubl
 void trailer_headings(const double* states, std::size_t steps, double psi0, double hinge_offset,
                       double cane_length, double* headings);
 
+// The trailer equation of `trailer_headings` linearised about nominal states and headings, as
+// the QP's equality rows with the headings psi_1..psi_Z as variables:
+//   psi_{k+1} + next_k . x_{k+1} + prev_k . (x_k, psi_k) = rhs_k,   k = 0..Z-1,
+// next_k = -d psi_{k+1} / d x_{k+1}, prev_k = -d psi_{k+1} / d (x_k, psi_k); x_0 and psi_0 are
+// data, so the row of k = 0 has no prev and keeps them in rhs_0. The derivatives are exact for
+// the closed-form step (half-angle form), written so that they stay accurate as the hinge's
+// travel goes to zero, where they tend to those of d psi = -(e_psi x d hinge) / L.
+//   states   : (Z+1) x 3, headings : Z+1 (psi_k along the states, e.g. from trailer_headings)
+//   next     : Z x 3, prev : (Z-1) x 4, rhs : Z (outputs)
+void trailer_rows(const double* states, const double* headings, std::size_t horizon,
+                  double hinge_offset, double cane_length, double* next, double* prev, double* rhs);
+
 }  // namespace hexguide

@@ -32,8 +32,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..planning.mpc import FCMPC, MPCConfig, rollout
+from ..planning.mpc.barrier import user_positions
 from ..planning.mpc.exact import ExactPlan, PlanCost, evaluate
 from ..planning.route import Route
+from ..sim.scenario import config_overrides
 from ._timing import add_output_arguments, emit, markdown_table
 
 NAME = "mpc-quality"
@@ -77,8 +79,10 @@ class Scene:
         return self.v_tgt + cycle * self.drift
 
 
-def scene(rng: np.random.Generator, hard: bool, s: float, d_user: float, d_robot: float) -> Scene:
-    """A random instance in world coordinates (the planner's frame change is exercised too)."""
+def scene(rng: np.random.Generator, hard: bool, cfg: MPCConfig) -> Scene:
+    """A random instance in world coordinates (the planner's frame change is exercised too), for
+    the configuration's user model and safety distances."""
+    d_user, d_robot = cfg.d_safe_user, cfg.d_safe_robot
     start = np.array([rng.uniform(-20, 20), rng.uniform(-20, 20), rng.uniform(-math.pi, math.pi)])
     phi = float(rng.uniform(-0.4, 0.4)) if rng.random() < 0.5 else None
     heading = start[2] + rng.uniform(-0.3, 0.3)
@@ -97,7 +101,9 @@ def scene(rng: np.random.Generator, hard: bool, s: float, d_user: float, d_robot
     drift = rng.uniform(-0.02, 0.02, 3)
     u_prev = np.clip(v_tgt * rng.uniform(0.3, 1.0) + rng.normal(0, 0.05, 3), -0.5, 0.5)
     th_user = start[2] + (phi or 0.0)
-    user = start[:2] - s * np.array([math.cos(th_user), math.sin(th_user)])
+    # where the planner's user model puts the user at the start (the trailer's user hangs from
+    # the hinge, not from the centre)
+    user = user_positions(cfg, start[None], phi or 0.0, np.array([th_user]))[0]
     m = int(rng.integers(1, M_PAD + 1))
     centres = np.zeros((m, 2))
     velocities = np.zeros((m, 2))
@@ -129,9 +135,13 @@ def scene(rng: np.random.Generator, hard: bool, s: float, d_user: float, d_robot
     return Scene(start, route, 0.4, v_tgt, drift, u_prev, phi, centres, velocities, shapes)
 
 
-def real_time_config(cbf: str, constraint: str, horizon: int) -> MPCConfig:
-    """The planner's defaults for a variant, with the bench's acceleration bounds."""
-    return MPCConfig(horizon=horizon, cbf=cbf, cbf_constraint=constraint, a_max=1.0, alpha_max=2.0)
+def real_time_config(
+    cbf: str, constraint: str, horizon: int, overrides: Optional[Dict[str, Any]] = None
+) -> MPCConfig:
+    """The planner's defaults for a variant, with the bench's acceleration bounds and any
+    `overrides` of MPCConfig fields (``--set``)."""
+    settings: Dict[str, Any] = dict(a_max=1.0, alpha_max=2.0, **(overrides or {}))
+    return MPCConfig(horizon=horizon, cbf=cbf, cbf_constraint=constraint, **settings)
 
 
 @dataclass
@@ -262,6 +272,14 @@ def run_instance(planner: FCMPC, reference: Reference, sc: Scene) -> Dict[str, A
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--instances", type=int, default=200, help="scored instances per variant")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--set",
+        dest="assignments",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a planner setting (an MPCConfig field), e.g. user_heading=coupled",
+    )
     add_output_arguments(parser)
 
 
@@ -276,12 +294,19 @@ def _quantiles(values: List[float]) -> Dict[str, float]:
     }
 
 
-def run_variant(cbf: str, constraint: str, count: int, seed: int) -> Dict[str, Any]:
-    """`count` scored instances of one variant, Z taking turns over HORIZONS."""
+def run_variant(
+    cbf: str,
+    constraint: str,
+    count: int,
+    seed: int,
+    overrides: Optional[Dict[str, Any]] = None,
+) -> Dict[str, Any]:
+    """`count` scored instances of one variant, Z taking turns over HORIZONS, on the planner's
+    defaults with `overrides` of MPCConfig fields."""
     rng = np.random.default_rng([seed, VARIANTS.index((cbf, constraint))])
     planners: Dict[int, Tuple[FCMPC, Reference]] = {}
     for z in HORIZONS:
-        cfg = real_time_config(cbf, constraint, z)
+        cfg = real_time_config(cbf, constraint, z, overrides)
         planners[z] = (FCMPC(cfg), Reference(cfg))
     results: List[Dict[str, Any]] = []
     tried: List[Dict[str, Any]] = []
@@ -289,7 +314,7 @@ def run_variant(cbf: str, constraint: str, count: int, seed: int) -> Dict[str, A
         z = HORIZONS[len(tried) % len(HORIZONS)]
         planner, reference = planners[z]
         cfg = planner.config
-        sc = scene(rng, constraint == "hard", cfg.s, cfg.d_safe_user, cfg.d_safe_robot)
+        sc = scene(rng, constraint == "hard", cfg)
         scores = run_instance(planner, reference, sc)
         scores["horizon"] = z
         tried.append(scores)
@@ -344,7 +369,9 @@ def _targets(rows: List[Dict[str, Any]]) -> Dict[str, bool]:
 def run(args: argparse.Namespace) -> int:
     if args.instances < 1:
         raise ValueError(f"--instances must be >= 1, got {args.instances}")
-    rows = [run_variant(cbf, con, args.instances, args.seed) for cbf, con in VARIANTS]
+    overrides = config_overrides(args.assignments)
+    MPCConfig(**overrides)  # unknown fields and bad values fail here, before any instance runs
+    rows = [run_variant(cbf, con, args.instances, args.seed, overrides) for cbf, con in VARIANTS]
     headers = ["CBF", "instances (tried)", "cold gap median %", "p90 %", "worst %"]
     headers += ["closed-loop gap median %", "p90 %", "worst %", "worst violation mm"]
     headers += ["other basin better by > 1 %"]

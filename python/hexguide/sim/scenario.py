@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
@@ -73,6 +74,16 @@ def merge_mappings(base: Mapping[str, Any], extra: Mapping[str, Any]) -> Dict[st
     return out
 
 
+def _yaml_11_number(value: Any) -> Any:
+    """`1e5` and `-2E-3` as numbers: YAML 1.1 reads an exponent without a dot as a string,
+    which on a command line is never what is meant."""
+    if isinstance(value, str) and re.fullmatch(r"[-+]?\d+(\.\d*)?[eE][-+]?\d+", value.strip()):
+        return float(value)
+    if isinstance(value, list):
+        return [_yaml_11_number(item) for item in value]
+    return value
+
+
 def config_overrides(assignments: Sequence[str]) -> Dict[str, Any]:
     """The nested configuration mapping of `KEY=VALUE` assignments, KEY a dotted path in the
     configuration tree (``mpc.barrier=paper``), VALUE read as YAML (``mpc.S=[0.2, 0.2, 0.2]``).
@@ -91,6 +102,7 @@ def config_overrides(assignments: Sequence[str]) -> Dict[str, Any]:
             value = yaml.safe_load(text)
         except yaml.YAMLError as error:
             raise ValueError(f"assignments: {key}: the value is not YAML: {error}") from None
+        value = _yaml_11_number(value)
         nested: Any = value
         for part in reversed(parts):
             nested = {part: nested}

@@ -23,13 +23,15 @@ from .solver import OSQP_INF
 if TYPE_CHECKING:
     from .config import MPCConfig
 
-from ..._core import mpc_cbf, mpc_cbf_rows, mpc_user_headings
+from ..._core import mpc_cbf, mpc_cbf_rows, mpc_trailer_rows, mpc_user_headings
 
 __all__ = [
     "barrier",
     "cane_rows",
     "cbf_rows",
     "cbf_rows_reference",
+    "trailer_rows",
+    "trailer_rows_reference",
     "user_headings",
     "user_headings_reference",
     "user_point",
@@ -115,7 +117,8 @@ def cbf_rows(
 ) -> None:
     """Write one agent's linearised eq. 20 rows (coefficients of x_{k+1} and x_k, lower bounds)
     for the first obstacles into flat views of the QP data; unused slots get zeros and -inf.
-    The user's headings psi_k (along x_bar) are held within the linearisation."""
+    The coupled trailer user's rows also carry coefficients of the headings psi_{k+1} and psi_k
+    (QP variables, nominal `headings` along x_bar); otherwise the headings are held."""
     s, angle, length, held = user_point(cfg, phi, headings) if user else (0.0, 0.0, 0.0, None)
     mpc_cbf_rows(
         x_bar,
@@ -134,6 +137,7 @@ def cbf_rows(
         length,
         held,
         cfg.barrier,
+        user and cfg.heading_variables,
     )
 
 
@@ -152,7 +156,8 @@ def cbf_rows_reference(
     """`cbf_rows` written out in numpy on the numpy barrier of hexguide.planning.cbf: the
     reference the C++ kernel is tested against."""
     z = x_bar.shape[0] - 1
-    width = 3 if user else 2
+    variable = user and cfg.heading_variables
+    width = 4 if variable else (3 if user else 2)
     m_act = obs.shape[0]
     beta1 = 1.0 - cfg.beta
     nxt = next_out.reshape(slots, z, width)
@@ -170,8 +175,15 @@ def cbf_rows_reference(
         )
     else:
         h, g = _robot_cbf(x_bar[None], obs, cfg.d_safe_robot, cfg.barrier)
+    nominal = x_bar[:, :width]
+    if variable:
+        # the user's position moves with psi_k by length (sin, -cos) of psi_k
+        length = cfg.cane_length
+        g_psi = length * (g[..., 0] * np.sin(headings) - g[..., 1] * np.cos(headings))
+        g = np.concatenate([g, g_psi[..., None]], axis=-1)
+        nominal = np.concatenate([x_bar, headings[:, None]], axis=1)
     g = g[..., :width]
-    gx = (g * x_bar[:, :width]).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
+    gx = (g * nominal).sum(axis=-1)  # G_k . x_bar_k, (m, z+1)
     nxt[:m_act] = g[:, 1:]
     prv[:m_act] = -beta1 * g[:, 1:z]
     bound = gx[:, 1:] - h[:, 1:] + cfg.cbf_margin
@@ -186,12 +198,64 @@ def cane_rows(
     headings: NDArray[np.float64],
     lower_out: NDArray[np.float64],
 ) -> None:
-    """Bounds of the cane angle rows `theta_k >= psi_k - bound` and `-theta_k >= -psi_k -
-    bound`, k = 1..Z, for held headings psi_k taken to the branch nearest to x_bar's theta_k
-    (so that the linear rows mean |wrap(psi_k - theta_k)| <= bound near the linearisation).
+    """Bounds of the cane angle rows `theta_k - psi_k >= 2 pi n_k - bound` and `psi_k - theta_k
+    >= -2 pi n_k - bound`, k = 1..Z, with n_k the whole turns between the nominal theta_k and
+    psi_k (so that the linear rows mean |wrap(psi_k - theta_k)| <= bound near the
+    linearisation, whichever branch the continuous headings are on). With the headings held
+    the rows are on theta_k alone and the held psi_k moves to the right-hand side.
     lower_out (2, Z)."""
-    theta = x_bar[1:, 2]
-    psi = theta + np.remainder(headings[1:] - theta + np.pi, 2.0 * np.pi) - np.pi
+    turns = 2.0 * np.pi * np.round((x_bar[1:, 2] - headings[1:]) / (2.0 * np.pi))
+    if not cfg.heading_variables:
+        turns = turns + headings[1:]
     bound = cfg.cane_bound
-    lower_out[0] = psi - bound
-    lower_out[1] = -psi - bound
+    lower_out[0] = turns - bound
+    lower_out[1] = -turns - bound
+
+
+def trailer_rows(
+    cfg: MPCConfig,
+    x_bar: NDArray[np.float64],
+    headings: NDArray[np.float64],
+    next_out: NDArray[np.float64],
+    prev_out: NDArray[np.float64],
+    rhs_out: NDArray[np.float64],
+) -> None:
+    """The trailer equation linearised about x_bar and its headings, as the QP's rows
+    `psi_{k+1} + N_k x_{k+1} + P_k (x_k, psi_k) = rhs_k` written into flat views: N (Z * 3),
+    P ((Z-1) * 4), rhs (Z)."""
+    mpc_trailer_rows(
+        x_bar, headings, cfg.hinge_offset, cfg.cane_length, next_out, prev_out, rhs_out
+    )
+
+
+def trailer_rows_reference(
+    cfg: MPCConfig, x_bar: NDArray[np.float64], headings: NDArray[np.float64]
+) -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """`trailer_rows` in numpy by central differences of the trailer's step (the reference the
+    kernel's analytic derivatives are tested against): N (Z, 3), P (Z-1, 4), rhs (Z,)."""
+    o, length = cfg.hinge_offset, cfg.cane_length
+    z = x_bar.shape[0] - 1
+    eps = 1e-6
+
+    def step(a: NDArray[np.float64], b: NDArray[np.float64], psi: float) -> float:
+        pair = np.stack([a, b])
+        return float(_trailer_headings(pair, psi, o, length)[1])
+
+    nxt = np.zeros((z, 3))
+    prv = np.zeros((max(z - 1, 0), 4))
+    rhs = np.zeros(z)
+    for k in range(z):
+        a, b, psi = x_bar[k], x_bar[k + 1], float(headings[k])
+        for c in range(3):
+            d = np.zeros(3)
+            d[c] = eps
+            nxt[k, c] = -(step(a, b + d, psi) - step(a, b - d, psi)) / (2 * eps)
+        rhs[k] = headings[k + 1] + nxt[k] @ b
+        if k:
+            for c in range(3):
+                d = np.zeros(3)
+                d[c] = eps
+                prv[k - 1, c] = -(step(a + d, b, psi) - step(a - d, b, psi)) / (2 * eps)
+            prv[k - 1, 3] = -(step(a, b, psi + eps) - step(a, b, psi - eps)) / (2 * eps)
+            rhs[k] += prv[k - 1, :3] @ a + prv[k - 1, 3] * psi
+    return nxt, prv, rhs

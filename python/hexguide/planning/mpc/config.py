@@ -11,12 +11,13 @@ from numpy.typing import NDArray
 from ... import _validation as v
 from ..cbf import BARRIERS
 
-__all__ = ["CBF_CONSTRAINTS", "CBF_MODES", "USER_MODELS", "MPCConfig"]
+__all__ = ["CBF_CONSTRAINTS", "CBF_MODES", "USER_HEADINGS", "USER_MODELS", "MPCConfig"]
 
 _INF = np.inf
 CBF_MODES = ("none", "robot", "robot_user")
 CBF_CONSTRAINTS = ("soft", "hard")
 USER_MODELS = ("trailer", "rigid")
+USER_HEADINGS = ("held", "coupled")
 
 
 def _weight(value: Any, name: str) -> Tuple[Tuple[float, ...], ...]:
@@ -72,6 +73,14 @@ class MPCConfig:
         trailer's user is at a distance from the centre that depends on the cane angle alone,
         so this is a further bound on the angle (`cane_bound`); at or beyond s (the distance
         on a straight cane) no angle meets it and the bound is 0.
+    user_heading : trailer only, with the user's barrier on: how a QP sees the user's headings
+        psi_k. "held" (default): evaluated on the plan the pass linearises about and held, so
+        the user moves with the robot through the hinge only; "coupled": QP variables tied to
+        the robot's states by the linearised trailer equation, so that each step's user
+        follows every earlier move of the hinge (docs/mpc.md, "Where the user is").
+    heading_step_max : with `user_heading="coupled"`: how far (rad) one QP may move each user
+        heading from the plan it was linearised about (a trust region on the trailer, the most
+        nonlinear part of the model; the SQP's next pass re-linearises).
     kappa_robot, kappa_user : slack weights kappa_1, kappa_2 of eq. 22 (soft mode).
     cbf : "none" (OA off), "robot" or "robot_user".
     cbf_constraint : "soft" (slack) or "hard" (no slack).
@@ -124,6 +133,8 @@ class MPCConfig:
     hinge_offset: float = 0.3
     cane_angle_max: float = 1.2
     d_user_robot: float = 0.7
+    user_heading: str = "held"
+    heading_step_max: float = 0.2
     kappa_robot: float = 1.0e3
     kappa_user: float = 1.0e5
     cbf: str = "robot_user"
@@ -181,6 +192,11 @@ class MPCConfig:
             v.in_interval(self.cane_angle_max, "cane_angle_max", 0.0, np.pi, True, False),
         )
         put(self, "d_user_robot", v.non_negative(self.d_user_robot, "d_user_robot"))
+        if self.user_heading not in USER_HEADINGS:
+            raise ValueError(
+                f"user_heading must be one of {USER_HEADINGS}, got {self.user_heading!r}"
+            )
+        put(self, "heading_step_max", v.positive(self.heading_step_max, "heading_step_max"))
         put(self, "kappa_robot", v.positive(self.kappa_robot, "kappa_robot"))
         put(self, "kappa_user", v.positive(self.kappa_user, "kappa_user"))
         if self.cbf not in CBF_MODES:
@@ -273,6 +289,11 @@ class MPCConfig:
     def cane_rows(self) -> bool:
         """The QP holds the cane angle rows: the trailer with the user's barrier on."""
         return self.trailer and self.agents == 2
+
+    @property
+    def heading_variables(self) -> bool:
+        """The QP holds the user's headings as variables (the coupled trailer)."""
+        return self.cane_rows and self.user_heading == "coupled"
 
     @property
     def soft(self) -> bool:

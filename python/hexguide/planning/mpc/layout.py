@@ -2,10 +2,15 @@
 `m_max` obstacles and the maps from each block to its value slots, and the per-cycle assembly
 that writes new numbers into them.
 
-Variables `z = (u_0..u_{Z-1}, x_1..x_Z, delta)`; rows, in order: dynamics (equalities), input
-bounds, acceleration bounds (if set), slack >= 0 (soft mode), cane angle rows (the trailer with the
-user's barrier: `theta_k + delta_2,k >= psi_k - bound` and `-theta_k + delta_2,k >= -psi_k - bound`,
-sharing the user's slack), CBF rows ordered (agent, obstacle, k).
+Variables `z = (u_0..u_{Z-1}, x_1..x_Z, psi_1..psi_Z, delta)`, the user's headings psi only for
+the coupled trailer (`MPCConfig.heading_variables`): there the trailer equation is linearised
+with the robot's motion, so that the QP sees how each step of the robot swings the user behind
+it. Rows, in order: dynamics (equalities), the trailer's rows (equalities, with the headings),
+the headings' trust region (`|psi_k - psi_bar_k| <= heading_step_max`), input bounds,
+acceleration bounds (if set), slack >= 0 (soft mode), cane angle rows (`theta_k - psi_k +
+delta_2,k >= -bound` and `psi_k - theta_k + delta_2,k >= -bound` on the branch of the nominal
+plan, with psi_k a variable or held, sharing the user's slack), CBF rows ordered (agent,
+obstacle, k).
 
 The *elastic* layout of a hard-mode configuration has the soft layout's slack, one per agent and
 step, priced linearly (`elastic_weight` per metre, an exact l1 penalty) instead of quadratically:
@@ -20,7 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from .barrier import cane_rows, cbf_rows
+from .barrier import cane_rows, cbf_rows, trailer_rows
 from .config import MPCConfig
 from .kinematics import wrap
 from .solver import OSQP_INF
@@ -82,11 +87,14 @@ class QPLayout:
         m = cfg.m_max if n_agents else 0
         self.elastic = elastic and n_agents > 0 and not cfg.soft
         nd = n_agents * z if (cfg.soft or self.elastic) else 0
-        self.nu, self.nx, self.nd = 3 * z, 3 * z, nd
-        n = 6 * z + nd
+        n_psi = z if cfg.heading_variables else 0
+        self.nu, self.nx, self.n_psi, self.nd = 3 * z, 3 * z, n_psi, nd
+        n = 6 * z + n_psi + nd
         self.n = n
         ox = 3 * z  # offset of x_1
-        od = 6 * z
+        op = 6 * z  # offset of psi_1
+        od = op + n_psi
+        self.op, self.od = op, od
         accel = cfg.accel_bounds()
         self.accel = accel
         self.ubound = cfg.input_bounds()
@@ -94,7 +102,9 @@ class QPLayout:
 
         # rows
         r_dyn = 0
-        r_ub = r_dyn + 3 * z
+        r_trl = r_dyn + 3 * z
+        r_hdg = r_trl + n_psi
+        r_ub = r_hdg + n_psi
         r_acc = r_ub + 3 * z
         n_acc = 3 * z if accel is not None else 0
         r_slk = r_acc + n_acc
@@ -103,7 +113,17 @@ class QPLayout:
         r_cbf = r_cane + n_cane
         n_cbf = n_agents * m * z
         n_rows = r_cbf + n_cbf
-        self.rows = dict(dyn=r_dyn, ub=r_ub, acc=r_acc, slk=r_slk, cane=r_cane, cbf=r_cbf, n=n_rows)
+        self.rows = dict(
+            dyn=r_dyn,
+            trl=r_trl,
+            hdg=r_hdg,
+            ub=r_ub,
+            acc=r_acc,
+            slk=r_slk,
+            cane=r_cane,
+            cbf=r_cbf,
+            n=n_rows,
+        )
         self.n_cane = n_cane
         self.m = m
         pat = Pattern((n_rows, n))
@@ -125,6 +145,21 @@ class QPLayout:
             r_dyn + 3 * ks[:, None] + b_rows[None, :], 3 * ks[:, None] + b_cols[None, :]
         )  # (z, 5)
 
+        # trailer: psi_{k+1} + N_k x_{k+1} + P_k (x_k, psi_k) = rhs_k (x_0, psi_0 are data)
+        if n_psi:
+            self.s_trl_psi = pat.add(r_trl + ks, op + ks)
+            self.s_trl_next = pat.add(
+                r_trl + ks[:, None], ox + 3 * ks[:, None] + np.arange(3)[None, :]
+            )
+            prev_cols = np.concatenate(
+                [ox + 3 * (k1[:, None] - 1) + np.arange(3)[None, :], op + k1[:, None] - 1], axis=1
+            )
+            self.s_trl_prev = pat.add(r_trl + k1[:, None], prev_cols)
+            # the trust region: the trailer is the most nonlinear part of the model (its heading
+            # response compounds along the horizon), so a QP may move the headings only so far
+            # from where they were linearised; the next pass re-linearises
+            self.s_hdg = pat.add(r_hdg + ks, op + ks)
+
         # input bounds
         self.s_ub = pat.add(r_ub + np.arange(3 * z), np.arange(3 * z))
         # acceleration bounds: u_k - u_{k-1}
@@ -135,28 +170,31 @@ class QPLayout:
         if nd:
             self.s_slk = pat.add(r_slk + np.arange(nd), od + np.arange(nd))
 
-        # cane angle rows on theta_k, k = 1..Z, with the user's slack
+        # cane angle rows on theta_k - psi_k, k = 1..Z, with the user's slack
         if n_cane:
             cane_row = r_cane + np.arange(2 * z).reshape(2, z)
             self.s_cane = pat.add(cane_row, np.broadcast_to(ox + 3 * ks + 2, (2, z)))
+            if n_psi:
+                self.s_cane_psi = pat.add(cane_row, np.broadcast_to(op + ks, (2, z)))
             if nd:
                 self.s_cane_slack = pat.add(cane_row, np.broadcast_to(od + z + ks, (2, z)))
 
         # CBF rows, ordered (agent, obstacle, k)
         self.cbf_slots: List[Dict[str, NDArray[np.int64]]] = []
         for agent in range(n_agents):
-            ncol = 2 if agent == 0 else 3
+            # the robot's rows on (x, y), the user's on (x, y, theta) and psi when it is a variable
+            state_cols = 2 if agent == 0 else 3
             base = r_cbf + agent * m * z
             rows = base + np.arange(m)[:, None] * z + ks[None, :]  # (m, z)
-            cols_next = ox + 3 * ks[None, :, None] + np.arange(ncol)[None, None, :]
+            cols = ox + 3 * ks[:, None] + np.arange(state_cols)[None, :]  # (z, width) of x_{k+1}
+            if agent == 1 and n_psi:
+                cols = np.concatenate([cols, op + ks[:, None]], axis=1)
+            width = cols.shape[1]
             slots = {
-                "next": pat.add(rows[:, :, None], np.broadcast_to(cols_next, (m, z, ncol))),
+                "next": pat.add(rows[:, :, None], np.broadcast_to(cols, (m, z, width))),
                 "prev": pat.add(
                     rows[:, 1:, None],
-                    np.broadcast_to(
-                        ox + 3 * (ks[None, 1:, None] - 1) + np.arange(ncol)[None, None, :],
-                        (m, z - 1, ncol),
-                    ),
+                    np.broadcast_to(cols[:-1], (m, z - 1, width)),
                 ),
             }
             if nd:
@@ -168,6 +206,8 @@ class QPLayout:
         # every block got consecutive slots: per-cycle writes are slice copies, not scatters
         self.sl_b = as_slice(self.s_b)
         self.sl_xth = as_slice(self.s_xth)
+        if n_psi:
+            self.sl_trl = (as_slice(self.s_trl_next), as_slice(self.s_trl_prev))
         self.sl_cbf = [(as_slice(c["next"]), as_slice(c["prev"])) for c in self.cbf_slots]
         a_pattern, self.a_order = pat.finish()
         self.a_values = np.zeros(pat.count)
@@ -182,9 +222,15 @@ class QPLayout:
             self.a_values[self.s_slk] = 1.0
             for slots in self.cbf_slots:
                 self.a_values[slots["slack"]] = 1.0
+        if n_psi:
+            self.a_values[self.s_trl_psi] = 1.0
+            self.a_values[self.s_hdg] = 1.0
         if n_cane:
             self.a_values[self.s_cane[0]] = 1.0
             self.a_values[self.s_cane[1]] = -1.0
+            if n_psi:
+                self.a_values[self.s_cane_psi[0]] = -1.0
+                self.a_values[self.s_cane_psi[1]] = 1.0
             if nd:
                 self.a_values[self.s_cane_slack] = 1.0
 
@@ -223,6 +269,8 @@ class QPLayout:
         tri[z - 1, z - 1] = 1.0  # u_{Z-1} appears in one difference only
         p_u = sp.kron(sp.eye(z), rm) + sp.kron(tri, sm)
         blocks = [p_u, p_x]
+        if n_psi:
+            blocks.append(sp.csc_matrix((n_psi, n_psi)))  # the headings cost nothing themselves
         if self.elastic:
             # a small quadratic term keeps the slack's cost strictly convex for ADMM; a slack
             # stays zero as long as its rows' multipliers are below the linear price
@@ -236,7 +284,8 @@ class QPLayout:
         self.p_dense = p_full.toarray()
         self.q = np.zeros(n)
         if self.elastic:
-            self.q[od:] = cfg.elastic_weight  # constant: the assembly writes q[:od] only
+            # the starting price: the assembly writes q[:od] only, the restoration raises it
+            self.q[od:] = cfg.elastic_weight
         self.rm, self.sm, self.qm, self.qt = rm, sm, qm, qt
         self.mu_pow = cfg.mu ** np.arange(z)
 
@@ -258,6 +307,9 @@ class QPLayout:
             shift[idx[:-1].ravel()] = idx[1:].ravel()
 
         per_k(r["dyn"], z, 3)
+        if self.n_psi:
+            per_k(r["trl"], z, 1)
+            per_k(r["hdg"], z, 1)
         per_k(r["ub"], z, 3)
         if self.accel is not None:
             per_k(r["acc"], z, 3)
@@ -298,9 +350,9 @@ class QPLayout:
     ) -> NDArray[np.float64]:
         """Write this cycle's numbers into `q`, `lower`, `upper` and the value slots; returns the
         values of A in CSC order (OSQP's `Ax`). `headings` (Z+1,) are the user's headings psi_k
-        along x_bar, held in this linearisation. `margins` (agents * m_max * Z,) backs each CBF
-        row off (ordered agent, obstacle slot, k) on top of the configured `cbf_margin`; None
-        for none."""
+        along x_bar: the nominal of the coupled trailer's rows, or held. `margins` (agents *
+        m_max * Z,) backs each CBF row off (ordered agent, obstacle slot, k) on top of the
+        configured `cbf_margin`; None for none."""
         cfg = self.config
         z = cfg.horizon
         dt = cfg.dt
@@ -337,6 +389,15 @@ class QPLayout:
         if self.acc_step is not None:
             lower[r["acc"] : r["acc"] + 3] = up - self.acc_step
             upper[r["acc"] : r["acc"] + 3] = up + self.acc_step
+
+        if self.n_psi:
+            sl_next, sl_prev = self.sl_trl
+            trl = slice(r["trl"], r["trl"] + z)
+            trailer_rows(cfg, x_bar, headings, vals[sl_next], vals[sl_prev], lower[trl])
+            upper[trl] = lower[trl]
+            hdg = slice(r["hdg"], r["hdg"] + z)
+            np.subtract(headings[1:], cfg.heading_step_max, out=lower[hdg])
+            np.add(headings[1:], cfg.heading_step_max, out=upper[hdg])
 
         if self.n_cane:
             cane_rows(cfg, x_bar, headings, lower[r["cane"] : r["cbf"]].reshape(2, z))

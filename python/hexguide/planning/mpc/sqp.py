@@ -36,6 +36,8 @@ MARGIN_CAP = 0.05
 # a step gaining at most this many sqp_merit_tol of the merit is short enough for the model
 # agreement test to end the cycle
 SHORT_STEP = 10.0
+# how far the restoration may raise the price of violation (per metre), doubling per pass
+ELASTIC_WEIGHT_CAP = 1e4
 # the step lengths the exact merit check tries, longest first
 STEP_FRACTIONS = (1.0, 0.5, 0.25, 0.125)
 
@@ -183,6 +185,8 @@ class SQP:
             layout = self.elastic_layout if elastic else self.layout
             solver = self.elastic_solver if elastic else self.solver
             assert layout is not None and solver is not None
+            if elastic:
+                layout.q[layout.od :] = weight
             ax = layout.assemble(
                 pb.x0,
                 current.states,
@@ -200,8 +204,10 @@ class SQP:
             warm = layout.x_warm
             warm[: 3 * z] = current.inputs.ravel()
             warm[3 * z : 6 * z] = current.states[1:].ravel()
+            if layout.n_psi:
+                warm[layout.op : layout.od] = current.headings[1:]
             if layout.nd:
-                warm[6 * z :] = current.shortfall[: layout.nd // z].ravel()
+                warm[layout.od :] = current.shortfall[: layout.nd // z].ravel()
             y0 = elastic_duals if elastic else duals
             if y0 is None:
                 y0 = self._cold_duals(layout)
@@ -263,6 +269,11 @@ class SQP:
             result.inexact |= info.status_val != SOLVED
             if elastic:
                 result.found_by = "elastic"
+                if current.violation > cfg.cbf_tolerance:
+                    # an exact l1 price only restores feasibility above the barriers'
+                    # multipliers, which a squeezed user can push past any fixed price: raise
+                    # it while the restored plan is still outside the set
+                    weight = min(2.0 * weight, ELASTIC_WEIGHT_CAP)
             elif fraction < 1.0 and result.found_by == "sqp":
                 result.found_by = "shrunk_step"
             moved = fraction * float(np.abs(direction).max()) if z else 0.0
@@ -302,7 +313,7 @@ class SQP:
         y0 = np.zeros(layout.rows["n"])
         if layout.elastic:
             start = layout.rows["slk"]
-            y0[start : start + layout.nd] = -layout.q[6 * self.config.horizon]
+            y0[start : start + layout.nd] = -layout.q[layout.od]
         return y0
 
     def _size_margins(
@@ -329,7 +340,7 @@ class SQP:
         bounds = lower.reshape(cfg.agents, layout.m, z)[:, :m_kept]
         shortfall = np.maximum(bounds - rows, 0.0)
         if layout.nd:
-            slack = x_sol[6 * z :].reshape(cfg.agents, 1, z)
+            slack = x_sol[layout.od :].reshape(cfg.agents, 1, z)
             rows = rows - slack
         linear = rows - (bounds - cfg.cbf_margin - per_slot[:, :m_kept])
         for agent, conditions in enumerate(full.conditions):
