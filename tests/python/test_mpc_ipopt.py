@@ -151,7 +151,10 @@ def test_sqp_matches_ipopt(
         assert sol.status == "solved", sol.fallback_reason
         assert sol.sqp_passes < cfg.sqp_passes, "SQP did not converge"
         slack_ip = np.zeros((2, z))
-        slack_ip[: cfg.agents if soft else 0] = d_ip.reshape(-1, z) if soft else 0.0
+        if soft:
+            # the largest of each agent's slack kinds relaxes every one of its rows enough
+            blocks = d_ip.reshape(-1, cfg.agents, z)
+            slack_ip[: cfg.agents] = blocks.max(axis=0)
         assert _violation(cfg, x0, u_ip, slack_ip, obstacles, u_prev) < 1e-6
         assert _violation(cfg, x0, sol.inputs, sol.slack, obstacles, u_prev) < 1e-3
         if cfg.agents == 2 and cfg.trailer and heading == "held":

@@ -9,7 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
@@ -199,9 +199,9 @@ def test_coupled_rows_hold_the_plan_of_the_same_scene(heading):
 @given(st.integers(0, 10_000), st.booleans())
 def test_coupled_qp_rows_are_the_first_order_model_of_the_exact_problem(seed, elastic):
     """Every row of the coupled QP (dynamics, the trailer's rows, the cane rows and both agents'
-    barrier rows), evaluated at the exact rollout of perturbed inputs with the trailer's exact
-    headings, differs from the exact value by O(eps^2): the rows are the problem's
-    linearisation, the trailer's included (halving eps quarters the error)."""
+    barrier rows, for points outside the obstacles), evaluated at the exact rollout of perturbed
+    inputs with the trailer's exact headings, differs from the exact value by O(eps^2): the rows
+    are the problem's linearisation, the trailer's included (halving eps quarters the error)."""
     rng = np.random.default_rng(seed)
     cfg = MPCConfig(
         horizon=int(rng.integers(2, 12)),
@@ -223,6 +223,9 @@ def test_coupled_qp_rows_are_the_first_order_model_of_the_exact_problem(seed, el
     obs[..., 2] = rng.uniform(0.3, 0.8, (2, 1))
     obs[..., 3] = rng.uniform(0.1, 0.3, (2, 1))
     obs[..., 4] = rng.uniform(-np.pi, np.pi, (2, 1))
+    # outside the ellipses the distance is smooth; inside it has a ridge along the medial axis
+    for agent, d_safe in ((0, cfg.d_safe_robot), (1, cfg.d_safe_user)):
+        assume(barrier(cfg, x_bar, obs, agent == 1, phi)[0].min() + d_safe > 0.05)
     ax = layout.assemble(
         x0, x_bar, u_bar, np.zeros(3), np.zeros((z + 1, 3)), obs, phi, psi_bar, np.zeros(3), None
     )

@@ -107,8 +107,10 @@ class IpoptMPC:
         z = cfg.horizon
         agents = cfg.agents if m > 0 or cfg.cane_rows else 0
         soft = cfg.cbf_constraint == "soft" and agents > 0
-        nd = agents * z if soft else 0
+        kinds = cfg.slack_kinds if soft else 1
+        nd = agents * z * kinds if soft else 0
         self.nd = nd
+        self.kinds = kinds
         self.z = z
         self.agents = agents
         # the boundary angles of the distance barrier: one per agent, step k = 0..Z and obstacle
@@ -124,6 +126,8 @@ class IpoptMPC:
         up = ca.SX.sym("up", 3)
         phi = ca.SX.sym("phi")
         obs = ca.SX.sym("obs", 5 * (z + 1), max(m, 1)) if m else ca.SX.zeros(0, 1)
+        # 1 for an obstacle whose rows take the static slack, 0 for the moving one's
+        static = ca.SX.sym("static", m) if m else ca.SX.zeros(0, 1)
         qm = ca.DM(np.asarray(cfg.Q))
         qt = ca.DM(np.asarray(cfg.Q_terminal))
         rm = ca.DM(np.asarray(cfg.R))
@@ -161,9 +165,8 @@ class IpoptMPC:
                 lbg += list(-accel * cfg.dt)
                 ubg += list(accel * cfg.dt)
         if soft:
-            cost += cfg.kappa_robot * ca.sumsqr(d[:z])
-            if agents == 2:
-                cost += cfg.kappa_user * ca.sumsqr(d[z:])
+            for block, weight in enumerate(cfg.slack_weights()[: agents * kinds]):
+                cost += weight * ca.sumsqr(d[block * z : (block + 1) * z])
         # the user's position along the trajectory, by the configured user model
         user_points = []
         if cfg.trailer:
@@ -187,13 +190,15 @@ class IpoptMPC:
                     (st[0] - cfg.s * ca.cos(st[2] + phi), st[1] - cfg.s * ca.sin(st[2] + phi))
                 )
         if cfg.cane_rows:
-            # |psi_k - theta_k| <= bound, sharing the user's slack
+            # |psi_k - theta_k| <= bound, sharing the user's slack (with two kinds, the static
+            # one: the cane's fold is geometry, as a wall is)
+            cane_block = (agents + 1) if kinds == 2 else 1
             for k in range(1, z + 1):
                 angle = psis[k] - states[k][2]
                 for side in (1.0, -1.0):
                     row = cfg.cane_bound - side * angle
                     if soft:
-                        row = row + d[z + k - 1]
+                        row = row + d[cane_block * z + k - 1]
                     g_list.append(row)
                     lbg.append(0.0)
                     ubg.append(np.inf)
@@ -223,13 +228,18 @@ class IpoptMPC:
             for k in range(z):
                 for j in range(m):
                     row = hs[k + 1][j] - (1 - cfg.beta) * hs[k][j]
-                    if soft:
+                    if soft and kinds == 2:
+                        moving = d[agent * z + k]
+                        row = (
+                            row + (1 - static[j]) * moving + static[j] * d[(agents + agent) * z + k]
+                        )
+                    elif soft:
                         row = row + d[agent * z + k]
                     g_list.append(row)
                     lbg.append(0.0)
                     ubg.append(np.inf)
         w = ca.vertcat(ca.reshape(u, -1, 1), ca.reshape(x, -1, 1), d, angles)
-        p = ca.vertcat(x0, vt, ca.reshape(ref, -1, 1), up, phi, ca.reshape(obs, -1, 1))
+        p = ca.vertcat(x0, vt, ca.reshape(ref, -1, 1), up, phi, ca.reshape(obs, -1, 1), static)
         nlp = {"x": w, "f": cost, "g": ca.vertcat(*g_list), "p": p}
         opts = {
             "print_time": False,
@@ -284,8 +294,10 @@ class IpoptMPC:
         z = self.z
         # reference columns in casadi's column-major reshape: (3, Z+1) -> per k
         ref = np.asarray(reference, dtype=float)[: z + 1].T.ravel(order="F")
-        obs = np.asarray(obstacles, dtype=float).reshape(self.m, 5 * (z + 1)).T.ravel(order="F")
-        return np.concatenate([x0, v_tgt, ref, u_prev, [cane_angle], obs])
+        ellipses = np.asarray(obstacles, dtype=float).reshape(self.m, z + 1, 5)
+        obs = ellipses.reshape(self.m, 5 * (z + 1)).T.ravel(order="F")
+        static = self.config.static_obstacles(ellipses).astype(float)
+        return np.concatenate([x0, v_tgt, ref, u_prev, [cane_angle], obs, static])
 
     def _angles(
         self, states: NDArray[np.float64], obstacles: Any, cane_angle: float
@@ -322,7 +334,8 @@ class IpoptMPC:
         initial_inputs: Optional[NDArray[np.float64]] = None,
         warm: bool = False,
     ) -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, bool]:
-        """Returns inputs (Z, 3), states x_1..x_Z (Z, 3), slack (nd,), cost, success."""
+        """Returns inputs (Z, 3), states x_1..x_Z (Z, 3), slack (nd,) (block by block, as the
+        planner's QP orders them), cost, success."""
         from ..planning.mpc import rollout
 
         z = self.z

@@ -11,13 +11,21 @@ from numpy.typing import NDArray
 from ... import _validation as v
 from ..cbf import BARRIERS
 
-__all__ = ["CBF_CONSTRAINTS", "CBF_MODES", "USER_HEADINGS", "USER_MODELS", "MPCConfig"]
+__all__ = [
+    "CBF_CONSTRAINTS",
+    "CBF_MODES",
+    "SLACK_CLASSES",
+    "USER_HEADINGS",
+    "USER_MODELS",
+    "MPCConfig",
+]
 
 _INF = np.inf
 CBF_MODES = ("none", "robot", "robot_user")
 CBF_CONSTRAINTS = ("soft", "hard")
 USER_MODELS = ("trailer", "rigid")
 USER_HEADINGS = ("held", "coupled")
+SLACK_CLASSES = ("static_moving", "shared")
 
 
 def _weight(value: Any, name: str) -> Tuple[Tuple[float, ...], ...]:
@@ -82,6 +90,15 @@ class MPCConfig:
         heading from the plan it was linearised about (a trust region on the trailer, the most
         nonlinear part of the model; the SQP's next pass re-linearises).
     kappa_robot, kappa_user : slack weights kappa_1, kappa_2 of eq. 22 (soft mode).
+    slack_classes : soft mode: "static_moving" (default) gives each agent two slacks per step,
+        one shared by the obstacles that stand still over the horizon, one by those that move;
+        "shared" is the paper's one slack per agent and step for every obstacle. With one
+        shared slack, the slack that lets the robot yield inside a pedestrian's safety distance
+        relaxes a wall's barrier by as much, for free.
+    static_slack_factor : the static obstacles' slack is priced `static_slack_factor` times the
+        agent's kappa (walls give way only at a far higher price than people's margins).
+    static_motion : an obstacle whose predicted centre moves at most this far (m) over the
+        horizon (an elongated one: across its long axis) counts as static.
     cbf : "none" (OA off), "robot" or "robot_user".
     cbf_constraint : "soft" (slack) or "hard" (no slack).
     barrier : the clearance the barrier rows measure: "distance" (the Euclidean distance to the
@@ -137,6 +154,9 @@ class MPCConfig:
     heading_step_max: float = 0.2
     kappa_robot: float = 1.0e3
     kappa_user: float = 1.0e5
+    slack_classes: str = "static_moving"
+    static_slack_factor: float = 100.0
+    static_motion: float = 0.3
     cbf: str = "robot_user"
     cbf_constraint: str = "soft"
     barrier: str = "distance"
@@ -199,6 +219,16 @@ class MPCConfig:
         put(self, "heading_step_max", v.positive(self.heading_step_max, "heading_step_max"))
         put(self, "kappa_robot", v.positive(self.kappa_robot, "kappa_robot"))
         put(self, "kappa_user", v.positive(self.kappa_user, "kappa_user"))
+        if self.slack_classes not in SLACK_CLASSES:
+            raise ValueError(
+                f"slack_classes must be one of {SLACK_CLASSES}, got {self.slack_classes!r}"
+            )
+        put(
+            self,
+            "static_slack_factor",
+            v.positive(self.static_slack_factor, "static_slack_factor"),
+        )
+        put(self, "static_motion", v.non_negative(self.static_motion, "static_motion"))
         if self.cbf not in CBF_MODES:
             raise ValueError(f"cbf must be one of {CBF_MODES}, got {self.cbf!r}")
         if self.barrier not in BARRIERS:
@@ -298,6 +328,36 @@ class MPCConfig:
     @property
     def soft(self) -> bool:
         return self.cbf_constraint == "soft" and self.agents > 0
+
+    @property
+    def slack_kinds(self) -> int:
+        """Slack variables per agent and step in soft mode: 2 (static, moving) or 1."""
+        return 2 if self.slack_classes == "static_moving" else 1
+
+    def slack_weights(self) -> NDArray[np.float64]:
+        """The price of each slack block of the soft QP, in its order: the agents' moving (or
+        only) slacks, then with two kinds the agents' static slacks."""
+        kappa = np.array([self.kappa_robot, self.kappa_user][: self.agents])
+        if self.slack_kinds == 2:
+            kappa = np.concatenate([kappa, self.static_slack_factor * kappa])
+        return kappa
+
+    def static_obstacles(self, obs: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Which of the obstacles (m, Z+1, 5) stand still over the horizon: their predicted
+        centres move at most `static_motion`, and an elongated one (axes 2:1 or more) only
+        across its long axis. A wall's centre slides along the wall as more or less of it comes
+        into view, and its track takes that for motion; across itself a wall does not move."""
+        if obs.shape[0] == 0:
+            return np.zeros(0, dtype=bool)
+        moved = obs[:, :, :2] - obs[:, :1, :2]
+        a, b, theta = obs[:, 0, 2], obs[:, 0, 3], obs[:, 0, 4]
+        # the direction across the long axis
+        across = np.where(a >= b, theta + 0.5 * np.pi, theta)
+        normal = np.stack([np.cos(across), np.sin(across)], axis=-1)[:, None, :]
+        sideways = np.abs((moved * normal).sum(axis=-1))
+        whole = np.hypot(moved[..., 0], moved[..., 1])
+        elongated = (np.maximum(a, b) >= 2.0 * np.minimum(a, b))[:, None]
+        return np.max(np.where(elongated, sideways, whole), axis=1) <= self.static_motion
 
     @property
     def gn_on(self) -> bool:

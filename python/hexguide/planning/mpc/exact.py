@@ -104,10 +104,14 @@ class PlanCost:
         return total + float(((fc @ self.rm) * fc).sum()) + float(((du @ self.sm) * du).sum())
 
     def slack(self, slack: NDArray[np.float64]) -> float:
-        """kappa_1 ||delta_1||^2 + kappa_2 ||delta_2||^2 for slack (2, Z) (soft mode only)."""
+        """kappa_1 ||delta_1||^2 + kappa_2 ||delta_2||^2 for slack (2, Z), or the same over the
+        QP's slack blocks (`MPCConfig.slack_weights`, one row per block) (soft mode only)."""
         if not self.config.soft:
             return 0.0
         agents = self.config.agents
+        weights = self.config.slack_weights()
+        if slack.shape[0] == weights.size and weights.size != agents:
+            return float((weights * (slack**2).sum(axis=1)).sum())
         return float((self.kappa[:agents] * (slack[:agents] ** 2).sum(axis=1)).sum())
 
 
@@ -125,6 +129,9 @@ class ExactPlan:
         includes the trailer's cane angle bound (the cane rows share the user's slack).
     slack : the shortfall in soft mode (the optimal slack of eq. 22 for these inputs), zeros in
         hard mode.
+    slack_blocks : the QP's slack variables at their optimum for these inputs, one row per block
+        (soft mode with two kinds: each agent's moving-obstacle slack, then each agent's
+        static-obstacle slack; otherwise the agents' shortfalls): the QP's warm start.
     violation : what is left unmet: in hard mode the largest shortfall, in soft mode 0 (the slack
         absorbs it); violation_sum, violation_sq : the shortfalls and their squares summed in
         hard mode (the merit's terms), 0 in soft mode.
@@ -145,6 +152,7 @@ class ExactPlan:
     tracking: float
     cost: float
     headings: NDArray[np.float64]
+    slack_blocks: NDArray[np.float64]
 
     def merit(self, weight: float, curvature: float = 0.0) -> float:
         """The exact merit `cost + weight * violation_sum + curvature * violation_sq`: in soft
@@ -199,6 +207,10 @@ def evaluate(
         cfg.barrier,
     )
     worst, total, squares, slack_cost = summary
+    blocks = shortfall[: cfg.agents]
+    if cfg.soft and cfg.slack_kinds == 2:
+        blocks = _kind_slacks(cfg, states, obs, conditions if obs.shape[0] else [], headings)
+        slack_cost = weights.slack(blocks)
     if cfg.soft:
         slack, violation, violation_sum, violation_sq = shortfall, 0.0, 0.0, 0.0
     else:
@@ -216,7 +228,30 @@ def evaluate(
         tracking=tracking,
         cost=tracking + slack_cost,
         headings=headings,
+        slack_blocks=blocks,
     )
+
+
+def _kind_slacks(
+    cfg: MPCConfig,
+    states: NDArray[np.float64],
+    obs: NDArray[np.float64],
+    conditions: List[NDArray[np.float64]],
+    headings: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The smallest slack of each kind (moving, then static obstacles; per agent) that meets the
+    exact conditions (per agent (m, Z)); the cane's bound is in the user's static slack, as its
+    rows are."""
+    agents = cfg.agents
+    out = np.zeros((2 * agents, cfg.horizon))
+    static = cfg.static_obstacles(obs)
+    for agent, rows in enumerate(conditions):
+        for kind, chosen in enumerate((~static, static)):
+            if chosen.any():
+                np.maximum(-rows[chosen].min(axis=0), 0.0, out=out[kind * agents + agent])
+    if cfg.cane_rows:
+        np.maximum(out[agents + 1], cane_shortfall(cfg, states, headings), out=out[agents + 1])
+    return out
 
 
 def evaluate_reference(
@@ -258,6 +293,9 @@ def evaluate_reference(
         violation, violation_sum = float(shortfall.max()), float(shortfall.sum())
         violation_sq = float((shortfall * shortfall).sum())
     tracking = weights.tracking(states, inputs, v_tgt, reference, u_prev)
+    blocks = shortfall[: cfg.agents]
+    if cfg.soft and cfg.slack_kinds == 2:
+        blocks = _kind_slacks(cfg, states, obs, conditions, headings)
     return ExactPlan(
         inputs=inputs,
         states=states,
@@ -269,6 +307,7 @@ def evaluate_reference(
         violation_sum=violation_sum,
         violation_sq=violation_sq,
         tracking=tracking,
-        cost=tracking + weights.slack(slack),
+        cost=tracking + weights.slack(blocks if cfg.soft else slack),
         headings=headings,
+        slack_blocks=blocks,
     )

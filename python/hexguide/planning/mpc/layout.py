@@ -12,6 +12,10 @@ delta_2,k >= -bound` and `psi_k - theta_k + delta_2,k >= -bound` on the branch o
 plan, with psi_k a variable or held, sharing the user's slack), CBF rows ordered (agent,
 obstacle, k).
 
+The soft slack `delta` has, per agent and step, one entry for the moving obstacles and (with
+`slack_classes="static_moving"`) one for the static ones: the agents' moving slacks first, then
+their static ones. Every CBF row has a column on both; each cycle writes its obstacle's kind.
+
 The *elastic* layout of a hard-mode configuration has the soft layout's slack, one per agent and
 step, priced linearly (`elastic_weight` per metre, an exact l1 penalty) instead of quadratically:
 it is the QP of the feasibility restoration (docs/mpc.md).
@@ -86,7 +90,10 @@ class QPLayout:
         n_agents = cfg.agents
         m = cfg.m_max if n_agents else 0
         self.elastic = elastic and n_agents > 0 and not cfg.soft
-        nd = n_agents * z if (cfg.soft or self.elastic) else 0
+        # soft mode: per agent and step one slack per kind (static, moving obstacles); the
+        # elastic restoration: one per agent and step
+        self.kinds = cfg.slack_kinds if cfg.soft else 1
+        nd = n_agents * z * self.kinds if cfg.soft else (n_agents * z if self.elastic else 0)
         n_psi = z if cfg.heading_variables else 0
         self.nu, self.nx, self.n_psi, self.nd = 3 * z, 3 * z, n_psi, nd
         n = 6 * z + n_psi + nd
@@ -177,7 +184,9 @@ class QPLayout:
             if n_psi:
                 self.s_cane_psi = pat.add(cane_row, np.broadcast_to(op + ks, (2, z)))
             if nd:
-                self.s_cane_slack = pat.add(cane_row, np.broadcast_to(od + z + ks, (2, z)))
+                # the user's slack; of two kinds, the static one: the cane's fold is geometry
+                block = n_agents + 1 if self.kinds == 2 else 1
+                self.s_cane_slack = pat.add(cane_row, np.broadcast_to(od + block * z + ks, (2, z)))
 
         # CBF rows, ordered (agent, obstacle, k)
         self.cbf_slots: List[Dict[str, NDArray[np.int64]]] = []
@@ -201,6 +210,11 @@ class QPLayout:
                 slots["slack"] = pat.add(
                     rows, np.broadcast_to(od + agent * z + ks[None, :], (m, z))
                 )
+                if self.kinds == 2:
+                    # every row has both kinds' columns; the cycle's obstacle picks one
+                    slots["slack_static"] = pat.add(
+                        rows, np.broadcast_to(od + (n_agents + agent) * z + ks[None, :], (m, z))
+                    )
             self.cbf_slots.append(slots)
 
         # every block got consecutive slots: per-cycle writes are slice copies, not scatters
@@ -276,8 +290,7 @@ class QPLayout:
             # stays zero as long as its rows' multipliers are below the linear price
             blocks.append(sp.diags(np.full(nd, ELASTIC_CURVATURE)))
         elif nd:
-            kappa = [cfg.kappa_robot] * z + ([cfg.kappa_user] * z if n_agents == 2 else [])
-            blocks.append(sp.diags(kappa))
+            blocks.append(sp.diags(np.repeat(cfg.slack_weights(), z)))
         p_full = 2.0 * sp.block_diag(blocks, format="csc")
         self.p = sp.triu(p_full, format="csc")
         # dense: one small matrix-vector product per pass is cheaper than scipy's sparse one
@@ -420,6 +433,12 @@ class QPLayout:
                 )
             if margins is not None:
                 lower[r["cbf"] :] += margins
+            if self.kinds == 2:
+                static = np.zeros((self.m, 1), dtype=bool)
+                static[: obs.shape[0], 0] = cfg.static_obstacles(obs)
+                for slots in self.cbf_slots:
+                    vals[slots["slack"]] = ~static
+                    vals[slots["slack_static"]] = static
 
         # linear cost (the weights are symmetric)
         qu = q[: 3 * z].reshape(z, 3)

@@ -207,7 +207,7 @@ class SQP:
             if layout.n_psi:
                 warm[layout.op : layout.od] = current.headings[1:]
             if layout.nd:
-                warm[layout.od :] = current.shortfall[: layout.nd // z].ravel()
+                warm[layout.od :] = current.slack_blocks[: layout.nd // z].ravel()
             y0 = elastic_duals if elastic else duals
             if y0 is None:
                 y0 = self._cold_duals(layout)
