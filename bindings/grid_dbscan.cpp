@@ -108,6 +108,31 @@ ndarray, shape (rows, cols), int32
     -1 for free and noise cells, 0..n-1 for clusters in raster order of their first core cell.
 )doc");
 
+  m.def(
+      "adopt_noise",
+      [](const py::object& labels, const py::handle& cells_obj, std::int32_t reach,
+         std::int32_t clusters) {
+        auto grid = output_array<std::int32_t>(labels, "labels", -1, -1);
+        if (!py::isinstance<py::array>(cells_obj)) {
+          throw py::type_error("cells must be a numpy int32 array");
+        }
+        auto cells_arr = py::reinterpret_borrow<py::array>(cells_obj);
+        if (!cells_arr.dtype().is(py::dtype::of<std::int32_t>()) || cells_arr.ndim() != 1) {
+          throw py::type_error("cells must be a 1-D int32 array of flat indices");
+        }
+        const auto cells = py::array_t<std::int32_t, py::array::c_style>::ensure(cells_arr);
+        std::int32_t* data = grid.mutable_data();
+        const py::ssize_t rows = grid.shape(0);
+        const py::ssize_t cols = grid.shape(1);
+        py::gil_scoped_release release;
+        return adopt_noise(data, rows, cols, cells.data(), static_cast<std::size_t>(cells.shape(0)),
+                           reach, clusters);
+      },
+      py::arg("labels"), py::arg("cells"), py::arg("reach"), py::arg("clusters"),
+      R"doc(Keeps the listed noise cells of a grid DBSCAN labelling (in place): each listed cell
+labelled -1 joins the cluster of the nearest labelled cell within `reach` cells, or starts a
+new cluster numbered from `clusters` (the labelling's cluster count). Returns the count after.)doc");
+
   py::class_<SharedGridDbscan>(m, "GridDbscan", "Grid DBSCAN with a workspace kept across calls.")
       .def(py::init<int, int>(), py::arg("k") = 1, py::arg("min_pts") = 3)
       .def_property_readonly("k", [](const SharedGridDbscan& self) { return self.clusterer.k(); })

@@ -34,6 +34,12 @@ py::array grid_view(const py::object& owner, const PyLocalMap& self, const T* da
   return view;
 }
 
+py::array_t<std::int32_t> copy_cells(const std::vector<std::int32_t>& cells) {
+  py::array_t<std::int32_t> out(static_cast<py::ssize_t>(cells.size()));
+  std::copy(cells.begin(), cells.end(), out.mutable_data());
+  return out;
+}
+
 py::dict update(PyLocalMap& self, const py::handle& points_obj, double robot_x, double robot_y) {
   if (!py::isinstance<py::array>(points_obj)) {
     throw py::type_error("points must be an (n, 3) float32 numpy array");
@@ -124,12 +130,14 @@ seen from above (robot_x, robot_y). Returns the scan's counters as a dict.)doc")
                                py::array view = grid_view(owner, self, self.map.binary());
                                return view.view(py::str("bool"));
                              })
-      .def_property_readonly("obstacle_cells", [](const PyLocalMap& self) {
-        const auto& cells = self.map.obstacle_cells();
-        py::array_t<std::int32_t> out(static_cast<py::ssize_t>(cells.size()));
-        std::copy(cells.begin(), cells.end(), out.mutable_data());
-        return out;
-      });
+      .def_property_readonly(
+          "obstacle_cells",
+          [](const PyLocalMap& self) { return copy_cells(self.map.obstacle_cells()); })
+      .def_property_readonly(
+          "certain_cells",
+          [](const PyLocalMap& self) { return copy_cells(self.map.certain_cells()); },
+          "Flat indices of the obstacle cells that are obstacles on their own "
+          "(an upright surface or a tall return in the cell).");
 }
 
 }  // namespace

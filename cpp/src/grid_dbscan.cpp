@@ -369,4 +369,47 @@ GridDbscanStats grid_dbscan(const std::uint8_t* occupancy, std::ptrdiff_t rows, 
   return clusterer.run(occupancy, rows, cols, labels);
 }
 
+std::int32_t adopt_noise(std::int32_t* labels, std::ptrdiff_t rows, std::ptrdiff_t cols,
+                         const std::int32_t* cells, std::size_t n_cells, std::int32_t reach,
+                         std::int32_t clusters) {
+  if (rows < 0 || cols < 0 || reach < 0 || clusters < 0) {
+    throw std::invalid_argument("adopt_noise: sizes, reach and clusters must be >= 0");
+  }
+  if (n_cells > 0 && (labels == nullptr || cells == nullptr)) {
+    throw std::invalid_argument("adopt_noise: null labels or cells");
+  }
+  const std::ptrdiff_t total = rows * cols;
+  for (std::size_t i = 0; i < n_cells; ++i) {
+    const std::int32_t cell = cells[i];
+    if (cell < 0 || cell >= total) {
+      throw std::invalid_argument("adopt_noise: cells must be flat indices into the grid");
+    }
+    if (labels[cell] >= 0) {
+      continue;
+    }
+    const std::ptrdiff_t row = cell / cols;
+    const std::ptrdiff_t col = cell % cols;
+    std::int32_t best = -1;
+    std::ptrdiff_t best_d2 = 0;
+    for (std::ptrdiff_t y = std::max<std::ptrdiff_t>(0, row - reach);
+         y <= std::min<std::ptrdiff_t>(rows - 1, row + reach); ++y) {
+      const std::int32_t* line = labels + y * cols;
+      for (std::ptrdiff_t x = std::max<std::ptrdiff_t>(0, col - reach);
+           x <= std::min<std::ptrdiff_t>(cols - 1, col + reach); ++x) {
+        const std::int32_t label = line[x];
+        if (label < 0) {
+          continue;
+        }
+        const std::ptrdiff_t d2 = (y - row) * (y - row) + (x - col) * (x - col);
+        if (best < 0 || d2 < best_d2 || (d2 == best_d2 && label < best)) {
+          best = label;
+          best_d2 = d2;
+        }
+      }
+    }
+    labels[cell] = best >= 0 ? best : clusters++;
+  }
+  return clusters;
+}
+
 }  // namespace hexguide

@@ -252,6 +252,24 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
       below = i;
     }
   }
+  // The last return of a column has no F: the ray above it met nothing within the crop, which
+  // reaches farther than any walkable ground behind a raised top would let the ray fly. On a
+  // top standing a step above the reference (the far edge of a raised curb, whose lower ground
+  // behind lies in its shadow) that is the same evidence as an F past the drop.
+  for (int col = 0; col < cols; ++col) {
+    const std::int32_t last = below_[static_cast<std::size_t>(col)];
+    if (last < 0) {
+      continue;
+    }
+    const Return n = at(last);
+    if (!(h > n.z) || !walkable(n.x, n.y, n.z)) {
+      continue;
+    }
+    const double height = above_ground(n.x, n.y, n.z);
+    if (height > step) {
+      mark(n.x, n.y, static_cast<float>(height), stats);
+    }
+  }
 }
 
 void LocalMap::reset() {
@@ -279,6 +297,7 @@ void LocalMap::clear_last() {
   }
   touched_.clear();
   obstacles_.clear();
+  certain_.clear();
   marked_.clear();
   newest_cells_ = 0;
 }
@@ -462,8 +481,8 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
     height_[cell] = h;
     const auto coarse = static_cast<std::size_t>(coarse_row_[static_cast<std::size_t>(iy)] * nc_ +
                                                  coarse_col_[static_cast<std::size_t>(ix)]);
-    const bool obstacle =
-        zmax - zmin > step || h > tall || (h > step && near_lowest_[coarse] < zmax - step);
+    const bool certain = zmax - zmin > step || h > tall;
+    const bool obstacle = certain || (h > step && near_lowest_[coarse] < zmax - step);
     if (obstacle) {
       if (in_footprint(ix, iy)) {
         ++stats.footprint_cells;
@@ -471,6 +490,9 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       }
       binary_[cell] = 1;
       obstacles_.push_back(cell);
+      if (certain) {
+        certain_.push_back(cell);
+      }
     } else if (keep_ground) {
       float& lowest = coarse_ground_[coarse];
       lowest = std::min(lowest, zmin);

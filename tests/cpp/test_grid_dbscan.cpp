@@ -189,6 +189,55 @@ TEST(GridDbscan, WorkspaceReuseAcrossShapes) {
   }
 }
 
+TEST(GridDbscan, AdoptedNoiseJoinsTheNearestClusterWithinReachOrStartsOne) {
+  // A 6 x 12 grid: cluster 0 at (2, 0) and (2, 1), cluster 1 at (2, 6) and (2, 7) (row, col).
+  constexpr std::ptrdiff_t rows = 6;
+  constexpr std::ptrdiff_t cols = 12;
+  std::vector<std::int32_t> labels(rows * cols, -1);
+  auto at = [&](std::ptrdiff_t r, std::ptrdiff_t c) {
+    return static_cast<std::int32_t>(r * cols + c);
+  };
+  labels[at(2, 0)] = labels[at(2, 1)] = 0;
+  labels[at(2, 6)] = labels[at(2, 7)] = 1;
+  // In turn, with a reach of 2 cells: (2, 3) has only cluster 0 within reach; (3, 5) has
+  // cluster 1's (2, 6) at sqrt(2) and the just adopted (2, 3) at sqrt(5); (2, 10) has none, so it
+  // starts cluster 2, which (3, 11) then joins; (5, 0) is three rows from cluster 0 and starts
+  // cluster 3.
+  const std::vector<std::int32_t> listed = {at(2, 3), at(3, 5), at(2, 10), at(3, 11), at(5, 0)};
+  const std::int32_t clusters =
+      hexguide::adopt_noise(labels.data(), rows, cols, listed.data(), listed.size(), 2, 2);
+  EXPECT_EQ(labels[at(3, 5)], 1);
+  EXPECT_EQ(labels[at(2, 3)], 0);
+  EXPECT_EQ(labels[at(2, 10)], 2);
+  EXPECT_EQ(labels[at(3, 11)], 2);
+  EXPECT_EQ(labels[at(5, 0)], 3);
+  EXPECT_EQ(clusters, 4);
+  EXPECT_EQ(labels[at(0, 0)], -1);  // unlisted cells stay noise
+  // The nearest labelled cell wins over a lower label farther away; equal distances go to the
+  // lower label. (0, 5): cluster 1's (2, 6) at sqrt(5), cluster 0's (2, 3) at sqrt(8).
+  // (4, 5): (3, 5) of cluster 1 at 1.
+  const std::vector<std::int32_t> more = {at(0, 5), at(4, 5)};
+  hexguide::adopt_noise(labels.data(), rows, cols, more.data(), more.size(), 2, clusters);
+  EXPECT_EQ(labels[at(0, 5)], 1);
+  EXPECT_EQ(labels[at(4, 5)], 1);
+  std::vector<std::int32_t> tie(1 * 5, -1);
+  tie[0] = 1;
+  tie[4] = 0;
+  const std::vector<std::int32_t> middle = {2};
+  EXPECT_EQ(hexguide::adopt_noise(tie.data(), 1, 5, middle.data(), 1, 2, 2), 2);
+  EXPECT_EQ(tie[2], 0);
+  // A listed cell already in a cluster keeps it.
+  const std::vector<std::int32_t> labelled = {at(2, 6)};
+  EXPECT_EQ(hexguide::adopt_noise(labels.data(), rows, cols, labelled.data(), 1, 5, clusters),
+            clusters);
+  EXPECT_EQ(labels[at(2, 6)], 1);
+  const std::vector<std::int32_t> off = {static_cast<std::int32_t>(rows * cols)};
+  EXPECT_THROW(hexguide::adopt_noise(labels.data(), rows, cols, off.data(), 1, 2, clusters),
+               std::invalid_argument);
+  EXPECT_THROW(hexguide::adopt_noise(labels.data(), rows, cols, listed.data(), 1, -1, clusters),
+               std::invalid_argument);
+}
+
 TEST(GridDbscan, EmptyGridsAndInvalidArguments) {
   hexguide::GridDbscan clusterer;
   EXPECT_EQ(clusterer.run(nullptr, 0, 0, nullptr).num_clusters, 0);

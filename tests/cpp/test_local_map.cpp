@@ -123,6 +123,35 @@ TEST(LocalMap, ADropOffsLipIsMarkedAndThePlatformIsNot) {
   EXPECT_EQ(platform, 0);
 }
 
+TEST(LocalMap, ARaisedTopsLastReturnIsMarkedWhenTheRayBeyondMeetsNothing) {
+  // A strip 0.25 m high from x = 4 to 5.2 m. Only the -3 degree ring reaches its top (at 4.77 m,
+  // 0.43 m from the far edge: a step above the reference, too far from the street for the edge
+  // rule); the -2 degree ring passes over the far edge and comes down beyond the crop, as the
+  // stage's crop (the window and 1.5 m beyond) cuts it.
+  const Surface strip = [](double x, double) { return x >= 4.0 && x <= 5.2 ? 0.25 : 0.0; };
+  const auto all = scan(strip);
+  std::vector<float> xyz;
+  for (std::size_t i = 0; i < all.size(); i += 3) {
+    if (std::fabs(all[i]) < 7.5 && std::fabs(all[i + 1]) < 7.5) {
+      xyz.insert(xyz.end(), all.begin() + static_cast<std::ptrdiff_t>(i),
+                 all.begin() + static_cast<std::ptrdiff_t>(i) + 3);
+    }
+  }
+  LocalMap map(config());
+  map.update(xyz.data(), xyz.size() / 3, 0.0, 0.0);
+  int far_top = 0;
+  int beyond = 0;
+  for (const auto& [x, y] : obstacles(map)) {
+    if (std::fabs(y) > 1.0) {
+      continue;
+    }
+    far_top += x > 4.6 && x < 5.0 ? 1 : 0;
+    beyond += x > 5.3 ? 1 : 0;  // the street behind is never marked by this rule
+  }
+  EXPECT_GT(far_top, 20);  // the ring along 2 m of the strip
+  EXPECT_EQ(beyond, 0);
+}
+
 TEST(LocalMap, StaticCellsAreRememberedAndClearedByRaysThatPassThrough) {
   const Surface flat = [](double, double) { return 0.0; };
   // A 20 cm box 2 m ahead, seen in three scans (a cell is remembered from its third).

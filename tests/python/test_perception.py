@@ -170,6 +170,31 @@ def test_a_drop_off_is_an_obstacle_along_its_lip(depth):
     assert (gap > 0.0).all()
 
 
+def _ground_with_a_leg(leg_x: float, leg_y: float) -> np.ndarray:
+    """Flat ground returns every 5 cm out to 7.4 m, and four returns stacked 0.05-0.4 m high in
+    one cell at (leg_x, leg_y): a bench's leg seen by one column of a scan."""
+    g = np.arange(-7.4, 7.4, 0.05) + 0.025
+    gx, gy = np.meshgrid(g, g)
+    ground = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
+    leg = np.array([[leg_x, leg_y, z] for z in (0.05, 0.15, 0.3, 0.4)])
+    return np.concatenate([ground, leg]).astype(np.float32)
+
+
+@pytest.mark.parametrize(
+    "reach, leg, kept", [(0.3, 3.0, True), (0.0, 3.0, False), (0.3, 6.6, False)]
+)
+def test_an_upright_surface_in_a_single_cell_is_kept_within_the_noise_range(reach, leg, kept):
+    # One cell is fewer than min_pts, so grid DBSCAN calls it noise; its returns span 0.35 m, an
+    # upright surface, which noise_reach keeps within noise_range (6 m) of the robot.
+    cloud = _ground_with_a_leg(leg * math.cos(0.5), leg * math.sin(0.5))
+    result = Perception(PerceptionConfig(noise_reach=reach)).process(cloud, (0.0, 0.0, 0.0))
+    x, y = leg * math.cos(0.5), leg * math.sin(0.5)
+    assert result.binary.sum() == 1  # the leg's cell, and nothing on the ground
+    covered = any(inside_ellipse(e, x, y, 1e-6) for e in result.ellipses)
+    assert covered == kept
+    assert result.n_ellipses == int(kept)
+
+
 def test_a_moving_pedestrian_leaves_no_trail():
     runner = World(pedestrians=(Pedestrian((2.5, -2.0), (0.0, 1.5), 0.25, 1.7),))
     perception = Perception(PerceptionConfig())
@@ -357,6 +382,8 @@ def test_bad_poses():
         ({"min_split_length": -1.0}, ValueError, "min_split_length"),
         ({"max_ellipses": 0}, ValueError, "max_ellipses"),
         ({"footprint_radius": -0.1}, ValueError, "footprint_radius"),
+        ({"noise_reach": -0.1}, ValueError, "noise_reach"),
+        ({"noise_range": math.inf}, ValueError, "noise_range"),
     ],
 )
 def test_bad_configs(kwargs, error, match):

@@ -88,4 +88,16 @@ class GridDbscan {
 GridDbscanStats grid_dbscan(const std::uint8_t* occupancy, std::ptrdiff_t rows, std::ptrdiff_t cols,
                             int k, int min_pts, std::int32_t* labels);
 
+// Keeps the noise cells that are obstacles on their own evidence (an upright surface or a tall
+// return within one cell: a bench's leg, a wall's end seen at a grazing angle, which are sparser
+// than min_pts in a block and would otherwise be dropped). Each of the listed `cells` (flat
+// indices) that is labelled -1 joins the cluster of the nearest labelled cell within `reach`
+// cells (Chebyshev block, nearest by Euclidean distance, ties to the lower label), or, with none
+// there, starts cluster `clusters`, `clusters + 1`, ..., which later listed cells within reach
+// join. `clusters` is the number of clusters in `labels` (0..clusters-1); returns the number
+// after. Throws std::invalid_argument for bad sizes, a negative reach or a cell off the grid.
+std::int32_t adopt_noise(std::int32_t* labels, std::ptrdiff_t rows, std::ptrdiff_t cols,
+                         const std::int32_t* cells, std::size_t n_cells, std::int32_t reach,
+                         std::int32_t clusters);
+
 }  // namespace hexguide

@@ -99,6 +99,10 @@ class LocalMap {
   const std::uint8_t* binary() const { return binary_.data(); }
   // Flat indices of the obstacle cells of the last update.
   const std::vector<std::int32_t>& obstacle_cells() const { return obstacles_; }
+  // Those of them the newest scan shows to be obstacles within their own cell: returns spanning
+  // more than step_height (an upright surface) or standing more than tall_height above the
+  // ground reference. Sparse as they may be, they are no rough-ground noise.
+  const std::vector<std::int32_t>& certain_cells() const { return certain_; }
 
  private:
   struct GroundRecord {
@@ -164,6 +168,7 @@ class LocalMap {
   std::vector<std::int32_t> memory_at_;  // per cell: index into memory_, -1 if none
   std::vector<std::int32_t> touched_;    // cells with data this scan
   std::vector<std::int32_t> obstacles_;
+  std::vector<std::int32_t> certain_;
   std::vector<std::int32_t> marked_;  // cells with a memory_at_ entry
   std::size_t newest_cells_ = 0;      // touched_[0, newest_cells_) are the newest scan's cells
   GroundMemory ground_;

@@ -74,6 +74,14 @@ class PerceptionConfig:
     cluster_reach: grid DBSCAN reach in metres, k = max(1, round(cluster_reach / resolution))
         cells, so the same scene gives the same obstacles at every resolution.
     min_pts: grid DBSCAN core count (cells in the (2k+1)^2 block, itself included).
+    noise_reach: a cell DBSCAN leaves as noise but that the newest scan shows to be an obstacle
+        on its own (returns spanning more than step_height, or higher than tall_height above the
+        ground: a bench's leg, a wall's end at a grazing angle) joins the nearest cluster within
+        this distance (m), or becomes a cluster of its own (0: such cells are dropped as noise).
+    noise_range: such cells are kept only within this distance of the robot (m). Farther out
+        the rings are metres apart, a return is wider (beam divergence) and more often a mixed
+        one between an object and what stands behind it, and the robot sees the object again,
+        nearer, before it matters.
     voxel_size: optional pcl::VoxelGrid leaf applied to the cropped newest scan (None: off).
     n_scans: scans whose ground is remembered, the newest included (1: the newest scan only).
     memory_scans: an obstacle cell seen before stays an obstacle until rays pass through it,
@@ -110,6 +118,8 @@ class PerceptionConfig:
     ground_cell: float = _MAP_DEFAULTS.ground_cell
     cluster_reach: float = 0.1
     min_pts: int = 3
+    noise_reach: float = 0.3
+    noise_range: float = 6.0
     voxel_size: Optional[float] = None
     n_scans: int = _MAP_DEFAULTS.ground_scans + 1
     memory_scans: int = _MAP_DEFAULTS.memory_scans
@@ -145,6 +155,8 @@ class PerceptionConfig:
         positive(self.ground_cell, "ground_cell")
         positive(self.cluster_reach, "cluster_reach")
         integer_at_least(self.min_pts, "min_pts", 1)
+        non_negative(self.noise_reach, "noise_reach")
+        non_negative(self.noise_range, "noise_range")
         if self.voxel_size is not None:
             positive(self.voxel_size, "voxel_size")
         integer_at_least(self.n_scans, "n_scans", 1)
@@ -277,6 +289,7 @@ class Perception:
         self._labels = np.full((n, n), -1, dtype=np.int32)
         self._crop_buffer = np.empty((0, 3), dtype=np.float32)
         self._clusterer = GridDbscan(config.k, config.min_pts)
+        self._noise_reach = max(1, round(config.noise_reach / config.resolution))
         self._cover = _core.CoverOptions()
         self._cover.max_area_ratio = float(config.max_area_ratio)
         self._cover.min_cell = float(config.min_cell)
@@ -325,6 +338,17 @@ class Perception:
         with self._lock:
             return self._process(points, x, y, theta, t0)
 
+    def _near(self, cells: NDArray[np.int32], x: float, y: float) -> NDArray[np.int32]:
+        """The flat cells whose centres lie within noise_range of (x, y), in grid metres."""
+        if cells.size == 0:
+            return cells
+        res = self.config.resolution
+        n = self.config.grid_cells
+        dx = (cells % n + 0.5) * res - x
+        dy = (cells // n + 0.5) * res - y
+        reach = self.config.noise_range
+        return cells[dx * dx + dy * dy <= reach * reach]
+
     def _process(
         self, points: NDArray[Any], x: float, y: float, theta: float, t0: float
     ) -> PerceptionResult:
@@ -361,12 +385,19 @@ class Perception:
         binary = self._map.binary
         t2 = clock()
         self._clusterer(binary, self._labels)
+        obstacle_cells = self._map.obstacle_cells
+        if cfg.noise_reach > 0.0:
+            certain = self._near(self._map.certain_cells, x - ox, y - oy)
+            if certain.size:
+                # The cluster count from the obstacle cells alone: the grid is never scanned.
+                clusters = int(self._labels.reshape(-1)[obstacle_cells].max(initial=-1)) + 1
+                _core.adopt_noise(self._labels, certain, self._noise_reach, clusters)
         t3 = clock()
         cover = self._cover
         cover.footprint_x = x
         cover.footprint_y = y
         ellipses, clusters, cells, info = _core.cover_clusters(
-            self._labels, self._map.obstacle_cells, ox, oy, res, cover
+            self._labels, obstacle_cells, ox, oy, res, cover
         )
         ellipses[:, 0] += ax
         ellipses[:, 1] += ay
