@@ -3,10 +3,13 @@
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
 #include <cstdint>
+#include <limits>
 #include <mutex>
 #include <string>
+#include <utility>
 
 #include "arrays.hpp"
 #include "registry.hpp"
@@ -111,7 +114,7 @@ ndarray, shape (rows, cols), int32
   m.def(
       "adopt_noise",
       [](const py::object& labels, const py::handle& cells_obj, std::int32_t reach,
-         std::int32_t clusters) {
+         std::int32_t clusters, std::pair<double, double> centre, double max_range) {
         auto grid = output_array<std::int32_t>(labels, "labels", -1, -1);
         if (!py::isinstance<py::array>(cells_obj)) {
           throw py::type_error("cells must be a numpy int32 array");
@@ -126,12 +129,16 @@ ndarray, shape (rows, cols), int32
         const py::ssize_t cols = grid.shape(1);
         py::gil_scoped_release release;
         return adopt_noise(data, rows, cols, cells.data(), static_cast<std::size_t>(cells.shape(0)),
-                           reach, clusters);
+                           reach, clusters, centre.first, centre.second, max_range);
       },
       py::arg("labels"), py::arg("cells"), py::arg("reach"), py::arg("clusters"),
+      py::arg("centre") = std::pair<double, double>(0.0, 0.0),
+      py::arg("max_range") = std::numeric_limits<double>::infinity(),
       R"doc(Keeps the listed noise cells of a grid DBSCAN labelling (in place): each listed cell
 labelled -1 joins the cluster of the nearest labelled cell within `reach` cells, or starts a
-new cluster numbered from `clusters` (the labelling's cluster count). Returns the count after.)doc");
+new cluster numbered from `clusters` (the labelling's cluster count), if its centre lies within
+`max_range` cells of `centre` (column, row, in cells from the grid's corner). Returns the count
+after.)doc");
 
   py::class_<SharedGridDbscan>(m, "GridDbscan", "Grid DBSCAN with a workspace kept across calls.")
       .def(py::init<int, int>(), py::arg("k") = 1, py::arg("min_pts") = 3)

@@ -89,6 +89,7 @@ void bind_local_map(py::module_& m) {
       .def_readwrite("free_scans", &LocalMapConfig::free_scans)
       .def_readwrite("clear_margin", &LocalMapConfig::clear_margin)
       .def_readwrite("footprint_radius", &LocalMapConfig::footprint_radius)
+      .def_readwrite("edge_margin", &LocalMapConfig::edge_margin)
       .def(
           "validate", [](const LocalMapConfig& c) { c.validate(); },
           "Raise ValueError naming a bad field.");

@@ -371,10 +371,12 @@ GridDbscanStats grid_dbscan(const std::uint8_t* occupancy, std::ptrdiff_t rows, 
 
 std::int32_t adopt_noise(std::int32_t* labels, std::ptrdiff_t rows, std::ptrdiff_t cols,
                          const std::int32_t* cells, std::size_t n_cells, std::int32_t reach,
-                         std::int32_t clusters) {
-  if (rows < 0 || cols < 0 || reach < 0 || clusters < 0) {
-    throw std::invalid_argument("adopt_noise: sizes, reach and clusters must be >= 0");
+                         std::int32_t clusters, double centre_col, double centre_row,
+                         double max_range) {
+  if (rows < 0 || cols < 0 || reach < 0 || clusters < 0 || !(max_range >= 0.0)) {
+    throw std::invalid_argument("adopt_noise: sizes, reach, clusters and range must be >= 0");
   }
+  const double range2 = max_range * max_range;
   if (n_cells > 0 && (labels == nullptr || cells == nullptr)) {
     throw std::invalid_argument("adopt_noise: null labels or cells");
   }
@@ -389,6 +391,11 @@ std::int32_t adopt_noise(std::int32_t* labels, std::ptrdiff_t rows, std::ptrdiff
     }
     const std::ptrdiff_t row = cell / cols;
     const std::ptrdiff_t col = cell % cols;
+    const double dx = static_cast<double>(col) + 0.5 - centre_col;
+    const double dy = static_cast<double>(row) + 0.5 - centre_row;
+    if (dx * dx + dy * dy > range2) {
+      continue;
+    }
     std::int32_t best = -1;
     std::ptrdiff_t best_d2 = 0;
     for (std::ptrdiff_t y = std::max<std::ptrdiff_t>(0, row - reach);

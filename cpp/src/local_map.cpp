@@ -54,6 +54,7 @@ void LocalMapConfig::validate() const {
           "clear_margin must be finite and >= 0");
   require(std::isfinite(footprint_radius) && footprint_radius >= 0.0,
           "footprint_radius must be finite and >= 0");
+  require(std::isfinite(edge_margin) && edge_margin >= 0.0, "edge_margin must be finite and >= 0");
   const double cells = std::round(size / resolution);
   require(cells >= 3.0 && cells <= 8192.0, "size / resolution must give 3..8192 cells a side");
 }
@@ -231,13 +232,21 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
       }
     }
   };
+  // Returns beyond edge_margin from the window are there for the free-space evidence only: the
+  // edges are judged on the window's returns and those just beyond it, as if the rest had not
+  // come back (a raised top's far edge is found by the last-return rule below, not by a ground
+  // return 20 m away; nor is the shadow of a far curb marked).
+  const double reach = 0.5 * config_.size + config_.edge_margin;
+  auto within = [&](std::int32_t i) {
+    return i >= 0 && std::fabs(xyz[3 * i] - sx) < reach && std::fabs(xyz[3 * i + 1] - sy) < reach;
+  };
   // One sweep up the rows (the image is stored row by row); the last return seen in each
   // column is the ring below the current one.
   below_.assign(static_cast<std::size_t>(cols), -1);
   for (int row = 0; row <= last_row; ++row) {
     for (int col = 0; col < cols; ++col) {
       const std::int32_t i = image.nearest(row, col);
-      if (i < 0) {
+      if (!within(i)) {
         continue;
       }
       const Return p = at(i);
@@ -246,7 +255,7 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
         compare(at(below), p);
       }
       const std::int32_t beside = image.nearest(row, col + 1 < cols ? col + 1 : 0);
-      if (beside >= 0) {
+      if (within(beside)) {
         compare(p, at(beside));
       }
       below = i;

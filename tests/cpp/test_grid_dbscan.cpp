@@ -231,6 +231,14 @@ TEST(GridDbscan, AdoptedNoiseJoinsTheNearestClusterWithinReachOrStartsOne) {
   EXPECT_EQ(hexguide::adopt_noise(labels.data(), rows, cols, labelled.data(), 1, 5, clusters),
             clusters);
   EXPECT_EQ(labels[at(2, 6)], 1);
+  // Only cells within max_range of the centre are adopted: (5, 11) is 5.5 cells from the
+  // centre at column 6, row 5.5 (cell units from the corner), (5, 9) 3.5.
+  const std::vector<std::int32_t> far_near = {at(5, 11), at(5, 9)};
+  EXPECT_EQ(hexguide::adopt_noise(labels.data(), rows, cols, far_near.data(), far_near.size(), 1,
+                                  clusters, 6.0, 5.5, 4.0),
+            clusters + 1);
+  EXPECT_EQ(labels[at(5, 11)], -1);
+  EXPECT_EQ(labels[at(5, 9)], clusters);
   const std::vector<std::int32_t> off = {static_cast<std::int32_t>(rows * cols)};
   EXPECT_THROW(hexguide::adopt_noise(labels.data(), rows, cols, off.data(), 1, 2, clusters),
                std::invalid_argument);

@@ -315,6 +315,8 @@ def test_cluster_ellipses_bad_input(labels, origin, res, error, match):
     footprint=st.floats(0.0, 0.5),
     whole=st.sampled_from([0.0, 0.5, 1.0, 1.5]),
 )
+# a short cluster whose ellipse enters the disc but no nearer than its cells: kept whole
+@example(seed=37, ratio=2.0, cap=1, footprint=0.484375, whole=1.0)
 def test_cover_contains_every_cell_keeps_the_ratio_the_cap_and_the_footprint(
     seed, ratio, cap, footprint, whole
 ):
@@ -374,7 +376,16 @@ def test_cover_contains_every_cell_keeps_the_ratio_the_cap_and_the_footprint(
         length = 2.0 * max(own[2], own[3])
         if abs(length - whole) < 1e-6:
             continue  # on the threshold: either reading is right
-        reaches = footprint > 0.0 and ellipse_signed_distance(np.array(robot), own) < footprint
+        # the footprint rule splits it only where it comes nearer the robot than its own cells
+        # by more than a cell
+        gap_x = np.maximum.reduce(
+            [ix[mine] * res - robot[0], 0 * ix[mine], robot[0] - (ix[mine] + 1) * res]
+        )
+        gap_y = np.maximum.reduce(
+            [iy[mine] * res - robot[1], 0 * iy[mine], robot[1] - (iy[mine] + 1) * res]
+        )
+        to_own = ellipse_signed_distance(np.array(robot), own)
+        reaches = footprint > 0.0 and to_own < min(footprint, np.hypot(gap_x, gap_y).min() - res)
         if length < whole and not reaches:
             # one ellipse (none if it was dropped for the cap)
             assert (cluster == label).sum() == 1 or info["dropped"] > 0

@@ -195,18 +195,36 @@ def test_an_upright_surface_in_a_single_cell_is_kept_within_the_noise_range(reac
     assert result.n_ellipses == int(kept)
 
 
-def test_a_moving_pedestrian_leaves_no_trail():
-    runner = World(pedestrians=(Pedestrian((2.5, -2.0), (0.0, 1.5), 0.25, 1.7),))
+def _cells_off_the_walker(distance: float, scans: int) -> list[int]:
+    """Per scan, the obstacle cells more than 0.1 m outside a walker crossing the robot's way
+    at 1.5 m/s, `distance` ahead of it."""
+    runner = World(pedestrians=(Pedestrian((distance, -2.0), (0.0, 1.5), 0.25, 1.7),))
     perception = Perception(PerceptionConfig())
     lidar = Lidar(seed=4)
-    for k in range(10):
+    away = []
+    for k in range(scans):
         t = k * lidar.config.period
         result = perception.process(lidar.scan(runner, (0.0, 0.0, 0.0), t), (0.0, 0.0, 0.0))
         centre = runner.pedestrians[0].at(t).center
         iy, ix = np.nonzero(result.binary)
         x = result.origin[0] + (ix + 0.5) * result.resolution
         y = result.origin[1] + (iy + 0.5) * result.resolution
-        assert (np.hypot(x - centre[0], y - centre[1]) < 0.25 + 0.1).all(), k
+        away.append(int((np.hypot(x - centre[0], y - centre[1]) >= 0.25 + 0.1).sum()))
+    return away
+
+
+def test_a_moving_pedestrian_leaves_no_trail():
+    assert _cells_off_the_walker(2.5, 10) == [0] * 10
+
+
+@pytest.mark.parametrize("distance", [6.5, 7.0])
+def test_a_walker_near_the_windows_edge_leaves_no_trail(distance):
+    # Few rays below the sensor's height cross a cell 6.5-7 m away, and those that do come down
+    # beyond the window: only the returns kept for free-space evidence (CLEARING_REACH) clear
+    # the cells the walker left. Within the first scans a cell or two may still be a candidate
+    # (seen fewer than three times); from the sixth scan on nothing but the walker is an obstacle.
+    away = _cells_off_the_walker(distance, 15)
+    assert max(away[:5]) <= 2 and away[5:] == [0] * 10, away
 
 
 def test_static_structure_is_remembered_when_it_drops_out_of_view():

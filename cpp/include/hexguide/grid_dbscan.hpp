@@ -11,6 +11,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace hexguide {
@@ -95,9 +96,12 @@ GridDbscanStats grid_dbscan(const std::uint8_t* occupancy, std::ptrdiff_t rows, 
 // cells (Chebyshev block, nearest by Euclidean distance, ties to the lower label), or, with none
 // there, starts cluster `clusters`, `clusters + 1`, ..., which later listed cells within reach
 // join. `clusters` is the number of clusters in `labels` (0..clusters-1); returns the number
-// after. Throws std::invalid_argument for bad sizes, a negative reach or a cell off the grid.
+// after. Only cells whose centres lie within `max_range` cells of (centre_col, centre_row), in
+// cell units from the grid's corner, are adopted (infinity: all). Throws std::invalid_argument
+// for bad sizes, a negative reach or range, or a cell off the grid.
 std::int32_t adopt_noise(std::int32_t* labels, std::ptrdiff_t rows, std::ptrdiff_t cols,
                          const std::int32_t* cells, std::size_t n_cells, std::int32_t reach,
-                         std::int32_t clusters);
+                         std::int32_t clusters, double centre_col = 0.0, double centre_row = 0.0,
+                         double max_range = std::numeric_limits<double>::infinity());
 
 }  // namespace hexguide

@@ -60,6 +60,8 @@ struct LocalMapConfig {
   int free_scans = 5;             // earlier scans that must not have seen through a new cell
   double clear_margin = 0.1;      // m a ray must reach beyond a cell's far side to clear it
   double footprint_radius = 0.3;  // m, the robot's own footprint: never an obstacle
+  double edge_margin = 1.5;       // m beyond the window: returns farther out only clear the map
+                                  // (free-space evidence) and take no part in the ray edges
 
   // Throws std::invalid_argument naming the first bad field.
   void validate() const;

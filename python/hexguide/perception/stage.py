@@ -28,12 +28,17 @@ from .point_cloud import as_cloud, as_pose
 #: Grids larger than this a side are refused (900 x 900 is the paper's finest).
 MAX_GRID_CELLS = 4096
 
-#: The crop keeps returns this far beyond the window's edge too: the map places none of them in
-#: a cell, but its free-space evidence needs the rays that end there, which pass through the
-#: cells near the edge (without them a walker's trail 6-7.5 m away is never cleared). On the
-#: scene suite 1.5 m cleared most such trails; 3 m and 7.5 m gave more false obstacles on flat
-#: ground and reached the ellipse cap (docs/perception.md).
+#: The edges along the rays use the returns up to this far beyond the window's edge (m), the
+#: map's cells none of them. With every return of the scan there, the far edge of a curb 6-9 m
+#: away, compared with the street 20 m behind it, marked metres of the street in its shadow as
+#: obstacles (docs/perception.md).
 FREE_SPACE_MARGIN = 1.5
+
+#: The crop keeps returns up to this far beyond the window's edge (m) for the map's free-space
+#: evidence: a ray that ends 20 m away passed through every cell on its way. Few rays below the
+#: sensor's height cross a cell 6-7.5 m away, and most of them come down beyond
+#: FREE_SPACE_MARGIN; without them a walker's trail there is never cleared.
+CLEARING_REACH = 22.5
 
 #: The map works in a frame whose origin (the anchor) lies near the robot: its points are float32
 #: and its cells int32, exact to a millimetre only within about 10 km of that origin. Farther
@@ -196,6 +201,7 @@ class PerceptionConfig:
         config.free_scans = int(self.free_scans)
         config.clear_margin = float(self.clear_margin)
         config.footprint_radius = float(self.footprint_radius)
+        config.edge_margin = float(FREE_SPACE_MARGIN)
         config.validate()
         return config
 
@@ -214,7 +220,7 @@ class PerceptionResult:
     origin: world (x0, y0) of the grid's outer corner; resolution: cell side.
     n_points: rows of the input cloud; n_non_finite: its NaN/inf rows (no-returns, dropped);
     n_kept: points of the newest scan inside the band and the window grown by
-    FREE_SPACE_MARGIN on every side (those beyond the window only clear the map);
+    CLEARING_REACH on every side (those beyond the window only clear the map);
     n_history: remembered ground records of earlier scans binned into this frame.
     n_clusters: grid DBSCAN clusters; max_ellipses: the cap on the ellipses; cap_reached:
     whether it was reached (splitting stopped there); n_dropped: ellipses dropped beyond it
@@ -338,17 +344,6 @@ class Perception:
         with self._lock:
             return self._process(points, x, y, theta, t0)
 
-    def _near(self, cells: NDArray[np.int32], x: float, y: float) -> NDArray[np.int32]:
-        """The flat cells whose centres lie within noise_range of (x, y), in grid metres."""
-        if cells.size == 0:
-            return cells
-        res = self.config.resolution
-        n = self.config.grid_cells
-        dx = (cells % n + 0.5) * res - x
-        dy = (cells // n + 0.5) * res - y
-        reach = self.config.noise_range
-        return cells[dx * dx + dy * dy <= reach * reach]
-
     def _process(
         self, points: NDArray[Any], x: float, y: float, theta: float, t0: float
     ) -> PerceptionResult:
@@ -368,7 +363,7 @@ class Perception:
             points,
             (x, y, theta),
             (ox + 0.5 * size, oy + 0.5 * size),
-            size + 2.0 * FREE_SPACE_MARGIN,
+            size + 2.0 * CLEARING_REACH,
             cfg.z_min,
             cfg.z_max,
             self._crop_buffer[:n_points],
@@ -387,11 +382,18 @@ class Perception:
         self._clusterer(binary, self._labels)
         obstacle_cells = self._map.obstacle_cells
         if cfg.noise_reach > 0.0:
-            certain = self._near(self._map.certain_cells, x - ox, y - oy)
+            certain = self._map.certain_cells
             if certain.size:
                 # The cluster count from the obstacle cells alone: the grid is never scanned.
                 clusters = int(self._labels.reshape(-1)[obstacle_cells].max(initial=-1)) + 1
-                _core.adopt_noise(self._labels, certain, self._noise_reach, clusters)
+                _core.adopt_noise(
+                    self._labels,
+                    certain,
+                    self._noise_reach,
+                    clusters,
+                    ((x - ox) / res, (y - oy) / res),
+                    cfg.noise_range / res,
+                )
         t3 = clock()
         cover = self._cover
         cover.footprint_x = x
