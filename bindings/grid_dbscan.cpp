@@ -46,7 +46,7 @@ py::array occupancy_grid(const py::handle& obj) {
 
 py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle& occupancy,
                                         const py::object& out, std::mutex* lock,
-                                        const py::object& core) {
+                                        const py::object& core, std::int32_t* clusters = nullptr) {
   const py::array grid = occupancy_grid(occupancy);
   const py::ssize_t rows = grid.shape(0);
   const py::ssize_t cols = grid.shape(1);
@@ -66,7 +66,10 @@ py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle&
     if (lock != nullptr) {
       guard = std::unique_lock<std::mutex>(*lock);
     }
-    clusterer.run(cells, rows, cols, label_data, stride, core_data);
+    const GridDbscanStats stats = clusterer.run(cells, rows, cols, label_data, stride, core_data);
+    if (clusters != nullptr) {
+      *clusters = stats.num_clusters;
+    }
   }
   return labels;
 }
@@ -75,6 +78,7 @@ py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle&
 struct SharedGridDbscan {
   GridDbscan clusterer;
   std::mutex lock;
+  std::int32_t clusters = 0;  // of the last call
   SharedGridDbscan(int k, int min_pts) : clusterer(k, min_pts) {}
 };
 
@@ -143,13 +147,16 @@ after.)doc");
   py::class_<SharedGridDbscan>(m, "GridDbscan", "Grid DBSCAN with a workspace kept across calls.")
       .def(py::init<int, int>(), py::arg("k") = 1, py::arg("min_pts") = 3)
       .def_property_readonly("k", [](const SharedGridDbscan& self) { return self.clusterer.k(); })
+      .def_property_readonly(
+          "clusters", [](const SharedGridDbscan& self) { return self.clusters; },
+          "Clusters found by the last call.")
       .def_property_readonly("min_pts",
                              [](const SharedGridDbscan& self) { return self.clusterer.min_pts(); })
       .def(
           "__call__",
           [](SharedGridDbscan& self, const py::handle& occupancy, const py::object& out,
              const py::object& core) {
-            return run_clusterer(self.clusterer, occupancy, out, &self.lock, core);
+            return run_clusterer(self.clusterer, occupancy, out, &self.lock, core, &self.clusters);
           },
           py::arg("occupancy"), py::arg("out") = py::none(), py::arg("core") = py::none(),
           "Labels (rows, cols) int32 of an occupancy grid (rows, cols) bool/uint8; see "

@@ -398,20 +398,33 @@ std::int32_t adopt_noise(std::int32_t* labels, std::ptrdiff_t rows, std::ptrdiff
     }
     std::int32_t best = -1;
     std::ptrdiff_t best_d2 = 0;
-    for (std::ptrdiff_t y = std::max<std::ptrdiff_t>(0, row - reach);
-         y <= std::min<std::ptrdiff_t>(rows - 1, row + reach); ++y) {
-      const std::int32_t* line = labels + y * cols;
-      for (std::ptrdiff_t x = std::max<std::ptrdiff_t>(0, col - reach);
-           x <= std::min<std::ptrdiff_t>(cols - 1, col + reach); ++x) {
-        const std::int32_t label = line[x];
-        if (label < 0) {
-          continue;
-        }
-        const std::ptrdiff_t d2 = (y - row) * (y - row) + (x - col) * (x - col);
-        if (best < 0 || d2 < best_d2 || (d2 == best_d2 && label < best)) {
-          best = label;
-          best_d2 = d2;
-        }
+    auto consider = [&](std::ptrdiff_t y, std::ptrdiff_t x) {
+      if (y < 0 || y >= rows || x < 0 || x >= cols) {
+        return;
+      }
+      const std::int32_t label = labels[y * cols + x];
+      if (label < 0) {
+        return;
+      }
+      const std::ptrdiff_t d2 = (y - row) * (y - row) + (x - col) * (x - col);
+      if (best < 0 || d2 < best_d2 || (d2 == best_d2 && label < best)) {
+        best = label;
+        best_d2 = d2;
+      }
+    };
+    // Square rings outwards: every cell of ring d is at least d away, so the search ends once
+    // a cluster nearer than that is found (most noise cells lie next to their obstacle).
+    for (std::ptrdiff_t d = 1; d <= reach; ++d) {
+      if (best >= 0 && best_d2 < d * d) {
+        break;
+      }
+      for (std::ptrdiff_t x = col - d; x <= col + d; ++x) {
+        consider(row - d, x);
+        consider(row + d, x);
+      }
+      for (std::ptrdiff_t y = row - d + 1; y <= row + d - 1; ++y) {
+        consider(y, col - d);
+        consider(y, col + d);
       }
     }
     labels[cell] = best >= 0 ? best : clusters++;

@@ -328,3 +328,13 @@ def test_bad_core_mask_is_refused_before_clustering():
         with pytest.raises(error, match="core"):
             clusterer(grid, labels, core)
         assert np.all(labels == 7)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_clusterer_reports_the_clusters_of_its_last_call(seed):
+    rng = np.random.default_rng(seed)
+    clusterer = hexguide.GridDbscan(k=1, min_pts=3)
+    for density in (0.05, 0.3, 0.0):
+        grid = rng.random((50, 70)) < density
+        labels = clusterer(grid)
+        assert clusterer.clusters == int(labels.max(initial=-1)) + 1

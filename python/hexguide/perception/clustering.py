@@ -91,6 +91,11 @@ class GridDbscan:
     def min_pts(self) -> int:
         return int(self._impl.min_pts)
 
+    @property
+    def clusters(self) -> int:
+        """Clusters found by the last call (labels 0..clusters-1)."""
+        return int(self._impl.clusters)
+
     def __call__(
         self,
         occupancy: Any,

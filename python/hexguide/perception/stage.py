@@ -384,13 +384,11 @@ class Perception:
         if cfg.noise_reach > 0.0:
             certain = self._map.certain_cells
             if certain.size:
-                # The cluster count from the obstacle cells alone: the grid is never scanned.
-                clusters = int(self._labels.reshape(-1)[obstacle_cells].max(initial=-1)) + 1
                 _core.adopt_noise(
                     self._labels,
                     certain,
                     self._noise_reach,
-                    clusters,
+                    self._clusterer.clusters,
                     ((x - ox) / res, (y - oy) / res),
                     cfg.noise_range / res,
                 )
