@@ -3,10 +3,13 @@
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
 #include <cstdint>
+#include <limits>
 #include <mutex>
 #include <string>
+#include <utility>
 
 #include "arrays.hpp"
 #include "registry.hpp"
@@ -43,7 +46,7 @@ py::array occupancy_grid(const py::handle& obj) {
 
 py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle& occupancy,
                                         const py::object& out, std::mutex* lock,
-                                        const py::object& core) {
+                                        const py::object& core, std::int32_t* clusters = nullptr) {
   const py::array grid = occupancy_grid(occupancy);
   const py::ssize_t rows = grid.shape(0);
   const py::ssize_t cols = grid.shape(1);
@@ -63,7 +66,10 @@ py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle&
     if (lock != nullptr) {
       guard = std::unique_lock<std::mutex>(*lock);
     }
-    clusterer.run(cells, rows, cols, label_data, stride, core_data);
+    const GridDbscanStats stats = clusterer.run(cells, rows, cols, label_data, stride, core_data);
+    if (clusters != nullptr) {
+      *clusters = stats.num_clusters;
+    }
   }
   return labels;
 }
@@ -72,6 +78,7 @@ py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle&
 struct SharedGridDbscan {
   GridDbscan clusterer;
   std::mutex lock;
+  std::int32_t clusters = 0;  // of the last call
   SharedGridDbscan(int k, int min_pts) : clusterer(k, min_pts) {}
 };
 
@@ -108,16 +115,48 @@ ndarray, shape (rows, cols), int32
     -1 for free and noise cells, 0..n-1 for clusters in raster order of their first core cell.
 )doc");
 
+  m.def(
+      "adopt_noise",
+      [](const py::object& labels, const py::handle& cells_obj, std::int32_t reach,
+         std::int32_t clusters, std::pair<double, double> centre, double max_range) {
+        auto grid = output_array<std::int32_t>(labels, "labels", -1, -1);
+        if (!py::isinstance<py::array>(cells_obj)) {
+          throw py::type_error("cells must be a numpy int32 array");
+        }
+        auto cells_arr = py::reinterpret_borrow<py::array>(cells_obj);
+        if (!cells_arr.dtype().is(py::dtype::of<std::int32_t>()) || cells_arr.ndim() != 1) {
+          throw py::type_error("cells must be a 1-D int32 array of flat indices");
+        }
+        const auto cells = py::array_t<std::int32_t, py::array::c_style>::ensure(cells_arr);
+        std::int32_t* data = grid.mutable_data();
+        const py::ssize_t rows = grid.shape(0);
+        const py::ssize_t cols = grid.shape(1);
+        py::gil_scoped_release release;
+        return adopt_noise(data, rows, cols, cells.data(), static_cast<std::size_t>(cells.shape(0)),
+                           reach, clusters, centre.first, centre.second, max_range);
+      },
+      py::arg("labels"), py::arg("cells"), py::arg("reach"), py::arg("clusters"),
+      py::arg("centre") = std::pair<double, double>(0.0, 0.0),
+      py::arg("max_range") = std::numeric_limits<double>::infinity(),
+      R"doc(Keeps the listed noise cells of a grid DBSCAN labelling (in place): each listed cell
+labelled -1 joins the cluster of the nearest labelled cell within `reach` cells, or starts a
+new cluster numbered from `clusters` (the labelling's cluster count), if its centre lies within
+`max_range` cells of `centre` (column, row, in cells from the grid's corner). Returns the count
+after.)doc");
+
   py::class_<SharedGridDbscan>(m, "GridDbscan", "Grid DBSCAN with a workspace kept across calls.")
       .def(py::init<int, int>(), py::arg("k") = 1, py::arg("min_pts") = 3)
       .def_property_readonly("k", [](const SharedGridDbscan& self) { return self.clusterer.k(); })
+      .def_property_readonly(
+          "clusters", [](const SharedGridDbscan& self) { return self.clusters; },
+          "Clusters found by the last call.")
       .def_property_readonly("min_pts",
                              [](const SharedGridDbscan& self) { return self.clusterer.min_pts(); })
       .def(
           "__call__",
           [](SharedGridDbscan& self, const py::handle& occupancy, const py::object& out,
              const py::object& core) {
-            return run_clusterer(self.clusterer, occupancy, out, &self.lock, core);
+            return run_clusterer(self.clusterer, occupancy, out, &self.lock, core, &self.clusters);
           },
           py::arg("occupancy"), py::arg("out") = py::none(), py::arg("core") = py::none(),
           "Labels (rows, cols) int32 of an occupancy grid (rows, cols) bool/uint8; see "

@@ -369,4 +369,67 @@ GridDbscanStats grid_dbscan(const std::uint8_t* occupancy, std::ptrdiff_t rows, 
   return clusterer.run(occupancy, rows, cols, labels);
 }
 
+std::int32_t adopt_noise(std::int32_t* labels, std::ptrdiff_t rows, std::ptrdiff_t cols,
+                         const std::int32_t* cells, std::size_t n_cells, std::int32_t reach,
+                         std::int32_t clusters, double centre_col, double centre_row,
+                         double max_range) {
+  if (rows < 0 || cols < 0 || reach < 0 || clusters < 0 || !(max_range >= 0.0)) {
+    throw std::invalid_argument("adopt_noise: sizes, reach, clusters and range must be >= 0");
+  }
+  const double range2 = max_range * max_range;
+  if (n_cells > 0 && (labels == nullptr || cells == nullptr)) {
+    throw std::invalid_argument("adopt_noise: null labels or cells");
+  }
+  const std::ptrdiff_t total = rows * cols;
+  for (std::size_t i = 0; i < n_cells; ++i) {
+    const std::int32_t cell = cells[i];
+    if (cell < 0 || cell >= total) {
+      throw std::invalid_argument("adopt_noise: cells must be flat indices into the grid");
+    }
+    if (labels[cell] >= 0) {
+      continue;
+    }
+    const std::ptrdiff_t row = cell / cols;
+    const std::ptrdiff_t col = cell % cols;
+    const double dx = static_cast<double>(col) + 0.5 - centre_col;
+    const double dy = static_cast<double>(row) + 0.5 - centre_row;
+    if (dx * dx + dy * dy > range2) {
+      continue;
+    }
+    std::int32_t best = -1;
+    std::ptrdiff_t best_d2 = 0;
+    auto consider = [&](std::ptrdiff_t y, std::ptrdiff_t x) {
+      if (y < 0 || y >= rows || x < 0 || x >= cols) {
+        return;
+      }
+      const std::int32_t label = labels[y * cols + x];
+      if (label < 0) {
+        return;
+      }
+      const std::ptrdiff_t d2 = (y - row) * (y - row) + (x - col) * (x - col);
+      if (best < 0 || d2 < best_d2 || (d2 == best_d2 && label < best)) {
+        best = label;
+        best_d2 = d2;
+      }
+    };
+    // Square rings outwards: every cell of ring d is at least d away, so the search ends once
+    // a cluster nearer than that is found (most noise cells lie next to their obstacle).
+    for (std::ptrdiff_t d = 1; d <= reach; ++d) {
+      if (best >= 0 && best_d2 < d * d) {
+        break;
+      }
+      for (std::ptrdiff_t x = col - d; x <= col + d; ++x) {
+        consider(row - d, x);
+        consider(row + d, x);
+      }
+      for (std::ptrdiff_t y = row - d + 1; y <= row + d - 1; ++y) {
+        consider(y, col - d);
+        consider(y, col + d);
+      }
+    }
+    labels[cell] = best >= 0 ? best : clusters++;
+  }
+  return clusters;
+}
+
 }  // namespace hexguide

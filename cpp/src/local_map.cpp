@@ -54,6 +54,7 @@ void LocalMapConfig::validate() const {
           "clear_margin must be finite and >= 0");
   require(std::isfinite(footprint_radius) && footprint_radius >= 0.0,
           "footprint_radius must be finite and >= 0");
+  require(std::isfinite(edge_margin) && edge_margin >= 0.0, "edge_margin must be finite and >= 0");
   const double cells = std::round(size / resolution);
   require(cells >= 3.0 && cells <= 8192.0, "size / resolution must give 3..8192 cells a side");
 }
@@ -231,13 +232,21 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
       }
     }
   };
+  // Returns beyond edge_margin from the window are there for the free-space evidence only: the
+  // edges are judged on the window's returns and those just beyond it, as if the rest had not
+  // come back (a raised top's far edge is found by the last-return rule below, not by a ground
+  // return 20 m away; nor is the shadow of a far curb marked).
+  const double reach = 0.5 * config_.size + config_.edge_margin;
+  auto within = [&](std::int32_t i) {
+    return i >= 0 && std::fabs(xyz[3 * i] - sx) < reach && std::fabs(xyz[3 * i + 1] - sy) < reach;
+  };
   // One sweep up the rows (the image is stored row by row); the last return seen in each
   // column is the ring below the current one.
   below_.assign(static_cast<std::size_t>(cols), -1);
   for (int row = 0; row <= last_row; ++row) {
     for (int col = 0; col < cols; ++col) {
       const std::int32_t i = image.nearest(row, col);
-      if (i < 0) {
+      if (!within(i)) {
         continue;
       }
       const Return p = at(i);
@@ -246,10 +255,28 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
         compare(at(below), p);
       }
       const std::int32_t beside = image.nearest(row, col + 1 < cols ? col + 1 : 0);
-      if (beside >= 0) {
+      if (within(beside)) {
         compare(p, at(beside));
       }
       below = i;
+    }
+  }
+  // The last return of a column has no F: the ray above it met nothing within the crop, which
+  // reaches farther than any walkable ground behind a raised top would let the ray fly. On a
+  // top standing a step above the reference (the far edge of a raised curb, whose lower ground
+  // behind lies in its shadow) that is the same evidence as an F past the drop.
+  for (int col = 0; col < cols; ++col) {
+    const std::int32_t last = below_[static_cast<std::size_t>(col)];
+    if (last < 0) {
+      continue;
+    }
+    const Return n = at(last);
+    if (!(h > n.z) || !walkable(n.x, n.y, n.z)) {
+      continue;
+    }
+    const double height = above_ground(n.x, n.y, n.z);
+    if (height > step) {
+      mark(n.x, n.y, static_cast<float>(height), stats);
     }
   }
 }
@@ -279,6 +306,7 @@ void LocalMap::clear_last() {
   }
   touched_.clear();
   obstacles_.clear();
+  certain_.clear();
   marked_.clear();
   newest_cells_ = 0;
 }
@@ -462,8 +490,8 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
     height_[cell] = h;
     const auto coarse = static_cast<std::size_t>(coarse_row_[static_cast<std::size_t>(iy)] * nc_ +
                                                  coarse_col_[static_cast<std::size_t>(ix)]);
-    const bool obstacle =
-        zmax - zmin > step || h > tall || (h > step && near_lowest_[coarse] < zmax - step);
+    const bool certain = zmax - zmin > step || h > tall;
+    const bool obstacle = certain || (h > step && near_lowest_[coarse] < zmax - step);
     if (obstacle) {
       if (in_footprint(ix, iy)) {
         ++stats.footprint_cells;
@@ -471,6 +499,9 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       }
       binary_[cell] = 1;
       obstacles_.push_back(cell);
+      if (certain) {
+        certain_.push_back(cell);
+      }
     } else if (keep_ground) {
       float& lowest = coarse_ground_[coarse];
       lowest = std::min(lowest, zmin);

@@ -170,18 +170,61 @@ def test_a_drop_off_is_an_obstacle_along_its_lip(depth):
     assert (gap > 0.0).all()
 
 
-def test_a_moving_pedestrian_leaves_no_trail():
-    runner = World(pedestrians=(Pedestrian((2.5, -2.0), (0.0, 1.5), 0.25, 1.7),))
+def _ground_with_a_leg(leg_x: float, leg_y: float) -> np.ndarray:
+    """Flat ground returns every 5 cm out to 7.4 m, and four returns stacked 0.05-0.4 m high in
+    one cell at (leg_x, leg_y): a bench's leg seen by one column of a scan."""
+    g = np.arange(-7.4, 7.4, 0.05) + 0.025
+    gx, gy = np.meshgrid(g, g)
+    ground = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
+    leg = np.array([[leg_x, leg_y, z] for z in (0.05, 0.15, 0.3, 0.4)])
+    return np.concatenate([ground, leg]).astype(np.float32)
+
+
+@pytest.mark.parametrize(
+    "reach, leg, kept", [(0.3, 3.0, True), (0.0, 3.0, False), (0.3, 6.6, False)]
+)
+def test_an_upright_surface_in_a_single_cell_is_kept_within_the_noise_range(reach, leg, kept):
+    # One cell is fewer than min_pts, so grid DBSCAN calls it noise; its returns span 0.35 m, an
+    # upright surface, which noise_reach keeps within noise_range (6 m) of the robot.
+    cloud = _ground_with_a_leg(leg * math.cos(0.5), leg * math.sin(0.5))
+    result = Perception(PerceptionConfig(noise_reach=reach)).process(cloud, (0.0, 0.0, 0.0))
+    x, y = leg * math.cos(0.5), leg * math.sin(0.5)
+    assert result.binary.sum() == 1  # the leg's cell, and nothing on the ground
+    covered = any(inside_ellipse(e, x, y, 1e-6) for e in result.ellipses)
+    assert covered == kept
+    assert result.n_ellipses == int(kept)
+
+
+def _cells_off_the_walker(distance: float, scans: int) -> list[int]:
+    """Per scan, the obstacle cells more than 0.1 m outside a walker crossing the robot's way
+    at 1.5 m/s, `distance` ahead of it."""
+    runner = World(pedestrians=(Pedestrian((distance, -2.0), (0.0, 1.5), 0.25, 1.7),))
     perception = Perception(PerceptionConfig())
     lidar = Lidar(seed=4)
-    for k in range(10):
+    away = []
+    for k in range(scans):
         t = k * lidar.config.period
         result = perception.process(lidar.scan(runner, (0.0, 0.0, 0.0), t), (0.0, 0.0, 0.0))
         centre = runner.pedestrians[0].at(t).center
         iy, ix = np.nonzero(result.binary)
         x = result.origin[0] + (ix + 0.5) * result.resolution
         y = result.origin[1] + (iy + 0.5) * result.resolution
-        assert (np.hypot(x - centre[0], y - centre[1]) < 0.25 + 0.1).all(), k
+        away.append(int((np.hypot(x - centre[0], y - centre[1]) >= 0.25 + 0.1).sum()))
+    return away
+
+
+def test_a_moving_pedestrian_leaves_no_trail():
+    assert _cells_off_the_walker(2.5, 10) == [0] * 10
+
+
+@pytest.mark.parametrize("distance", [6.5, 7.0])
+def test_a_walker_near_the_windows_edge_leaves_no_trail(distance):
+    # Few rays below the sensor's height cross a cell 6.5-7 m away, and those that do come down
+    # beyond the window: only the returns kept for free-space evidence (CLEARING_REACH) clear
+    # the cells the walker left. Within the first scans a cell or two may still be a candidate
+    # (seen fewer than three times); from the sixth scan on nothing but the walker is an obstacle.
+    away = _cells_off_the_walker(distance, 15)
+    assert max(away[:5]) <= 2 and away[5:] == [0] * 10, away
 
 
 def test_static_structure_is_remembered_when_it_drops_out_of_view():
@@ -357,6 +400,8 @@ def test_bad_poses():
         ({"min_split_length": -1.0}, ValueError, "min_split_length"),
         ({"max_ellipses": 0}, ValueError, "max_ellipses"),
         ({"footprint_radius": -0.1}, ValueError, "footprint_radius"),
+        ({"noise_reach": -0.1}, ValueError, "noise_reach"),
+        ({"noise_range": math.inf}, ValueError, "noise_range"),
     ],
 )
 def test_bad_configs(kwargs, error, match):

@@ -60,6 +60,8 @@ struct LocalMapConfig {
   int free_scans = 5;             // earlier scans that must not have seen through a new cell
   double clear_margin = 0.1;      // m a ray must reach beyond a cell's far side to clear it
   double footprint_radius = 0.3;  // m, the robot's own footprint: never an obstacle
+  double edge_margin = 1.5;       // m beyond the window: returns farther out only clear the map
+                                  // (free-space evidence) and take no part in the ray edges
 
   // Throws std::invalid_argument naming the first bad field.
   void validate() const;
@@ -99,6 +101,10 @@ class LocalMap {
   const std::uint8_t* binary() const { return binary_.data(); }
   // Flat indices of the obstacle cells of the last update.
   const std::vector<std::int32_t>& obstacle_cells() const { return obstacles_; }
+  // Those of them the newest scan shows to be obstacles within their own cell: returns spanning
+  // more than step_height (an upright surface) or standing more than tall_height above the
+  // ground reference. Sparse as they may be, they are no rough-ground noise.
+  const std::vector<std::int32_t>& certain_cells() const { return certain_; }
 
  private:
   struct GroundRecord {
@@ -164,6 +170,7 @@ class LocalMap {
   std::vector<std::int32_t> memory_at_;  // per cell: index into memory_, -1 if none
   std::vector<std::int32_t> touched_;    // cells with data this scan
   std::vector<std::int32_t> obstacles_;
+  std::vector<std::int32_t> certain_;
   std::vector<std::int32_t> marked_;  // cells with a memory_at_ entry
   std::size_t newest_cells_ = 0;      // touched_[0, newest_cells_) are the newest scan's cells
   GroundMemory ground_;

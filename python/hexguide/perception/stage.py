@@ -28,12 +28,17 @@ from .point_cloud import as_cloud, as_pose
 #: Grids larger than this a side are refused (900 x 900 is the paper's finest).
 MAX_GRID_CELLS = 4096
 
-#: The crop keeps returns this far beyond the window's edge too: the map places none of them in
-#: a cell, but its free-space evidence needs the rays that end there, which pass through the
-#: cells near the edge (without them a walker's trail 6-7.5 m away is never cleared). On the
-#: scene suite 1.5 m cleared most such trails; 3 m and 7.5 m gave more false obstacles on flat
-#: ground and reached the ellipse cap (docs/perception.md).
+#: The edges along the rays use the returns up to this far beyond the window's edge (m), the
+#: map's cells none of them. With every return of the scan there, the far edge of a curb 6-9 m
+#: away, compared with the street 20 m behind it, marked metres of the street in its shadow as
+#: obstacles (docs/perception.md).
 FREE_SPACE_MARGIN = 1.5
+
+#: The crop keeps returns up to this far beyond the window's edge (m) for the map's free-space
+#: evidence: a ray that ends 20 m away passed through every cell on its way. Few rays below the
+#: sensor's height cross a cell 6-7.5 m away, and most of them come down beyond
+#: FREE_SPACE_MARGIN; without them a walker's trail there is never cleared.
+CLEARING_REACH = 22.5
 
 #: The map works in a frame whose origin (the anchor) lies near the robot: its points are float32
 #: and its cells int32, exact to a millimetre only within about 10 km of that origin. Farther
@@ -74,6 +79,14 @@ class PerceptionConfig:
     cluster_reach: grid DBSCAN reach in metres, k = max(1, round(cluster_reach / resolution))
         cells, so the same scene gives the same obstacles at every resolution.
     min_pts: grid DBSCAN core count (cells in the (2k+1)^2 block, itself included).
+    noise_reach: a cell DBSCAN leaves as noise but that the newest scan shows to be an obstacle
+        on its own (returns spanning more than step_height, or higher than tall_height above the
+        ground: a bench's leg, a wall's end at a grazing angle) joins the nearest cluster within
+        this distance (m), or becomes a cluster of its own (0: such cells are dropped as noise).
+    noise_range: such cells are kept only within this distance of the robot (m). Farther out
+        the rings are metres apart, a return is wider (beam divergence) and more often a mixed
+        one between an object and what stands behind it, and the robot sees the object again,
+        nearer, before it matters.
     voxel_size: optional pcl::VoxelGrid leaf applied to the cropped newest scan (None: off).
     n_scans: scans whose ground is remembered, the newest included (1: the newest scan only).
     memory_scans: an obstacle cell seen before stays an obstacle until rays pass through it,
@@ -110,6 +123,8 @@ class PerceptionConfig:
     ground_cell: float = _MAP_DEFAULTS.ground_cell
     cluster_reach: float = 0.1
     min_pts: int = 3
+    noise_reach: float = 0.3
+    noise_range: float = 6.0
     voxel_size: Optional[float] = None
     n_scans: int = _MAP_DEFAULTS.ground_scans + 1
     memory_scans: int = _MAP_DEFAULTS.memory_scans
@@ -145,6 +160,8 @@ class PerceptionConfig:
         positive(self.ground_cell, "ground_cell")
         positive(self.cluster_reach, "cluster_reach")
         integer_at_least(self.min_pts, "min_pts", 1)
+        non_negative(self.noise_reach, "noise_reach")
+        non_negative(self.noise_range, "noise_range")
         if self.voxel_size is not None:
             positive(self.voxel_size, "voxel_size")
         integer_at_least(self.n_scans, "n_scans", 1)
@@ -184,6 +201,7 @@ class PerceptionConfig:
         config.free_scans = int(self.free_scans)
         config.clear_margin = float(self.clear_margin)
         config.footprint_radius = float(self.footprint_radius)
+        config.edge_margin = float(FREE_SPACE_MARGIN)
         config.validate()
         return config
 
@@ -202,7 +220,7 @@ class PerceptionResult:
     origin: world (x0, y0) of the grid's outer corner; resolution: cell side.
     n_points: rows of the input cloud; n_non_finite: its NaN/inf rows (no-returns, dropped);
     n_kept: points of the newest scan inside the band and the window grown by
-    FREE_SPACE_MARGIN on every side (those beyond the window only clear the map);
+    CLEARING_REACH on every side (those beyond the window only clear the map);
     n_history: remembered ground records of earlier scans binned into this frame.
     n_clusters: grid DBSCAN clusters; max_ellipses: the cap on the ellipses; cap_reached:
     whether it was reached (splitting stopped there); n_dropped: ellipses dropped beyond it
@@ -277,6 +295,7 @@ class Perception:
         self._labels = np.full((n, n), -1, dtype=np.int32)
         self._crop_buffer = np.empty((0, 3), dtype=np.float32)
         self._clusterer = GridDbscan(config.k, config.min_pts)
+        self._noise_reach = max(1, round(config.noise_reach / config.resolution))
         self._cover = _core.CoverOptions()
         self._cover.max_area_ratio = float(config.max_area_ratio)
         self._cover.min_cell = float(config.min_cell)
@@ -344,7 +363,7 @@ class Perception:
             points,
             (x, y, theta),
             (ox + 0.5 * size, oy + 0.5 * size),
-            size + 2.0 * FREE_SPACE_MARGIN,
+            size + 2.0 * CLEARING_REACH,
             cfg.z_min,
             cfg.z_max,
             self._crop_buffer[:n_points],
@@ -361,12 +380,24 @@ class Perception:
         binary = self._map.binary
         t2 = clock()
         self._clusterer(binary, self._labels)
+        obstacle_cells = self._map.obstacle_cells
+        if cfg.noise_reach > 0.0:
+            certain = self._map.certain_cells
+            if certain.size:
+                _core.adopt_noise(
+                    self._labels,
+                    certain,
+                    self._noise_reach,
+                    self._clusterer.clusters,
+                    ((x - ox) / res, (y - oy) / res),
+                    cfg.noise_range / res,
+                )
         t3 = clock()
         cover = self._cover
         cover.footprint_x = x
         cover.footprint_y = y
         ellipses, clusters, cells, info = _core.cover_clusters(
-            self._labels, self._map.obstacle_cells, ox, oy, res, cover
+            self._labels, obstacle_cells, ox, oy, res, cover
         )
         ellipses[:, 0] += ax
         ellipses[:, 1] += ay
