@@ -111,6 +111,9 @@ def _violation(cfg: MPCConfig, x0, inputs, slack, obstacles, u_prev) -> float:
         # the trailer's headings as QP variables: the SQP's fixed point is the NLP's
         ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT, "coupled", "distance"),
         ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "coupled", "distance"),
+        # a slack per kind of obstacle (static, moving)
+        ("robot", "soft", Z, M, INSTANCES_PER_VARIANT, "kinds", "distance"),
+        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "kinds", "distance"),
         ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT, "rigid", "distance"),
         ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "rigid", "distance"),
         # the paper's formulation: eq. 19 on the rigid cane
@@ -125,12 +128,14 @@ def test_sqp_matches_ipopt(
     IPOPT's cost. The trailer user's SQP holds the user's headings within each linearisation,
     so its fixed point need not be the NLP's: with the user's barrier it may miss the 1 % on two
     instances of each set (1, 1 and 2 did when measured; docs/mpc.md, "Held headings"). The
-    coupled trailer ("coupled": the headings are QP variables) must match on every one."""
+    coupled trailer ("coupled": the headings are QP variables) must match on every one.
+    "kinds" is the held trailer with a slack per kind of obstacle."""
     heading = "coupled" if model == "coupled" else "held"
     cfg = replace(
         _config(cbf, constraint, z, m, barrier),
         user_model="rigid" if model == "rigid" else "trailer",
         user_heading=heading,
+        slack_classes="static_moving" if model == "kinds" else "shared",
     )
     misses = 0
     reference_solver = IpoptMPC(cfg, m)

@@ -73,7 +73,7 @@ def test_a_walkers_slack_leaves_the_walls_barrier_in_force():
 
 
 def test_the_users_rows_take_their_own_kinds_of_slack():
-    cfg = MPCConfig(Q=0.0, Q_terminal=0.0)
+    cfg = MPCConfig(slack_classes="static_moving", Q=0.0, Q_terminal=0.0)
     sol = FCMPC(cfg).solve(np.zeros(3), np.array([0.4, 0.0, 0.0]), None, _corridor())
     assert sol.status == "solved"
     for h in (sol.h_robot, sol.h_user):
@@ -83,7 +83,7 @@ def test_the_users_rows_take_their_own_kinds_of_slack():
 def test_evaluate_prices_each_kind_of_slack_and_reports_the_largest():
     """The exact evaluation's slack blocks are the smallest slack of each kind meeting the
     exact conditions, priced by kind; the reported (2, Z) slack is the larger of the kinds."""
-    cfg = MPCConfig(cbf="robot", Q=0.0, Q_terminal=0.0)
+    cfg = MPCConfig(cbf="robot", slack_classes="static_moving", Q=0.0, Q_terminal=0.0)
     weights = PlanCost(cfg)
     obs = _corridor()
     inputs = np.tile([0.2, -0.25, 0.0], (Z, 1))  # drives into the right-hand wall

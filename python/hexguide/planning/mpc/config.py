@@ -90,11 +90,12 @@ class MPCConfig:
         heading from the plan it was linearised about (a trust region on the trailer, the most
         nonlinear part of the model; the SQP's next pass re-linearises).
     kappa_robot, kappa_user : slack weights kappa_1, kappa_2 of eq. 22 (soft mode).
-    slack_classes : soft mode: "static_moving" (default) gives each agent two slacks per step,
-        one shared by the obstacles that stand still over the horizon, one by those that move;
-        "shared" is the paper's one slack per agent and step for every obstacle. With one
+    slack_classes : soft mode: "shared" (default) is the paper's one slack per agent and step
+        for every obstacle; "static_moving" gives each agent two slacks per step, one shared by
+        the obstacles that stand still over the horizon, one by those that move. With one
         shared slack, the slack that lets the robot yield inside a pedestrian's safety distance
-        relaxes a wall's barrier by as much, for free.
+        relaxes a wall's barrier by as much, for free (docs/mpc.md has why the split is not the
+        default yet).
     static_slack_factor : the static obstacles' slack is priced `static_slack_factor` times the
         agent's kappa (walls give way only at a far higher price than people's margins).
     static_motion : an obstacle whose predicted centre moves at most this far (m) over the
@@ -154,7 +155,7 @@ class MPCConfig:
     heading_step_max: float = 0.2
     kappa_robot: float = 1.0e3
     kappa_user: float = 1.0e5
-    slack_classes: str = "static_moving"
+    slack_classes: str = "shared"
     static_slack_factor: float = 100.0
     static_motion: float = 0.3
     cbf: str = "robot_user"
