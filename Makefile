@@ -60,19 +60,31 @@ clean:
 
 # Sanitizers (docs/reliability.md): the C++ core, its tests and the extension built with
 # AddressSanitizer + UndefinedBehaviorSanitizer (LeakSanitizer on), both suites run with them;
-# then ThreadSanitizer on the C++ suite and the threaded Python tests. SANITIZE_TESTS is the
-# Python set run under ASan (the whole suite: SANITIZE_TESTS=tests/python). The reports go to
-# $(SAN)/logs; any report fails the target. SANITIZE_PENDING_* leave out the findings not yet
-# fixed (docs/reliability.md, "Sanitizers"); empty them once fixed.
+# then ThreadSanitizer on the C++ suite and the threaded Python tests. One build tree per
+# sanitizer holds the core, the GoogleTest suite and the extension, so the core is compiled once
+# for both. `make sanitize` is the full run: SANITIZE_TESTS is the Python set under ASan (the
+# whole suite: SANITIZE_TESTS=tests/python), TSAN_TESTS the one under TSan. `make sanitize-ci`
+# is the lean stage of `make test`: the C++ suite in its short mode and SANITIZE_CI_TESTS under
+# ASan, only the threaded tests under TSan, the TSan build limited to what they need. The
+# reports go to $(SAN)/logs; any report fails the target.
 SANITIZE_TESTS ?= tests/python/test_hardening.py tests/python/test_route.py \
   tests/python/test_force_rls.py tests/python/test_clustering.py tests/python/test_ellipse.py \
   tests/python/test_elevation.py tests/python/test_point_cloud.py tests/python/test_sobel.py \
-  tests/python/test_tracking.py tests/python/test_fuzz.py tests/python/test_threads.py
+  tests/python/test_tracking.py tests/python/test_fuzz.py tests/python/test_threads.py \
+  tests/python/test_perception.py
 TSAN_TESTS ?= tests/python/test_threads.py tests/python/test_hardening.py
-SANITIZE_PENDING_CTEST ?=
-SANITIZE_PENDING_PYTEST ?= -k "not voxel"
+SANITIZE_CI_TESTS ?= $(SANITIZE_TESTS)
+# The threaded Python tests: objects shared between threads, and the perception thread beside
+# the planner.
+TSAN_CI_TESTS ?= tests/python/test_threads.py tests/python/test_hardening.py \
+  tests/python/test_perception.py tests/python/test_clustering.py -k "thread or concurrent"
 SAN := $(BUILD)/sanitize
 SAN_LOGS := $(abspath $(SAN))/logs
+# Enough optimisation for the suites to run in time, line tables for the reports' stacks.
+SAN_CXX_FLAGS ?= -O1 -g1 -DNDEBUG
+# Paths below the checkout made relative, so that another clone of the same sources (CI's)
+# reuses this machine's objects, as the cross build does.
+SAN_CCACHE = CCACHE_BASEDIR=$(CURDIR) CCACHE_NOHASHDIR=1
 # The interpreter does not link libstdc++: preloaded after the runtime, so that the runtime's
 # interceptor of C++ exceptions finds the real __cxa_throw.
 ASAN_LIB = $$($(CXX) -print-file-name=libasan.so) $$($(CXX) -print-file-name=libstdc++.so)
@@ -82,44 +94,57 @@ ASAN_ENV = ASAN_OPTIONS=detect_leaks=1:log_path=$(SAN_LOGS)/asan \
   LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/sanitize/lsan.supp:print_suppressions=0 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:log_path=$(SAN_LOGS)/ubsan
 TSAN_ENV = TSAN_OPTIONS=second_deadlock_stack=1:log_path=$(SAN_LOGS)/tsan:suppressions=$(CURDIR)/scripts/sanitize/tsan.supp
-# Fails, printing them, when a run left reports.
-SAN_CHECK = if ls $(SAN_LOGS)/* >/dev/null 2>&1; then cat $(SAN_LOGS)/*; exit 1; fi
+# Prints the reports a run left and fails; else fails with the run's own status $$s (a failing
+# test whose process left no report).
+SAN_CHECK = if ls $(SAN_LOGS)/* >/dev/null 2>&1; then cat $(SAN_LOGS)/*; exit 1; fi; exit $$s
 
-.PHONY: sanitize sanitize-asan sanitize-tsan fuzz-long fuzz-atheris soak
+.PHONY: sanitize sanitize-asan sanitize-tsan sanitize-ci sanitize-ci-asan sanitize-ci-tsan
+.PHONY: fuzz-long fuzz-atheris soak
 
 sanitize: sanitize-asan sanitize-tsan
+sanitize-ci: sanitize-ci-asan sanitize-ci-tsan
 
-# $(1): asan or tsan; $(2): the CMake HEXGUIDE_SANITIZE value.
-define san_builds
-	$(CMAKE) -S cpp -B $(SAN)/$(1)-cpp -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHEXGUIDE_BUILD_TESTS=ON \
-	  -DHEXGUIDE_SANITIZE=$(2)
-	$(CMAKE) --build $(SAN)/$(1)-cpp -j $(JOBS)
+# $(1): asan or tsan; $(2): the CMake HEXGUIDE_SANITIZE value; $(3): the targets (empty: all).
+# The instrumented module goes into a copy of the package, so the development module stays.
+define san_build
 	rm -rf $(SAN)/$(1)-py/python && mkdir -p $(SAN)/$(1)-py/python
 	cp -r python/hexguide $(SAN)/$(1)-py/python/ && rm -f $(SAN)/$(1)-py/python/hexguide/_core*.so
 	ln -sfn $(CURDIR)/scenarios $(SAN)/$(1)-py/scenarios
-	$(CMAKE) -S . -B $(SAN)/$(1)-ext -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	$(CMAKE) -S . -B $(SAN)/$(1) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
+	  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$(SAN_CXX_FLAGS)" -DHEXGUIDE_BUILD_TESTS=ON \
 	  -DHEXGUIDE_SANITIZE=$(2) -DHEXGUIDE_MODULE_DIR=$(abspath $(SAN))/$(1)-py/python/hexguide \
 	  -Dpybind11_DIR=$$($(PYTHON) -m pybind11 --cmakedir) -DPython_EXECUTABLE=$(abspath $(PYTHON))
-	$(CMAKE) --build $(SAN)/$(1)-ext -j $(JOBS)
+	$(SAN_CCACHE) $(CMAKE) --build $(SAN)/$(1) -j $(JOBS) $(if $(3),--target $(3))
 endef
 
-sanitize-asan: setup
-	$(call san_builds,asan,address)
+# $(1): asan or tsan; $(2): the environment (with the runtime's options); $(3): the runtime to
+# preload; $(4): the C++ run, from the build's cpp/; $(5): pytest's arguments.
+define san_run
 	rm -rf $(SAN_LOGS) && mkdir -p $(SAN_LOGS)
-	cd $(SAN)/asan-cpp && $(ASAN_ENV) ctest --output-on-failure -j $(JOBS) $(if $(SANITIZE_PENDING_CTEST),-E '$(SANITIZE_PENDING_CTEST)')
-	@$(SAN_CHECK)
-	LD_PRELOAD="$(ASAN_LIB)" $(ASAN_ENV) PYTHONPATH=$(SAN)/asan-py/python \
-	  $(PYTHON) -m pytest -q -p no:cacheprovider $(SANITIZE_TESTS) $(SANITIZE_PENDING_PYTEST)
-	@$(SAN_CHECK)
+	cd $(SAN)/$(1)/cpp && $(2) $(4); s=$$?; $(SAN_CHECK)
+	LD_PRELOAD="$(3)" $(2) PYTHONPATH=$(SAN)/$(1)-py/python \
+	  $(PYTHON) -m pytest -q -p no:cacheprovider $(5); s=$$?; $(SAN_CHECK)
+endef
+SAN_CTEST = ctest --output-on-failure -j $(JOBS)
+
+sanitize-asan: setup
+	$(call san_build,asan,address)
+	$(call san_run,asan,$(ASAN_ENV),$(ASAN_LIB),$(SAN_CTEST),$(SANITIZE_TESTS))
 
 sanitize-tsan: setup
-	$(call san_builds,tsan,thread)
-	rm -rf $(SAN_LOGS) && mkdir -p $(SAN_LOGS)
-	cd $(SAN)/tsan-cpp && $(TSAN_ENV) ctest --output-on-failure -j $(JOBS)
-	@$(SAN_CHECK)
-	LD_PRELOAD="$(TSAN_LIB)" $(TSAN_ENV) PYTHONPATH=$(SAN)/tsan-py/python \
-	  $(PYTHON) -m pytest -q -p no:cacheprovider $(TSAN_TESTS)
-	@$(SAN_CHECK)
+	$(call san_build,tsan,thread)
+	$(call san_run,tsan,$(TSAN_ENV),$(TSAN_LIB),$(SAN_CTEST),$(TSAN_TESTS))
+
+# The long C++ property tests in their short mode (HEXGUIDE_TEST_SHORT), as cross-test runs them.
+sanitize-ci-asan: setup
+	$(call san_build,asan,address)
+	$(call san_run,asan,HEXGUIDE_TEST_SHORT=1 $(ASAN_ENV),$(ASAN_LIB),$(SAN_CTEST),$(SANITIZE_CI_TESTS))
+
+# Of the C++ suite only the files that start threads (hexguide_thread_tests), built and run.
+sanitize-ci-tsan: setup
+	$(call san_build,tsan,thread,_core hexguide_thread_tests)
+	$(call san_run,tsan,$(TSAN_ENV),$(TSAN_LIB),tests/hexguide_thread_tests,$(TSAN_CI_TESTS))
 
 # The long fuzz run (20x the suite's examples per test) and the coverage-guided fuzzer.
 fuzz-long: install

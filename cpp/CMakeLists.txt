@@ -22,6 +22,15 @@ if(HEXGUIDE_SANITIZE_FLAGS)
   target_compile_options(hexguide_sanitize INTERFACE ${HEXGUIDE_SANITIZE_FLAGS})
   target_link_options(hexguide_sanitize INTERFACE ${HEXGUIDE_SANITIZE_FLAGS})
 endif()
+if(HEXGUIDE_SANITIZE STREQUAL "address")
+  # Under __SANITIZE_ADDRESS__ Eigen stops trusting glibc's 16-byte malloc alignment and frees
+  # its buffers as hand-aligned blocks (the pointer stored 8 bytes before). The prebuilt PCL
+  # libraries are not sanitized: they allocate a cloud's points with plain malloc, and a cloud
+  # they filled, freed here, would be freed at the wrong address. The sanitizer's malloc keeps
+  # the 16-byte alignment (PclAdapter.EigenBuffersArePlainMallocBlocks checks it), so both sides
+  # keep PCL's rule.
+  target_compile_definitions(hexguide_sanitize INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -3,6 +3,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <stdexcept>
@@ -267,6 +269,26 @@ TEST(PclAdapter, VoxelDownsampleRejectsBadLeaf) {
   EXPECT_THROW(hexguide::voxel_downsample(cloud, kNaN, out), std::invalid_argument);
   EXPECT_THROW(hexguide::voxel_downsample(cloud, 1e-4f, out), std::invalid_argument);
   EXPECT_THROW(hexguide::voxel_downsample(cloud, 0.1f, cloud), std::invalid_argument);
+}
+
+// PCL's prebuilt libraries resize and free the points of the clouds hexguide passes them, and
+// hexguide frees the clouds they fill, each side with its own inlined copy of Eigen's allocator.
+// That is sound only if Eigen's heap blocks are plain malloc blocks here too, as in those
+// libraries (built without the sanitizer, for the baseline instruction set), and if malloc's
+// alignment is the one Eigen's vector loads need. A hand-aligned block (the AddressSanitizer
+// build without EIGEN_MALLOC_ALREADY_ALIGNED, or a build for a wider vector unit) makes std::free
+// abort here.
+TEST(PclAdapter, EigenBuffersArePlainMallocBlocks) {
+  for (std::size_t bytes : {16u, 24u, 100u, 4096u, 1u << 20}) {
+    void* from_eigen = Eigen::internal::aligned_malloc(bytes);
+    ASSERT_NE(from_eigen, nullptr);
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(from_eigen) % EIGEN_DEFAULT_ALIGN_BYTES, 0u);
+    std::free(from_eigen);
+    void* from_malloc = std::malloc(bytes);
+    ASSERT_NE(from_malloc, nullptr);
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(from_malloc) % EIGEN_DEFAULT_ALIGN_BYTES, 0u);
+    Eigen::internal::aligned_free(from_malloc);
+  }
 }
 
 #endif  // HEXGUIDE_WITH_PCL
