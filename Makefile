@@ -38,7 +38,7 @@ test-python: install
 cross-test: install
 	PYTHON=$(PYTHON) ./scripts/deploy --short
 
-test: test-cpp test-python cross-test
+test: test-cpp test-python cross-test sanitize-ci
 
 # Development loop: the extension written into python/hexguide, used with PYTHONPATH=python.
 inplace:
@@ -67,13 +67,19 @@ clean:
 # is the lean stage of `make test`: the C++ suite in its short mode and SANITIZE_CI_TESTS under
 # ASan, only the threaded tests under TSan, the TSan build limited to what they need. The
 # reports go to $(SAN)/logs; any report fails the target.
-SANITIZE_TESTS ?= tests/python/test_hardening.py tests/python/test_route.py \
+SANITIZE_CI_TESTS ?= tests/python/test_hardening.py tests/python/test_route.py \
   tests/python/test_force_rls.py tests/python/test_clustering.py tests/python/test_ellipse.py \
   tests/python/test_elevation.py tests/python/test_point_cloud.py tests/python/test_sobel.py \
   tests/python/test_tracking.py tests/python/test_fuzz.py tests/python/test_threads.py \
-  tests/python/test_perception.py
-TSAN_TESTS ?= tests/python/test_threads.py tests/python/test_hardening.py
-SANITIZE_CI_TESTS ?= $(SANITIZE_TESTS)
+  tests/python/test_perception.py tests/python/test_mpc.py tests/python/test_cbf.py \
+  tests/python/test_mpc_trailer.py tests/python/test_mpc_exact.py
+SANITIZE_TESTS ?= $(SANITIZE_CI_TESTS) tests/python/test_perception_scenes.py \
+  tests/python/test_tracking_scenarios.py tests/python/test_mpc_conflict.py \
+  tests/python/test_force_compliance.py tests/python/test_force_estimation.py \
+  tests/python/test_validation.py tests/python/test_config.py
+TSAN_TESTS ?= tests/python/test_threads.py tests/python/test_hardening.py \
+  tests/python/test_perception.py tests/python/test_clustering.py \
+  tests/python/test_mpc_determinism.py
 # The threaded Python tests: objects shared between threads, and the perception thread beside
 # the planner.
 TSAN_CI_TESTS ?= tests/python/test_threads.py tests/python/test_hardening.py \

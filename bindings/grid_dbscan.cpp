@@ -32,6 +32,8 @@ py::array occupancy_grid(const py::handle& obj) {
     throw py::value_error("occupancy must be a 2-D grid (rows, cols), got " +
                           std::to_string(arr.ndim()) + " dimensions");
   }
+  // Before any copy: a broadcast view of one byte can stand for gigabytes of cells.
+  check_grid_size(arr.shape(0), arr.shape(1));
   if (arr.shape(1) > 1 && arr.strides(1) != 1) {
     return py::array::ensure(arr, py::array::c_style);
   }

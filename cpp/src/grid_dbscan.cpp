@@ -113,9 +113,7 @@ void GridDbscan::set_parameters(int k, int min_pts) {
   min_pts_ = min_pts;
 }
 
-GridDbscanStats GridDbscan::run(const std::uint8_t* occupancy, std::ptrdiff_t rows,
-                                std::ptrdiff_t cols, std::int32_t* labels,
-                                std::ptrdiff_t row_stride, std::uint8_t* core) {
+void check_grid_size(std::ptrdiff_t rows, std::ptrdiff_t cols) {
   if (rows < 0 || cols < 0) {
     throw std::invalid_argument("grid sizes must be non-negative");
   }
@@ -125,6 +123,12 @@ GridDbscanStats GridDbscan::run(const std::uint8_t* occupancy, std::ptrdiff_t ro
     // Runs and segments are counted in 32 bits.
     throw std::invalid_argument("grid too large: more than 2^31 - 1 cells");
   }
+}
+
+GridDbscanStats GridDbscan::run(const std::uint8_t* occupancy, std::ptrdiff_t rows,
+                                std::ptrdiff_t cols, std::int32_t* labels,
+                                std::ptrdiff_t row_stride, std::uint8_t* core) {
+  check_grid_size(rows, cols);
   if (row_stride < 0) {
     row_stride = cols;
   }

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import threading
 import time
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -382,8 +383,16 @@ def test_tracker_never_predicts_nan():
 
 def test_grid_dbscan_refuses_a_huge_grid_before_allocating():
     huge = np.lib.stride_tricks.as_strided(np.zeros(1, dtype=bool), (1 << 16, 1 << 15), (0, 0))
-    with pytest.raises(ValueError, match="cells"):
-        h.grid_dbscan(huge)
+    # numpy reports its buffers to tracemalloc: neither the 8 GiB of labels nor a 2 GiB
+    # contiguous copy of the broadcast input may be made before the refusal.
+    tracemalloc.start()
+    try:
+        with pytest.raises(ValueError, match="cells"):
+            h.grid_dbscan(huge)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 1 << 20
 
 
 def test_prediction_pickles_and_copies():

@@ -22,6 +22,10 @@ struct GridDbscanStats {
   std::int64_t num_noise = 0;
 };
 
+// Throws std::invalid_argument for negative sizes or a grid larger than GridDbscan::run takes
+// (2^31 - 1 cells). Callers that copy a grid before running check it first.
+void check_grid_size(std::ptrdiff_t rows, std::ptrdiff_t cols);
+
 // Holds the workspace (column sums, row buffers, runs, union-find) so repeated calls on grids of
 // similar size allocate nothing. Not thread-safe: use one object per thread.
 class GridDbscan {
