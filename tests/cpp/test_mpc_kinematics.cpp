@@ -78,36 +78,33 @@ TEST(MpcKinematics, TrailerRowsAreTheCentralDifferencesOfTheStep) {
   double rhs[3];
   trailer_rows(states, headings, 3, offset, length, next, prev, rhs);
   const double eps = 1e-6;
+  // d psi_{k+1} / d (component c of the state at `which` = k or k + 1), centrally
+  auto derivative = [&](int k, int which, int c) {
+    double up[6];
+    double down[6];
+    for (int i = 0; i < 6; ++i) {
+      up[i] = down[i] = states[3 * k + i];
+    }
+    up[3 * (which - k) + c] += eps;
+    down[3 * (which - k) + c] -= eps;
+    return (trailer_step(up, up + 3, headings[k], offset, length) -
+            trailer_step(down, down + 3, headings[k], offset, length)) /
+           (2 * eps);
+  };
   for (int k = 0; k < 3; ++k) {
-    const double* a = states + 3 * k;
-    const double* b = states + 3 * (k + 1);
     for (int c = 0; c < 3; ++c) {
-      double up[3] = {b[0], b[1], b[2]};
-      double down[3] = {b[0], b[1], b[2]};
-      up[c] += eps;
-      down[c] -= eps;
-      const double derivative = (trailer_step(a, up, headings[k], offset, length) -
-                                 trailer_step(a, down, headings[k], offset, length)) /
+      EXPECT_NEAR(next[3 * k + c], -derivative(k, k + 1, c), 1e-7) << "k " << k << " c " << c;
+      if (k > 0) {
+        EXPECT_NEAR(prev[4 * (k - 1) + c], -derivative(k, k, c), 1e-7) << "k " << k << " c " << c;
+      }
+    }
+    if (k > 0) {
+      const double* a = states + 3 * k;
+      const double by_heading = (trailer_step(a, a + 3, headings[k] + eps, offset, length) -
+                                 trailer_step(a, a + 3, headings[k] - eps, offset, length)) /
                                 (2 * eps);
-      EXPECT_NEAR(next[3 * k + c], -derivative, 1e-7) << "k " << k << " c " << c;
+      EXPECT_NEAR(prev[4 * (k - 1) + 3], -by_heading, 1e-7);
     }
-    if (k == 0) {
-      continue;
-    }
-    for (int c = 0; c < 3; ++c) {
-      double up[3] = {a[0], a[1], a[2]};
-      double down[3] = {a[0], a[1], a[2]};
-      up[c] += eps;
-      down[c] -= eps;
-      const double derivative = (trailer_step(up, b, headings[k], offset, length) -
-                                 trailer_step(down, b, headings[k], offset, length)) /
-                                (2 * eps);
-      EXPECT_NEAR(prev[4 * (k - 1) + c], -derivative, 1e-7) << "k " << k << " c " << c;
-    }
-    const double derivative = (trailer_step(a, b, headings[k] + eps, offset, length) -
-                               trailer_step(a, b, headings[k] - eps, offset, length)) /
-                              (2 * eps);
-    EXPECT_NEAR(prev[4 * (k - 1) + 3], -derivative, 1e-7);
   }
   // at the nominal point the rows read psi_{k+1} exactly
   EXPECT_NEAR(rhs[0], headings[1] + next[0] * states[3] + next[1] * states[4] + next[2] * states[5],
