@@ -78,6 +78,7 @@ class PlanCost:
             cfg.kappa_robot if agents >= 1 else 0.0,
             cfg.kappa_user if agents == 2 else 0.0,
         )
+        self.block_weights = cfg.slack_weights() if cfg.agents else np.zeros(0)
         self.no_slack = np.zeros((2, cfg.horizon))
         self.no_slack.flags.writeable = False
 
@@ -103,16 +104,14 @@ class PlanCost:
         total = float(((err[:-1] @ self.qm) * err[:-1]).sum()) + float(err[-1] @ self.qt @ err[-1])
         return total + float(((fc @ self.rm) * fc).sum()) + float(((du @ self.sm) * du).sum())
 
-    def slack(self, slack: NDArray[np.float64]) -> float:
-        """kappa_1 ||delta_1||^2 + kappa_2 ||delta_2||^2 for slack (2, Z), or the same over the
-        QP's slack blocks (`MPCConfig.slack_weights`, one row per block) (soft mode only)."""
+    def slack(self, blocks: NDArray[np.float64]) -> float:
+        """The slack term of eq. 22 over the QP's slack blocks (B, Z), each block priced by
+        `MPCConfig.slack_weights` in its order: B = agents gives kappa_1 ||delta_1||^2 +
+        kappa_2 ||delta_2||^2 (soft mode only)."""
         if not self.config.soft:
             return 0.0
-        agents = self.config.agents
-        weights = self.config.slack_weights()
-        if slack.shape[0] == weights.size and weights.size != agents:
-            return float((weights * (slack**2).sum(axis=1)).sum())
-        return float((self.kappa[:agents] * (slack[:agents] ** 2).sum(axis=1)).sum())
+        weights = self.block_weights[: blocks.shape[0]]
+        return float((weights * (blocks**2).sum(axis=1)).sum())
 
 
 @dataclass
@@ -207,9 +206,10 @@ def evaluate(
         cfg.barrier,
     )
     worst, total, squares, slack_cost = summary
-    blocks = shortfall[: cfg.agents]
+    blocks = _slack_blocks(
+        cfg, shortfall, states, obs, list(conditions) if obs.shape[0] else [], headings
+    )
     if cfg.soft and cfg.slack_kinds == 2:
-        blocks = _kind_slacks(cfg, states, obs, conditions if obs.shape[0] else [], headings)
         slack_cost = weights.slack(blocks)
     if cfg.soft:
         slack, violation, violation_sum, violation_sq = shortfall, 0.0, 0.0, 0.0
@@ -232,17 +232,21 @@ def evaluate(
     )
 
 
-def _kind_slacks(
+def _slack_blocks(
     cfg: MPCConfig,
+    shortfall: NDArray[np.float64],
     states: NDArray[np.float64],
     obs: NDArray[np.float64],
     conditions: List[NDArray[np.float64]],
     headings: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """The smallest slack of each kind (moving, then static obstacles; per agent) that meets the
-    exact conditions (per agent (m, Z)); the cane's bound is in the user's static slack, as its
-    rows are."""
+    """The QP's slack variables at their optimum for a plan: the agents' shortfalls, or with
+    two kinds the smallest slack of each kind (moving, then static obstacles; per agent) that
+    meets the exact conditions (per agent (m, Z)); the cane's bound is in the user's static
+    slack, as its rows are."""
     agents = cfg.agents
+    if not (cfg.soft and cfg.slack_kinds == 2):
+        return shortfall[:agents]
     out = np.zeros((2 * agents, cfg.horizon))
     static = cfg.static_obstacles(obs)
     for agent, rows in enumerate(conditions):
@@ -293,9 +297,7 @@ def evaluate_reference(
         violation, violation_sum = float(shortfall.max()), float(shortfall.sum())
         violation_sq = float((shortfall * shortfall).sum())
     tracking = weights.tracking(states, inputs, v_tgt, reference, u_prev)
-    blocks = shortfall[: cfg.agents]
-    if cfg.soft and cfg.slack_kinds == 2:
-        blocks = _kind_slacks(cfg, states, obs, conditions, headings)
+    blocks = _slack_blocks(cfg, shortfall, states, obs, conditions, headings)
     return ExactPlan(
         inputs=inputs,
         states=states,
@@ -307,7 +309,7 @@ def evaluate_reference(
         violation_sum=violation_sum,
         violation_sq=violation_sq,
         tracking=tracking,
-        cost=tracking + weights.slack(blocks if cfg.soft else slack),
+        cost=tracking + weights.slack(blocks),
         headings=headings,
         slack_blocks=blocks,
     )

@@ -315,9 +315,11 @@ class FCMPC:
         reference: NDArray[np.float64],
         u_prev: NDArray[np.float64],
     ) -> float:
-        """The eq. 22 cost of a plan: states (Z+1, 3), inputs (Z, 3), slack (2, Z)."""
+        """The eq. 22 cost of a plan: states (Z+1, 3), inputs (Z, 3), slack (2, Z), each agent's
+        slack priced at its kappa."""
         weights = self._sqp.weights
-        return weights.tracking(states, inputs, v_tgt, reference, u_prev) + weights.slack(slack)
+        tracking = weights.tracking(states, inputs, v_tgt, reference, u_prev)
+        return tracking + weights.slack(slack[: self.config.agents])
 
     # ---------------------------------------------------------------- pieces
     def _select(
