@@ -41,7 +41,8 @@ from .perception.ellipse import cluster_ellipses, min_bounding_ellipse
 from .perception.point_cloud import CropResult, crop_points, voxel_downsample
 from .perception.stage import Perception, PerceptionConfig, PerceptionResult
 
-# Robot-user control barrier functions and the FC-MPC (Sections III.A(2), III.B(1)).
+# Robot-user control barrier functions and the FC-MPC (Sections III.A(2), III.B(1)), and the
+# detour that leads the user round a static obstacle on the push line when there is no route.
 from .planning.cbf import (
     cbf_robot,
     cbf_user,
@@ -49,6 +50,7 @@ from .planning.cbf import (
     ellipse_signed_distance,
     user_position,
 )
+from .planning.detour import Detour, DetourConfig
 from .planning.mpc import FCMPC, MPCConfig, MPCSolution, rollout
 
 # The global route the planner follows.
@@ -71,6 +73,8 @@ __all__ = [
     "BodyFilterResult",
     "ConfigError",
     "CropResult",
+    "Detour",
+    "DetourConfig",
     "Drop",
     "EstimatorConfig",
     "ForceCompliance",

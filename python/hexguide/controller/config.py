@@ -19,6 +19,7 @@ from .._validation import non_negative, positive
 from ..force import EstimatorConfig, ForceConfig
 from ..perception import BodyFilterConfig, PerceptionConfig
 from ..planning import MPCConfig, RouteConfig
+from ..planning.detour import DetourConfig
 from ..replay import ReplayConfig
 from ..tracking import TrackerConfig
 from .config_tree import ConfigError, dump_yaml, from_mapping, load_yaml, to_mapping
@@ -98,6 +99,7 @@ class GuideConfig:
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     mpc: MPCConfig = field(default_factory=MPCConfig)
     route: RouteConfig = field(default_factory=RouteConfig)
+    detour: DetourConfig = field(default_factory=DetourConfig)
     watchdog: WatchdogConfig = field(default_factory=WatchdogConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
 
@@ -124,6 +126,7 @@ class GuideConfig:
             "estimator": EstimatorConfig,
             "mpc": MPCConfig,
             "route": RouteConfig,
+            "detour": DetourConfig,
             "watchdog": WatchdogConfig,
             "replay": ReplayConfig,
         }

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from ..force import ForceCompliance, Measurement
 from ..perception import BodyFilter, Perception
 from ..planning import FCMPC, MPCSolution, Route
+from ..planning.detour import Detour
 from ..planning.mpc.kinematics import rollout
 from ..recording.session import active_recorder
 from ..tracking import ObstacleTracker
@@ -154,6 +155,7 @@ class GuideController:
         self.perception = Perception(config.perception)
         self.tracker = ObstacleTracker(config.tracking)
         self.planner = FCMPC(config.mpc)
+        self.detour = Detour(config.detour)
         self.compliance = ForceCompliance(config.force)
         self._estimator: Any = None  # made on the first joint sample (it loads the robot model)
         limits = config.robot
@@ -171,6 +173,7 @@ class GuideController:
         self.perception.reset()
         self.tracker.reset()
         self.planner.reset()
+        self.detour.reset()
         self.compliance.reset()
         if self._estimator is not None:
             self._estimator.reset()
@@ -535,11 +538,28 @@ class GuideController:
         out = e0 + w * delta
         return np.ascontiguousarray(out)
 
-    def _reference(self, pose: NDArray[np.float64], clock: _Clock) -> NDArray[np.float64]:
+    def _push_goal(
+        self, pose: NDArray[np.float64], obstacles: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """The velocity the planner tracks: the compliance velocity, led round static obstacles
+        on its line when the push is the only guide (FC and OA on, no route; planning/detour.py)."""
+        cfg = self.config.mpc
+        if self.route is not None or cfg.agents == 0 or not np.any(np.asarray(cfg.R)):
+            self.detour.reset()
+            return self._v_tgt
+        statics = (
+            obstacles[cfg.static_obstacles(obstacles), 0] if obstacles.shape[0] else obstacles[:, 0]
+        )
+        clearance = max(cfg.d_safe_robot, cfg.d_safe_user) + self.config.detour.margin
+        return self.detour.steer(pose, self._v_tgt, statics, clearance)
+
+    def _reference(
+        self, pose: NDArray[np.float64], goal: NDArray[np.float64], clock: _Clock
+    ) -> NDArray[np.float64]:
         cfg = self.config.mpc
         since = time.perf_counter()
         if self.route is None:
-            reference = rollout(pose, np.repeat(self._v_tgt[None], cfg.horizon, axis=0), cfg.dt)
+            reference = rollout(pose, np.repeat(goal[None], cfg.horizon, axis=0), cfg.dt)
         else:
             reference, self._s_hint = self.route.reference(
                 pose[:2], cfg.horizon, cfg.dt, self.config.route.speed, self._s_hint
@@ -555,11 +575,12 @@ class GuideController:
         since = time.perf_counter()
         obstacles = self.obstacles_at(now)
         clock.stage("prediction", since)
-        reference = self._reference(pose, clock)
+        goal = self._push_goal(pose, obstacles)
+        reference = self._reference(pose, goal, clock)
         since = time.perf_counter()
         try:
             solution = self.planner.solve(
-                pose, self._v_tgt, reference, obstacles, self._cane, self._command
+                pose, goal, reference, obstacles, self._cane, self._command
             )
         except (ValueError, TypeError, ArithmeticError, RuntimeError) as error:
             self._plan_error = f"{type(error).__name__}: {error}"
@@ -644,5 +665,6 @@ class GuideController:
             n_points_non_finite=non_finite,
             wrench=self._wrench.copy(),
             v_tgt=self._v_tgt.copy(),
+            detour_turn=self.detour.turn,
             timings=clock.timings,  # the tick's own clock, not kept after it
         )

@@ -77,7 +77,9 @@ class GuideStatus:
     n_points_removed : this tick's returns of the user and the cane removed;
         n_points_non_finite : this tick's NaN/inf returns (no-returns), dropped by perception.
     wrench : (6,) the estimated user wrench (base frame); v_tgt : (3,) the compliance velocity
-        given to the planner (zero while the force watchdog is in force).
+        (zero while the force watchdog is in force); detour_turn : how far (rad, + left) the
+        planner's target was turned from it to lead the user round a static obstacle
+        (planning/detour.py), 0 when it was not.
     timings : wall time of each stage this tick and of the whole tick ("total"), s.
     """
 
@@ -105,6 +107,7 @@ class GuideStatus:
     n_points_non_finite: int
     wrench: NDArray[np.float64]
     v_tgt: NDArray[np.float64]
+    detour_turn: float = 0.0
     timings: Dict[str, float] = field(default_factory=dict)
 
     @property
