@@ -38,9 +38,9 @@ test-python: install
 cross-test: install
 	PYTHON=$(PYTHON) ./scripts/deploy --short
 
-# The sanitizers' lean stage (sanitize-ci) is not part of it yet: it leaves one LeakSanitizer
-# report open (docs/reliability.md, "Sanitizers").
-test: test-cpp test-python cross-test
+# Every test: the C++ suite, the Python suite, the robot's build under emulation, and the
+# sanitizers' lean stage (docs/reliability.md, "Sanitizers").
+test: test-cpp test-python cross-test sanitize-ci
 
 # Development loop: the extension written into python/hexguide, used with PYTHONPATH=python.
 inplace:
@@ -94,8 +94,12 @@ SAN_CXX_FLAGS ?= -O1 -g1 -DNDEBUG
 # reuses this machine's objects, as the cross build does.
 SAN_CCACHE = CCACHE_BASEDIR=$(CURDIR) CCACHE_NOHASHDIR=1
 # The interpreter does not link libstdc++: preloaded after the runtime, so that the runtime's
-# interceptor of C++ exceptions finds the real __cxa_throw.
-ASAN_LIB = $$($(CXX) -print-file-name=libasan.so) $$($(CXX) -print-file-name=libstdc++.so)
+# interceptor of C++ exceptions finds the real __cxa_throw. Between them, the wrapper of
+# __cxa_demangle that lets a leak report name the owner of a demangled name
+# (scripts/sanitize/demangle_frame.c).
+DEMANGLE_FRAME := $(SAN)/libdemangle_frame.so
+ASAN_LIB = $$($(CXX) -print-file-name=libasan.so) $(abspath $(DEMANGLE_FRAME)) \
+  $$($(CXX) -print-file-name=libstdc++.so)
 TSAN_LIB = $$($(CXX) -print-file-name=libtsan.so) $$($(CXX) -print-file-name=libstdc++.so)
 # Reports to files: pytest captures the standard error of a dying process.
 ASAN_ENV = ASAN_OPTIONS=detect_leaks=1:log_path=$(SAN_LOGS)/asan \
@@ -136,7 +140,11 @@ define san_run
 endef
 SAN_CTEST = ctest --output-on-failure -j $(JOBS)
 
-sanitize-asan: setup
+$(DEMANGLE_FRAME): scripts/sanitize/demangle_frame.c
+	mkdir -p $(SAN)
+	$(CC) -shared -fPIC -O1 -fno-omit-frame-pointer -Wall -Wextra -o $@ $< -ldl
+
+sanitize-asan: setup $(DEMANGLE_FRAME)
 	$(call san_build,asan,address)
 	$(call san_run,asan,$(ASAN_ENV),$(ASAN_LIB),$(SAN_CTEST),$(SANITIZE_TESTS))
 
@@ -145,7 +153,7 @@ sanitize-tsan: setup
 	$(call san_run,tsan,$(TSAN_ENV),$(TSAN_LIB),$(SAN_CTEST),$(TSAN_TESTS))
 
 # The long C++ property tests in their short mode (HEXGUIDE_TEST_SHORT), as cross-test runs them.
-sanitize-ci-asan: setup
+sanitize-ci-asan: setup $(DEMANGLE_FRAME)
 	$(call san_build,asan,address)
 	$(call san_run,asan,HEXGUIDE_TEST_SHORT=1 $(ASAN_ENV),$(ASAN_LIB),$(SAN_CTEST),$(SANITIZE_CI_TESTS))
 
