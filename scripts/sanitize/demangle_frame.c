@@ -14,20 +14,20 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef char *(*demangle_fn)(const char *, char *, size_t *, int *);
+typedef char* (*demangle_fn)(const char*, char*, size_t*, int*);
 
-__attribute__((noinline)) char *__cxa_demangle(const char *mangled, char *buffer, size_t *length,
-                                               int *status) {
+__attribute__((noinline)) char* __cxa_demangle(const char* mangled, char* buffer, size_t* length,
+                                               int* status) {
   static demangle_fn next;
   if (next == NULL) next = (demangle_fn)dlsym(RTLD_NEXT, "__cxa_demangle");
   if (next == NULL) {
     if (status != NULL) *status = -1; /* the ABI's "memory allocation failure" */
     return NULL;
   }
-  char *name = next(mangled, buffer, length, status);
+  char* name = next(mangled, buffer, length, status);
   if (buffer != NULL || name == NULL) return name;
   size_t size = strlen(name) + 1;
-  char *copy = malloc(size);
+  char* copy = malloc(size);
   if (copy != NULL) {
     memcpy(copy, name, size);
     if (length != NULL) *length = size;
