@@ -264,6 +264,8 @@ def test_the_robot_leads_its_pushing_user_round_a_crate_on_the_push_line():
     assert led.metrics.min_robot_clearance_static > 0.05
     turns = np.array([r.status.detour_turn for r in led.records])
     assert np.any(turns != 0.0)
+    # timed as a stage of its own
+    assert 0.0 < led.metrics.compute_p50["detour"] <= led.metrics.compute_p99["detour"]
     # the user's own compliance velocity stays what the status reports: never turned
     assert all(r.status.v_tgt.shape == (3,) for r in led.records)
     # without the detour the barriers stop the robot at the crate's face for good

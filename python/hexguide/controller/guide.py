@@ -539,7 +539,7 @@ class GuideController:
         return np.ascontiguousarray(out)
 
     def _push_goal(
-        self, pose: NDArray[np.float64], obstacles: NDArray[np.float64]
+        self, pose: NDArray[np.float64], obstacles: NDArray[np.float64], clock: _Clock
     ) -> NDArray[np.float64]:
         """The velocity the planner tracks: the compliance velocity, led round static obstacles
         on its line when the push is the only guide (FC and OA on, no route; planning/detour.py)."""
@@ -547,11 +547,14 @@ class GuideController:
         if self.route is not None or cfg.agents == 0 or not np.any(np.asarray(cfg.R)):
             self.detour.reset()
             return self._v_tgt
+        since = time.perf_counter()
         statics = (
             obstacles[cfg.static_obstacles(obstacles), 0] if obstacles.shape[0] else obstacles[:, 0]
         )
         clearance = max(cfg.d_safe_robot, cfg.d_safe_user) + self.config.detour.margin
-        return self.detour.steer(pose, self._v_tgt, statics, clearance)
+        goal = self.detour.steer(pose, self._v_tgt, statics, clearance)
+        clock.stage("detour", since)
+        return goal
 
     def _reference(
         self, pose: NDArray[np.float64], goal: NDArray[np.float64], clock: _Clock
@@ -575,7 +578,7 @@ class GuideController:
         since = time.perf_counter()
         obstacles = self.obstacles_at(now)
         clock.stage("prediction", since)
-        goal = self._push_goal(pose, obstacles)
+        goal = self._push_goal(pose, obstacles, clock)
         reference = self._reference(pose, goal, clock)
         since = time.perf_counter()
         try:

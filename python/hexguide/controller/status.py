@@ -58,7 +58,7 @@ class GuideStatus:
 
     t : the tick's time (s); command : (3,) the body-frame command returned (vx, vy, wz).
     ran : the stages that ran this tick, in order ("body_filter", "perception", "tracking",
-        "force", "prediction", "route", "mpc").
+        "force", "prediction", "detour", "route", "mpc"; "detour" only with no route).
     dropped : inputs not used this tick, with the reason; drop_counts : every drop since the
         controller was made, by `input/code`.
     watchdogs : those in force this tick (see `Watchdog`); speed_scale : the fraction of the

@@ -146,15 +146,25 @@ class Detour:
         left = np.array([-u[1], u[0]])
         cells = position + across[:, None, None] * left + along[None, :, None] * u
         flat = cells.reshape(-1, 2)
-        blocked = np.zeros(flat.shape[0], dtype=bool)
-        # only the cells within an obstacle's box (its axes grown by the limit) need its exact
-        # distance; all of those pairs in one call
+        # Bounds first, the exact distance only where they disagree: a cell is blocked if it is
+        # inside the ellipse or closer than the limit along the ray from the centre (that ray's
+        # boundary point is no nearer than the nearest one), and free if it is the limit away
+        # from the ellipse's bounding box (the ellipse lies inside it).
         rel = flat[None] - statics[:, None, :2]
         c, s = np.cos(statics[:, 4])[:, None], np.sin(statics[:, 4])[:, None]
-        near = (np.abs(rel[..., 0] * c + rel[..., 1] * s) < statics[:, 2:3] + limit) & (
-            np.abs(rel[..., 1] * c - rel[..., 0] * s) < statics[:, 3:4] + limit
+        along_axis = rel[..., 0] * c + rel[..., 1] * s
+        across_axis = rel[..., 1] * c - rel[..., 0] * s
+        a, b = statics[:, 2:3], statics[:, 3:4]
+        outside_box = np.hypot(
+            np.maximum(np.abs(along_axis) - a, 0.0), np.maximum(np.abs(across_axis) - b, 0.0)
         )
-        obstacle, cell = np.nonzero(near)
+        scaled = np.hypot(along_axis / a, across_axis / b)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            radial = np.hypot(along_axis, across_axis) * (1.0 - 1.0 / scaled)
+        sure = (scaled <= 1.0) | (radial < limit)
+        blocked = sure.any(axis=0)
+        unsure = ~sure & (outside_box < limit) & ~blocked[None]
+        obstacle, cell = np.nonzero(unsure)
         if cell.size:
             close = ellipse_signed_distance(flat[cell], statics[obstacle]) < limit
             blocked[cell[close]] = True

@@ -21,7 +21,17 @@ __all__ = ["INFEASIBLE_LIMIT", "PERSONAL_SPACE", "TrialMetrics", "trial_metrics"
 INFEASIBLE_LIMIT = 5.0
 #: Distance from a pedestrian within which the robot or the user intrudes on them (m).
 PERSONAL_SPACE = 0.45
-_STAGES = ("body_filter", "perception", "tracking", "force", "prediction", "route", "mpc", "total")
+_STAGES = (
+    "body_filter",
+    "perception",
+    "tracking",
+    "force",
+    "prediction",
+    "detour",
+    "route",
+    "mpc",
+    "total",
+)
 
 
 @dataclass(frozen=True)
