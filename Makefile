@@ -101,9 +101,11 @@ DEMANGLE_FRAME := $(SAN)/libdemangle_frame.so
 ASAN_LIB = $$($(CXX) -print-file-name=libasan.so) $(abspath $(DEMANGLE_FRAME)) \
   $$($(CXX) -print-file-name=libstdc++.so)
 TSAN_LIB = $$($(CXX) -print-file-name=libtsan.so) $$($(CXX) -print-file-name=libstdc++.so)
-# Reports to files: pytest captures the standard error of a dying process.
+# Reports to files: pytest captures the standard error of a dying process. use_tls=0: GCC 12's
+# LeakSanitizer crashes now and then while it scans the threads' dynamic TLS at exit
+# (docs/reliability.md, "Sanitizers"); what only TLS holds is then suppressed by name.
 ASAN_ENV = ASAN_OPTIONS=detect_leaks=1:log_path=$(SAN_LOGS)/asan \
-  LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/sanitize/lsan.supp:print_suppressions=0 \
+  LSAN_OPTIONS=use_tls=0:suppressions=$(CURDIR)/scripts/sanitize/lsan.supp:print_suppressions=0 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:log_path=$(SAN_LOGS)/ubsan
 TSAN_ENV = TSAN_OPTIONS=second_deadlock_stack=1:log_path=$(SAN_LOGS)/tsan:suppressions=$(CURDIR)/scripts/sanitize/tsan.supp
 # Prints the reports a run left and fails; else fails with the run's own status $$s (a failing

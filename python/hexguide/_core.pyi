@@ -158,6 +158,17 @@ def mpc_cbf(
     barrier: str = ...,
 ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
+# detour.cpp
+def detour_blocked_cells(
+    x: float,
+    y: float,
+    heading: float,
+    spacing: float,
+    n: int,
+    ellipses: NDArray[np.float64],
+    limit: float,
+) -> NDArray[np.bool_]: ...
+
 # grid_dbscan.cpp
 def grid_dbscan(
     occupancy: NDArray[np.bool_] | NDArray[np.uint8],

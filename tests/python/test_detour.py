@@ -11,6 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hexguide import _core
+from hexguide.planning.cbf import ellipse_signed_distance
 from hexguide.planning.detour import Detour, DetourConfig
 from hexguide.sim.scenario import scenario_from_mapping
 from hexguide.sim.trial import run_trial
@@ -39,6 +41,64 @@ def _segment_distance(start, direction, length, ellipse, boundary_points=4000):
 
 def _start_distance(pose, ellipses):
     return min(_segment_distance(pose[:2], np.array([1.0, 0.0]), 0.0, e) for e in ellipses)
+
+
+def _reference_cells(position, heading, ellipses, limit, spacing, n):
+    """The detour's grid by brute force: numpy's signed distance of every cell centre to every
+    ellipse (planning/cbf.py, not the C++ kernel's distance)."""
+    u = np.array([math.cos(heading), math.sin(heading)])
+    left = np.array([-u[1], u[0]])
+    along = spacing * np.arange(2 * n + 1)
+    across = spacing * np.arange(-n, n + 1)
+    cells = np.asarray(position) + across[:, None, None] * left + along[None, :, None] * u
+    d = ellipse_signed_distance(cells[:, :, None, :], np.asarray(ellipses)[None, None])
+    return d.min(axis=2) < limit, d.min(axis=2)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    ellipses=st.lists(
+        st.tuples(
+            st.floats(-3.0, 6.0),
+            st.floats(-4.0, 4.0),
+            st.floats(0.02, 4.0),
+            st.floats(0.02, 2.0),
+            st.floats(-4.0, 4.0),
+        ),
+        min_size=1,
+        max_size=5,
+    ),
+    heading=st.floats(-4.0, 4.0),
+    limit=st.floats(-0.3, 0.8),
+    spacing=st.sampled_from([0.05, 0.1, 0.17]),
+)
+def test_the_blocked_cells_are_exactly_those_nearer_than_the_limit(
+    ellipses, heading, limit, spacing
+):
+    position = (0.4, -0.3)
+    n = 20
+    got = _core.detour_blocked_cells(*position, heading, spacing, n, np.array(ellipses), limit)
+    expected, distance = _reference_cells(position, heading, ellipses, limit, spacing, n)
+    assert got.shape == (2 * n + 1, 2 * n + 1) and got.dtype == np.bool_
+    # cells within a micrometre of the limit may go either way (two distance solvers)
+    decided = np.abs(distance - limit) > 1e-6
+    assert np.array_equal(got[decided], expected[decided])
+
+
+def test_the_grid_kernel_refuses_bad_arguments_by_name():
+    good = np.array([[1.0, 0.0, 0.3, 0.3, 0.0]])
+    with pytest.raises(ValueError, match="spacing"):
+        _core.detour_blocked_cells(0.0, 0.0, 0.0, 0.0, 5, good, 0.5)
+    with pytest.raises(ValueError, match="n must"):
+        _core.detour_blocked_cells(0.0, 0.0, 0.0, 0.1, 10**6, good, 0.5)
+    with pytest.raises(ValueError, match="ellipses"):
+        _core.detour_blocked_cells(0.0, 0.0, 0.0, 0.1, 5, np.zeros((1, 4)), 0.5)
+    with pytest.raises(ValueError, match="axes"):
+        _core.detour_blocked_cells(0.0, 0.0, 0.0, 0.1, 5, [[1.0, 0.0, 0.0, 0.3, 0.0]], 0.5)
+    with pytest.raises(ValueError, match="finite"):
+        _core.detour_blocked_cells(math.nan, 0.0, 0.0, 0.1, 5, good, 0.5)
+    with pytest.raises(ValueError, match="limit"):
+        _core.detour_blocked_cells(0.0, 0.0, 0.0, 0.1, 5, good, math.inf)
 
 
 def _analytic_turn(distance, radius, clearance):

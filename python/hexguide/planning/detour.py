@@ -31,8 +31,8 @@ from typing import Any, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import _core
 from .. import _validation as v
-from .cbf import ellipse_signed_distance
 
 __all__ = ["Detour", "DetourConfig"]
 
@@ -115,7 +115,18 @@ class Detour:
         `lookahead` (the turn 0: whether that line is clear from the robot)."""
         cfg = self.config
         res, n_leg = cfg.spacing, len(self._along)
-        start = float(ellipse_signed_distance(position[None], statics).min())
+        # the robot's own distance (the planner's barrier kernel, barrier "distance", d_safe 0)
+        state = np.array([[position[0], position[1], 0.0]])
+        h, _ = _core.mpc_cbf(
+            state,
+            np.ascontiguousarray(statics[:, None, :]),
+            0.0,
+            False,
+            0.0,
+            0.0,
+            barrier="distance",
+        )
+        start = float(h.min())
         limit = min(clearance, start - _CLOSING_TOLERANCE)
         blocked = self._blocked_cells(position, heading, statics, limit)
         # free[j, i]: the push's line from cell (i, j) is clear for n_leg cells
@@ -137,38 +148,17 @@ class Detour:
         limit: float,
     ) -> NDArray[np.bool_]:
         """Cells (2 n + 1, 2 n + 1), n = lookahead / spacing, of the push's frame (the robot at
-        cell (0, n), the push along +i) closer than `limit` to a static obstacle."""
-        n_leg = len(self._along)
-        res = self.config.spacing
-        along = res * np.arange(2 * n_leg + 1)
-        across = res * np.arange(-n_leg, n_leg + 1)
-        u = np.array([math.cos(heading), math.sin(heading)])
-        left = np.array([-u[1], u[0]])
-        cells = position + across[:, None, None] * left + along[None, :, None] * u
-        flat = cells.reshape(-1, 2)
-        # Bounds first, the exact distance only where they disagree: a cell is blocked if it is
-        # inside the ellipse or closer than the limit along the ray from the centre (that ray's
-        # boundary point is no nearer than the nearest one), and free if it is the limit away
-        # from the ellipse's bounding box (the ellipse lies inside it).
-        rel = flat[None] - statics[:, None, :2]
-        c, s = np.cos(statics[:, 4])[:, None], np.sin(statics[:, 4])[:, None]
-        along_axis = rel[..., 0] * c + rel[..., 1] * s
-        across_axis = rel[..., 1] * c - rel[..., 0] * s
-        a, b = statics[:, 2:3], statics[:, 3:4]
-        outside_box = np.hypot(
-            np.maximum(np.abs(along_axis) - a, 0.0), np.maximum(np.abs(across_axis) - b, 0.0)
+        cell (0, n), the push along +i) closer than `limit` to a static obstacle
+        (cpp/src/detour_grid.cpp: only the cells of each obstacle's box are visited)."""
+        return _core.detour_blocked_cells(
+            float(position[0]),
+            float(position[1]),
+            heading,
+            self.config.spacing,
+            len(self._along),
+            statics,
+            limit,
         )
-        scaled = np.hypot(along_axis / a, across_axis / b)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            radial = np.hypot(along_axis, across_axis) * (1.0 - 1.0 / scaled)
-        sure = (scaled <= 1.0) | (radial < limit)
-        blocked = sure.any(axis=0)
-        unsure = ~sure & (outside_box < limit) & ~blocked[None]
-        obstacle, cell = np.nonzero(unsure)
-        if cell.size:
-            close = ellipse_signed_distance(flat[cell], statics[obstacle]) < limit
-            blocked[cell[close]] = True
-        return blocked.reshape(cells.shape[:2])
 
     def steer(self, pose: Any, v_tgt: Any, statics: Any, clearance: float) -> NDArray[np.float64]:
         """The push `v_tgt` (3,) body frame, turned round `statics` (n, 5) ellipses for a robot at
