@@ -107,7 +107,11 @@ TSAN_LIB = $$($(CXX) -print-file-name=libtsan.so) $$($(CXX) -print-file-name=lib
 ASAN_ENV = ASAN_OPTIONS=detect_leaks=1:log_path=$(SAN_LOGS)/asan \
   LSAN_OPTIONS=use_tls=0:suppressions=$(CURDIR)/scripts/sanitize/lsan.supp:print_suppressions=0 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:log_path=$(SAN_LOGS)/ubsan
-TSAN_ENV = TSAN_OPTIONS=second_deadlock_stack=1:log_path=$(SAN_LOGS)/tsan:suppressions=$(CURDIR)/scripts/sanitize/tsan.supp
+# OpenBLAS on one thread: numpy's bundled OpenBLAS hands work to its own worker threads and
+# waits for them by polling flags, which ThreadSanitizer cannot see (it is not instrumented), so
+# every threaded BLAS call would be reported as a race (docs/reliability.md, "Sanitizers").
+TSAN_ENV = OPENBLAS_NUM_THREADS=1 \
+  TSAN_OPTIONS=second_deadlock_stack=1:log_path=$(SAN_LOGS)/tsan:suppressions=$(CURDIR)/scripts/sanitize/tsan.supp
 # Prints the reports a run left and fails; else fails with the run's own status $$s (a failing
 # test whose process left no report).
 SAN_CHECK = if ls $(SAN_LOGS)/* >/dev/null 2>&1; then cat $(SAN_LOGS)/*; exit 1; fi; exit $$s
