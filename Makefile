@@ -147,24 +147,24 @@ endef
 SAN_CTEST = ctest --output-on-failure -j $(JOBS)
 
 $(DEMANGLE_FRAME): scripts/sanitize/demangle_frame.c
-	mkdir -p $(SAN)
+	mkdir -p $(@D)
 	$(CC) -shared -fPIC -O1 -fno-omit-frame-pointer -Wall -Wextra -o $@ $< -ldl
 
-sanitize-asan: setup $(DEMANGLE_FRAME)
+sanitize-asan: install $(DEMANGLE_FRAME)
 	$(call san_build,asan,address)
 	$(call san_run,asan,$(ASAN_ENV),$(ASAN_LIB),$(SAN_CTEST),$(SANITIZE_TESTS))
 
-sanitize-tsan: setup
+sanitize-tsan: install
 	$(call san_build,tsan,thread)
 	$(call san_run,tsan,$(TSAN_ENV),$(TSAN_LIB),$(SAN_CTEST),$(TSAN_TESTS))
 
 # The long C++ property tests in their short mode (HEXGUIDE_TEST_SHORT), as cross-test runs them.
-sanitize-ci-asan: setup $(DEMANGLE_FRAME)
+sanitize-ci-asan: install $(DEMANGLE_FRAME)
 	$(call san_build,asan,address)
 	$(call san_run,asan,HEXGUIDE_TEST_SHORT=1 $(ASAN_ENV),$(ASAN_LIB),$(SAN_CTEST),$(SANITIZE_CI_TESTS))
 
 # Of the C++ suite only the files that start threads (hexguide_thread_tests), built and run.
-sanitize-ci-tsan: setup
+sanitize-ci-tsan: install
 	$(call san_build,tsan,thread,_core hexguide_thread_tests)
 	$(call san_run,tsan,$(TSAN_ENV),$(TSAN_LIB),tests/hexguide_thread_tests,$(TSAN_CI_TESTS))
 

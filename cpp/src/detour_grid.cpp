@@ -8,12 +8,12 @@
 namespace hexguide {
 namespace {
 
-// Whether a point at (u, v) in the ellipse's frame is closer than `limit` to the ellipse (a, b).
-bool closer_than(double u, double v, double a, double b, double limit, double px, double py,
-                 double cx, double cy, double theta) {
+// Whether a point at (u, v) in the ellipse's frame is closer than `limit` to the ellipse (a, b)
+// centred there on its axes.
+bool closer_than(double u, double v, double a, double b, double limit) {
   if (limit <= 0.0) {
     // a robot already at or inside an obstacle: only the exact distance tells deeper from not
-    return ellipse_distance(px, py, cx, cy, a, b, theta).distance < limit;
+    return ellipse_distance(u, v, 0.0, 0.0, a, b, 0.0).distance < limit;
   }
   const double box_u = std::max(std::abs(u) - a, 0.0);
   const double box_v = std::max(std::abs(v) - b, 0.0);
@@ -28,7 +28,18 @@ bool closer_than(double u, double v, double a, double b, double limit, double px
   if (std::hypot(u, v) * (1.0 - 1.0 / scaled) < limit) {
     return true;
   }
-  return ellipse_distance(px, py, cx, cy, a, b, theta).distance < limit;
+  return ellipse_distance(u, v, 0.0, 0.0, a, b, 0.0).distance < limit;
+}
+
+// The window's first and last cell index along one axis, clamped to [0, top] in floating point
+// before the conversion (an obstacle 1e300 m away must not overflow it): empty when first > last.
+std::int64_t first_cell(double lo, double spacing, std::int64_t top) {
+  return static_cast<std::int64_t>(
+      std::clamp(std::ceil(lo / spacing), 0.0, static_cast<double>(top + 1)));
+}
+std::int64_t last_cell(double hi, double spacing, std::int64_t top) {
+  return static_cast<std::int64_t>(
+      std::clamp(std::floor(hi / spacing), -1.0, static_cast<double>(top)));
 }
 
 }  // namespace
@@ -49,30 +60,27 @@ void detour_blocked_cells(const DetourGrid& grid, const double* ellipses, std::i
     const double dx = cx - grid.x, dy = cy - grid.y;
     const double along = dx * ux + dy * uy;
     const double across = -dx * uy + dy * ux;
+    if (!std::isfinite(along) || !std::isfinite(across)) {
+      continue;  // so far away that the offset overflows: nowhere near the grid
+    }
     const double reach_u = ru + std::max(limit, 0.0), reach_v = rv + std::max(limit, 0.0);
-    const auto first = [&](double lo) {
-      return std::max<std::int64_t>(0, static_cast<std::int64_t>(std::ceil(lo / grid.spacing)));
-    };
-    const auto last = [&](double hi, std::int64_t top) {
-      return std::min<std::int64_t>(top, static_cast<std::int64_t>(std::floor(hi / grid.spacing)));
-    };
-    const std::int64_t i0 = first(along - reach_u), i1 = last(along + reach_u, side - 1);
-    const std::int64_t j0 = first(across - reach_v + grid.n * grid.spacing);
-    const std::int64_t j1 = last(across + reach_v + grid.n * grid.spacing, side - 1);
+    const double s = grid.spacing, centre = static_cast<double>(grid.n) * s;
+    const std::int64_t i0 = first_cell(along - reach_u, s, side - 1);
+    const std::int64_t i1 = last_cell(along + reach_u, s, side - 1);
+    const std::int64_t j0 = first_cell(across - reach_v + centre, s, side - 1);
+    const std::int64_t j1 = last_cell(across + reach_v + centre, s, side - 1);
     for (std::int64_t j = j0; j <= j1; ++j) {
-      const double off = static_cast<double>(j - grid.n) * grid.spacing;
+      const double off = static_cast<double>(j - grid.n) * s;
       for (std::int64_t i = i0; i <= i1; ++i) {
         std::uint8_t& cell = blocked[j * side + i];
         if (cell) {
           continue;
         }
-        const double t = static_cast<double>(i) * grid.spacing;
+        const double t = static_cast<double>(i) * s;
         const double px = grid.x + t * ux - off * uy;
         const double py = grid.y + t * uy + off * ux;
         const double rx = px - cx, ry = py - cy;
-        const double u = ct * rx + st * ry;
-        const double v = -st * rx + ct * ry;
-        if (closer_than(u, v, a, b, limit, px, py, cx, cy, theta)) {
+        if (closer_than(ct * rx + st * ry, -st * rx + ct * ry, a, b, limit)) {
           cell = 1;
         }
       }

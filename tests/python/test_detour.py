@@ -292,6 +292,36 @@ def test_inputs_are_validated_by_name():
         Detour({"lookahead": 2.0})  # type: ignore[arg-type]
 
 
+def test_the_controller_turns_the_planners_target_and_not_the_users_push():
+    from hexguide.controller import GuideConfig, GuideController
+    from hexguide.controller.guide import _Clock
+    from hexguide.planning import MPCConfig, Route
+
+    config = GuideConfig(mpc=MPCConfig.for_functions(fc=True, gn=False, oa=True))
+    controller = GuideController(config)
+    push = np.array([0.4, 0.0, 0.0])
+    controller._v_tgt = push.copy()
+    horizon = config.mpc.horizon
+    crate = np.broadcast_to([2.0, 0.0, 0.3, 0.4, 0.0], (1, horizon + 1, 5)).copy()
+    clock = _Clock()
+    goal = controller._push_goal(np.zeros(3), crate, clock)
+    assert controller.detour.turn != 0.0 and "detour" in clock.ran
+    assert math.atan2(goal[1], goal[0]) == pytest.approx(controller.detour.turn)
+    # the user's push, which the status reports and the compliance error is measured against
+    assert np.array_equal(controller._v_tgt, push)
+    # a pedestrian on the line is left to the barriers
+    walking = crate.copy()
+    walking[0, :, 1] += np.linspace(0.0, 2.0, horizon + 1)
+    clock = _Clock()
+    assert np.array_equal(controller._push_goal(np.zeros(3), walking, clock), push)
+    assert controller.detour.turn == 0.0
+    # with a route the global planner has chosen the way round: no detour stage at all
+    controller.set_route(Route([[0.0, 0.0], [5.0, 0.0]]))
+    clock = _Clock()
+    assert np.array_equal(controller._push_goal(np.zeros(3), crate, clock), push)
+    assert "detour" not in clock.ran
+
+
 def _push_at_a_wide_box(detour: bool):
     # not one of the built-in scenarios: one wide crate a little off the push line, no walls,
     # a user who walks slower and pushes a little to the left
@@ -326,8 +356,6 @@ def test_the_robot_leads_its_pushing_user_round_a_crate_on_the_push_line():
     assert np.any(turns != 0.0)
     # timed as a stage of its own
     assert 0.0 < led.metrics.compute_p50["detour"] <= led.metrics.compute_p99["detour"]
-    # the user's own compliance velocity stays what the status reports: never turned
-    assert all(r.status.v_tgt.shape == (3,) for r in led.records)
     # without the detour the barriers stop the robot at the crate's face for good
     stuck = run_trial(_push_at_a_wide_box(False), 0)
     assert stuck.metrics.cause == "timeout"

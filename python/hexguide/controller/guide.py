@@ -544,13 +544,11 @@ class GuideController:
         """The velocity the planner tracks: the compliance velocity, led round static obstacles
         on its line when the push is the only guide (FC and OA on, no route; planning/detour.py)."""
         cfg = self.config.mpc
-        if self.route is not None or cfg.agents == 0 or not np.any(np.asarray(cfg.R)):
+        if self.route is not None or cfg.agents == 0 or not cfg.fc_on:
             self.detour.reset()
             return self._v_tgt
         since = time.perf_counter()
-        statics = (
-            obstacles[cfg.static_obstacles(obstacles), 0] if obstacles.shape[0] else obstacles[:, 0]
-        )
+        statics = obstacles[cfg.static_obstacles(obstacles), 0]
         clearance = max(cfg.d_safe_robot, cfg.d_safe_user) + self.config.detour.margin
         goal = self.detour.steer(pose, self._v_tgt, statics, clearance)
         clock.stage("detour", since)

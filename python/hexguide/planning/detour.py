@@ -7,15 +7,17 @@ cost within the 2 s horizon and the robot stands there while the user keeps push
 deadlock; docs/mpc.md, "Local solutions"). A guide walks round instead, on the side nearest the
 way the user wants to go.
 
-`Detour` looks further than the horizon. Each cycle it casts rays from the robot's position over
-`lookahead` metres, at turns of up to `max_turn` either side of the push's direction, and keeps
-the turns whose ray stays `clearance` from every static obstacle: the corridor the robot and the
-user behind it walk along. If the push's own direction is clear the push is passed on unchanged;
-otherwise its translational part is turned, at its own speed, to the clear direction nearest the
-push's, staying on the side chosen before unless the other side is clearer by `hysteresis`
-(no dithering between two gaps). Where no direction is clear the push is passed on unchanged and
-the barriers alone decide. A ray that starts inside the clearance (passing close beside a box) is
-blocked only where it closes in further, so walking on along a face stays clear.
+`Detour` looks further than the horizon. Each cycle the static obstacles mark the cells of a grid
+laid along the push (`spacing` wide, `lookahead` out to either side and twice that ahead) that lie
+closer than `clearance`: the corridor the robot and the user behind it need. A turn of up to
+`max_turn` either side of the push is clear when a leg along it, itself clear and at most
+`lookahead` long, reaches a cell from which the push's own line is clear for `lookahead`: a
+dog-leg round the obstacle. If the push's own line is clear the push is passed on unchanged;
+otherwise its translational part is turned, at its own speed, by the smallest clear turn, on the
+side chosen before unless the other side's turn is smaller by `hysteresis` (no dithering between
+two gaps). Where no turn is clear the push is passed on unchanged and the barriers alone decide.
+A robot already closer than `clearance` (passing close beside a box) counts a cell as blocked
+only nearer than its own distance, so walking on along a face stays clear.
 
 The turned push goes to the planner as its `v_tgt`; the user's own compliance velocity is still
 what the status reports and what the compliance error is measured against. Moving obstacles are
@@ -36,8 +38,8 @@ from .. import _validation as v
 
 __all__ = ["Detour", "DetourConfig"]
 
-# A ray starting inside the clearance may come this much closer before it counts as closing in
-# (the rays' samples against the start's exact distance).
+# A robot already inside the clearance may come this much closer before a cell counts as
+# closing in (cell centres against the robot's exact distance).
 _CLOSING_TOLERANCE = 0.02
 
 
@@ -46,12 +48,13 @@ class DetourConfig:
     """Where and how far the robot leads the user round static obstacles (SI units, rad).
 
     enabled : turn the push round obstacles (FC with OA and no route); off passes it unchanged.
-    lookahead : length of each ray (m), beyond the planner's horizon at walking speed.
+    lookahead : the longest leg, and the length of clear line it must reach (m); beyond the
+        planner's horizon at walking speed.
     margin : the corridor's half-width beyond the larger of the robot's and the user's safety
         distance (`mpc.d_safe_robot`, `mpc.d_safe_user`), m.
     max_turn : the largest turn away from the push's direction (rad).
     turn_step : the spacing of the rays' turns (rad).
-    spacing : the spacing of the samples along each ray (m).
+    spacing : the side of the grid's cells (m).
     min_speed : pushes slower than this (m/s) are passed on unchanged (standing, twisting).
     hysteresis : how much smaller (rad) a turn to the other side must be to switch sides.
     """
@@ -91,7 +94,8 @@ class Detour:
             raise TypeError(f"config must be a DetourConfig, got {type(config).__name__}")
         self.config = config
         half = math.floor(config.max_turn / config.turn_step + 1e-9)
-        # turns ordered by size, 0 first, so ties go to the smaller turn
+        # from the rightmost turn to the leftmost, 0 in the middle: of two equal costs the first,
+        # the turn to the right, wins
         self._turns = config.turn_step * np.arange(-half, half + 1, dtype=np.float64)
         samples = math.ceil(config.lookahead / config.spacing - 1e-9)
         self._along = config.spacing * np.arange(1, samples + 1, dtype=np.float64)
@@ -115,20 +119,22 @@ class Detour:
         `lookahead` (the turn 0: whether that line is clear from the robot)."""
         cfg = self.config
         res, n_leg = cfg.spacing, len(self._along)
-        # the robot's own distance (the planner's barrier kernel, barrier "distance", d_safe 0)
-        state = np.array([[position[0], position[1], 0.0]])
+        # the robot's own distance: the planner's barrier kernel with no safety distance
         h, _ = _core.mpc_cbf(
-            state,
-            np.ascontiguousarray(statics[:, None, :]),
-            0.0,
-            False,
-            0.0,
-            0.0,
+            states=np.array([[position[0], position[1], 0.0]]),
+            ellipses=np.ascontiguousarray(statics[:, None, :]),
+            d_safe=0.0,
+            user=False,
+            s=0.0,
+            cane_angle=0.0,
             barrier="distance",
         )
-        start = float(h.min())
-        limit = min(clearance, start - _CLOSING_TOLERANCE)
-        blocked = self._blocked_cells(position, heading, statics, limit)
+        limit = min(clearance, float(h.min()) - _CLOSING_TOLERANCE)
+        # cells (2 n_leg + 1, 2 n_leg + 1) of the push's frame, the robot at (n_leg, 0), the
+        # push along +i, closer than the limit (cpp/src/detour_grid.cpp)
+        blocked = _core.detour_blocked_cells(
+            float(position[0]), float(position[1]), heading, res, n_leg, statics, limit
+        )
         # free[j, i]: the push's line from cell (i, j) is clear for n_leg cells
         runs = np.concatenate(
             [np.zeros((blocked.shape[0], 1), np.int64), blocked.cumsum(axis=1)], axis=1
@@ -139,26 +145,6 @@ class Detour:
         j = np.rint(t[None, :] * np.sin(self._turns)[:, None] / res).astype(np.int64) + n_leg
         on_leg = ~np.logical_or.accumulate(blocked[j, i], axis=1)
         return self._turns, np.any(on_leg & free[j, np.minimum(i, free.shape[1] - 1)], axis=1)
-
-    def _blocked_cells(
-        self,
-        position: NDArray[np.float64],
-        heading: float,
-        statics: NDArray[np.float64],
-        limit: float,
-    ) -> NDArray[np.bool_]:
-        """Cells (2 n + 1, 2 n + 1), n = lookahead / spacing, of the push's frame (the robot at
-        cell (0, n), the push along +i) closer than `limit` to a static obstacle
-        (cpp/src/detour_grid.cpp: only the cells of each obstacle's box are visited)."""
-        return _core.detour_blocked_cells(
-            float(position[0]),
-            float(position[1]),
-            heading,
-            self.config.spacing,
-            len(self._along),
-            statics,
-            limit,
-        )
 
     def steer(self, pose: Any, v_tgt: Any, statics: Any, clearance: float) -> NDArray[np.float64]:
         """The push `v_tgt` (3,) body frame, turned round `statics` (n, 5) ellipses for a robot at

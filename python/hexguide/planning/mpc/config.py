@@ -361,6 +361,10 @@ class MPCConfig:
         return np.max(np.where(elongated, sideways, whole), axis=1) <= self.static_motion
 
     @property
+    def fc_on(self) -> bool:
+        return bool(np.any(np.asarray(self.R)))
+
+    @property
     def gn_on(self) -> bool:
         return bool(np.any(np.asarray(self.Q)) or np.any(np.asarray(self.Q_terminal)))
 
