@@ -159,13 +159,13 @@ def test_pedestrian_crossing_robot_user_keeps_the_user_safe_where_robot_only_doe
     assert np.min(rigid["h_u"]) < -0.1
 
 
-def _squeeze(kappa_robot: float, kappa_user: float):
+def _squeeze(kappa_robot: float, kappa_user: float, **overrides):
     """Robot and user between two rows of large round posts, 1.1 m apart face to face: the robot
     needs x <= -0.25, the user x >= 0.2, so no pose keeps both safe (h_r = -0.25, h_u = -0.2 at
     the start). Sideways motion gains nothing along a row and the yaw limit keeps the cane from
     turning across the gap. The planner runs with its default OSQP settings (iteration cap
     and budget included)."""
-    cfg, cycles, v_tgt, _, obstacles = posts(kappa_robot, kappa_user)
+    cfg, cycles, v_tgt, _, obstacles = posts(kappa_robot, kappa_user, **overrides)
     assert cfg.sqp_iteration_budget == MPCConfig().sqp_iteration_budget
     return _run(FCMPC(cfg), [0, 0, 0], cycles, v_tgt, obstacles)
 
@@ -191,6 +191,20 @@ def test_disjoint_safe_sets_put_the_user_first():
     assert np.min(h_r) >= h_r[0] - 0.01
     assert np.min(h_u) < h_u[0] - 0.05
     assert _violation(h_r) < 0.25 * _violation(h_u)
+
+
+def test_the_contact_floor_holds_both_agents_where_the_posts_left_them():
+    """The same squeeze with the contact floor under the posts' barriers: both agents start
+    below it (h_r = -0.25 and h_u = -0.2, the floor at -0.02), so neither may go deeper than the
+    linearisation's drift (a few mm over the 40 cycles, each agent's climb pushing the other
+    down), and the robot no longer gives its own clearance up for its user's."""
+    held = _squeeze(1e2, 1e5, contact_floor="static")
+    assert set(held["status"]) <= {"solved", "solved_inaccurate"}
+    h_u, h_r = held["h_u"], held["h_r"]
+    assert np.min(h_r) >= h_r[0] - 5e-3
+    assert np.min(h_u) >= h_u[0] - 5e-3
+    free = _squeeze(1e2, 1e5)
+    assert np.min(free["h_r"]) < h_r[0] - 0.05
 
 
 @settings(max_examples=16, deadline=None)

@@ -172,7 +172,9 @@ def test_merit_is_the_cost_in_soft_mode_and_prices_violation_in_hard_mode():
     obs[..., :2] *= 0.3  # close: barriers are broken
     inputs = rng.uniform(-0.5, 0.5, (z, 3))
     args = (np.zeros(3), inputs, obs, 0.0, np.zeros(3), np.zeros((z + 1, 3)), np.zeros(3))
-    soft = MPCConfig(horizon=z, cbf="robot_user", cbf_constraint="soft")
+    soft = MPCConfig(
+        horizon=z, cbf="robot_user", cbf_constraint="soft", contact_floor="static_receding"
+    )
     hard = MPCConfig(horizon=z, cbf="robot_user", cbf_constraint="hard")
     plan_soft = evaluate(soft, PlanCost(soft), *args)
     plan_hard = evaluate(hard, PlanCost(hard), *args)
@@ -182,7 +184,19 @@ def test_merit_is_the_cost_in_soft_mode_and_prices_violation_in_hard_mode():
     assert plan_soft.cost == pytest.approx(
         plan_soft.tracking + float((kappa * plan_soft.shortfall**2).sum())
     )
-    assert plan_soft.merit(123.0, 7.0) == plan_soft.cost
+    # soft mode: the cost plus the contact floor's price (these obstacles are close enough for
+    # the floor to be broken), and neither hard-mode weight
+    floored = soft.floor_obstacles(obs, np.zeros(2))
+    below = [
+        np.maximum(-depth - h[floored, 1:].min(axis=0), 0.0)
+        for h, depth in zip(evaluate_reference(soft, PlanCost(soft), *args).h, soft.floor_depths())
+    ]
+    np.testing.assert_allclose(plan_soft.floor, below, atol=1e-9)
+    assert plan_soft.floor.sum() > 0.01
+    assert plan_soft.merit(123.0, 7.0) == pytest.approx(
+        plan_soft.cost + soft.floor_weight * float(plan_soft.floor.sum())
+    )
+    assert not plan_hard.floor.any()
     assert plan_hard.cost == plan_hard.tracking
     assert plan_hard.merit(100.0, 2.0) == pytest.approx(
         plan_hard.tracking

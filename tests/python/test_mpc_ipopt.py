@@ -95,8 +95,25 @@ def _violation(cfg: MPCConfig, x0, inputs, slack, obstacles, u_prev) -> float:
     for i, h in enumerate(hs):
         rows = h[:, 1:] - (1 - cfg.beta) * h[:, :-1] + slack[i][None, :]
         worst = max(worst, float(np.max(-rows)))
+        if cfg.floor_rows:
+            # the contact floor, hard, on the floored obstacles
+            floored = cfg.floor_obstacles(obstacles, x0[:2])
+            if floored.any():
+                below = -cfg.floor_depths()[i] - h[floored, 1:]
+                worst = max(worst, float(np.max(below)))
     worst = max(worst, float(np.max(-slack)))
     return worst
+
+
+def _below_floor(cfg: MPCConfig, x0, obstacles) -> bool:
+    """Whether an agent starts below the contact floor of an obstacle."""
+    state = x0[None, None, :]
+    h = [cbf_robot(state, obstacles[:, :1], cfg.d_safe_robot, cfg.barrier)[0]]
+    if cfg.agents == 2:
+        users, _ = trailer_user_positions(x0[None], cfg.hinge_offset, cfg.cane_length)
+        point = np.column_stack([users, x0[None, 2]])[None]
+        h.append(cbf_robot(point, obstacles[:, :1], cfg.d_safe_user, cfg.barrier)[0])
+    return any(float(v.min()) < -depth for v, depth in zip(h, cfg.floor_depths()))
 
 
 @pytest.mark.parametrize(
@@ -114,6 +131,9 @@ def _violation(cfg: MPCConfig, x0, inputs, slack, obstacles, u_prev) -> float:
         # a slack per kind of obstacle (static, moving)
         ("robot", "soft", Z, M, INSTANCES_PER_VARIANT, "kinds", "distance"),
         ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "kinds", "distance"),
+        # the contact floor under every obstacle's barrier, cheap slack so that it binds
+        ("robot", "soft", Z, M, INSTANCES_PER_VARIANT, "floor", "distance"),
+        ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "floor", "distance"),
         ("robot_user", "hard", Z, M, INSTANCES_PER_VARIANT, "rigid", "distance"),
         ("robot_user", "soft", Z, M, INSTANCES_PER_VARIANT, "rigid", "distance"),
         # the paper's formulation: eq. 19 on the rigid cane
@@ -129,7 +149,9 @@ def test_sqp_matches_ipopt(
     so its fixed point need not be the NLP's: with the user's barrier it may miss the 1 % on two
     instances of each set (1, 1 and 2 did when measured; docs/mpc.md, "Held headings"). The
     coupled trailer ("coupled": the headings are QP variables) must match on every one.
-    "kinds" is the held trailer with a slack per kind of obstacle."""
+    "kinds" is the held trailer with a slack per kind of obstacle; "floor" the held trailer
+    with the contact floor under every obstacle and slack cheap enough to reach it (it must
+    bind in a third of the instances)."""
     heading = "coupled" if model == "coupled" else "held"
     cfg = replace(
         _config(cbf, constraint, z, m, barrier),
@@ -137,17 +159,22 @@ def test_sqp_matches_ipopt(
         user_heading=heading,
         slack_classes="static_moving" if model == "kinds" else "shared",
     )
+    if model == "floor":
+        cfg = replace(cfg, contact_floor="all", kappa_robot=1.0, kappa_user=10.0)
     misses = 0
     reference_solver = IpoptMPC(cfg, m)
     rng = np.random.default_rng({"robot": 11, "robot_user": 23}[cbf] + len(constraint) + z)
     soft = constraint == "soft"
     compared = 0
     active = 0
+    floor_active = 0
     attempts = 0
     while compared < count:
         attempts += 1
         assert attempts < 3 * count, "too many instances IPOPT could not solve"
         x0, v_tgt, u_prev, reference, obstacles = _instance(rng, soft, z, m)
+        if model == "floor" and _below_floor(cfg, x0, obstacles):
+            continue  # the planner holds an agent below the floor no deeper (docs/mpc.md)
         u_ip, _, d_ip, cost_ip, ok = reference_solver.solve(x0, v_tgt, reference, obstacles, u_prev)
         if not ok:
             continue  # hard instances can be infeasible for the exact NLP too
@@ -170,7 +197,10 @@ def test_sqp_matches_ipopt(
         h = cbf_robot(states[None], obstacles, cfg.d_safe_robot, cfg.barrier)[0]
         rows = h[:, 1:] - (1 - cfg.beta) * h[:, :-1] + sol.slack[0][None, :]
         active += int(np.min(rows) < 1e-4)
+        floor_active += int(np.min(h[:, 1:]) < -cfg.floor_depths()[0] + 1e-4)
         compared += 1
     # the instances must exercise the barriers, not just the tracking costs
     assert active >= count // 3
+    if model == "floor":
+        assert floor_active >= count // 3, floor_active
     assert misses <= 2, misses

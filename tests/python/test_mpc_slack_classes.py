@@ -57,7 +57,10 @@ def test_a_walkers_slack_leaves_the_walls_barrier_in_force():
     obs = _corridor()
     results = {}
     for kinds in ("static_moving", "shared"):
-        cfg = MPCConfig(cbf="robot", slack_classes=kinds, Q=0.0, Q_terminal=0.0)
+        # the floor under the walls' barriers off: this is the slack classes' own effect
+        cfg = MPCConfig(
+            cbf="robot", slack_classes=kinds, Q=0.0, Q_terminal=0.0, contact_floor="none"
+        )
         sol = FCMPC(cfg).solve(np.zeros(3), np.array([0.4, 0.0, 0.0]), None, obs)
         assert sol.status == "solved"
         cond = _conditions(cfg, sol.h_robot)

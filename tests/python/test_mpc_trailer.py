@@ -209,8 +209,10 @@ def test_coupled_qp_rows_are_the_first_order_model_of_the_exact_problem(seed, el
         user_heading="coupled",
         hinge_offset=rng.uniform(0.1, 0.4),
         cbf_constraint="hard" if elastic else "soft",
+        contact_floor="all",
     )
     layout = QPLayout(cfg, elastic=elastic)
+    assert layout.floor != elastic
     z = cfg.horizon
     x0 = np.array([0.0, 0.0, rng.uniform(-np.pi, np.pi)])
     phi = rng.uniform(-0.6, 0.6)
@@ -249,11 +251,23 @@ def test_coupled_qp_rows_are_the_first_order_model_of_the_exact_problem(seed, el
         # theta - psi >= -bound and psi - theta >= -bound, as values above the bound
         out.append(np.abs(cane[0] - (cfg.cane_bound - angle)).max())
         out.append(np.abs(cane[1] - (cfg.cane_bound + angle)).max())
-        cbf = rows[r["cbf"] :].reshape(2, layout.m, z)[:, :2]
+        cbf = rows[r["cbf"] : r["flr"]].reshape(2, layout.m, z)[:, :2]
         for agent in (0, 1):
             h = barrier(cfg, x, obs, agent == 1, phi)[0]
             exact = h[:, 1:] - (1.0 - cfg.beta) * h[:, :-1]
             out.append(np.abs(cbf[agent] - exact).max())
+        if layout.floor:
+            # the contact floor's rows (both obstacles stand still): h_{k+1} + depth above
+            # the floor, h_{k+1} - h_bar_{k+1} below it
+            floor = rows[r["flr"] :].reshape(2, layout.m, z)[:, :2]
+            # rows not posed have OSQP's infinite bound
+            posed = (layout.lower[r["flr"] :] > -1e29).reshape(2, layout.m, z)[:, :2]
+            for agent, depth in enumerate(cfg.floor_depths()):
+                h = barrier(cfg, x, obs, agent == 1, phi)[0][:, 1:]
+                h_bar = barrier(cfg, x_bar, obs, agent == 1, phi)[0][:, 1:]
+                exact = h - h_bar + np.maximum(h_bar + depth, 0.0)
+                gap = np.abs(floor[agent] - exact)[posed[agent]]
+                out.append(gap.max() if gap.size else 0.0)
         return np.array(out)
 
     coarse, fine = errors(2e-3), errors(1e-3)

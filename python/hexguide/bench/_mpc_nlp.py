@@ -42,6 +42,9 @@ def _cbf(ca: Any, px: Any, py: Any, e: Any, d_safe: float) -> Any:
     return rn * (1 - 1 / g) - d_safe
 
 
+# how far a moving obstacle's floor row is lifted (m): beyond any barrier value of a horizon
+_FLOOR_OFF = 1.0e3
+
 # RK4 sub-steps per hinge segment of the trailer equation; the closed form it approximates is
 # matched to ~(travel / cane / 4)^5, far below the solver tolerances
 _TRAILER_SUBSTEPS = 4
@@ -128,6 +131,8 @@ class IpoptMPC:
         obs = ca.SX.sym("obs", 5 * (z + 1), max(m, 1)) if m else ca.SX.zeros(0, 1)
         # 1 for an obstacle whose rows take the static slack, 0 for the moving one's
         static = ca.SX.sym("static", m) if m else ca.SX.zeros(0, 1)
+        # 1 for an obstacle with contact floor rows
+        floored = ca.SX.sym("floored", m) if m else ca.SX.zeros(0, 1)
         qm = ca.DM(np.asarray(cfg.Q))
         qt = ca.DM(np.asarray(cfg.Q_terminal))
         rm = ca.DM(np.asarray(cfg.R))
@@ -225,6 +230,15 @@ class IpoptMPC:
                     else:
                         row.append(_cbf(ca, px, py, e, ds))
                 hs.append(row)
+            if cfg.floor_rows:
+                # the contact floor, hard: h_{k+1} >= -depth on the floored obstacles (another
+                # one's row is lifted clear of its bound)
+                depth = cfg.floor_depths()[agent]
+                for k in range(z):
+                    for j in range(m):
+                        g_list.append(hs[k + 1][j] + depth + (1 - floored[j]) * _FLOOR_OFF)
+                        lbg.append(0.0)
+                        ubg.append(np.inf)
             for k in range(z):
                 for j in range(m):
                     row = hs[k + 1][j] - (1 - cfg.beta) * hs[k][j]
@@ -239,7 +253,9 @@ class IpoptMPC:
                     lbg.append(0.0)
                     ubg.append(np.inf)
         w = ca.vertcat(ca.reshape(u, -1, 1), ca.reshape(x, -1, 1), d, angles)
-        p = ca.vertcat(x0, vt, ca.reshape(ref, -1, 1), up, phi, ca.reshape(obs, -1, 1), static)
+        p = ca.vertcat(
+            x0, vt, ca.reshape(ref, -1, 1), up, phi, ca.reshape(obs, -1, 1), static, floored
+        )
         nlp = {"x": w, "f": cost, "g": ca.vertcat(*g_list), "p": p}
         opts = {
             "print_time": False,
@@ -297,7 +313,8 @@ class IpoptMPC:
         ellipses = np.asarray(obstacles, dtype=float).reshape(self.m, z + 1, 5)
         obs = ellipses.reshape(self.m, 5 * (z + 1)).T.ravel(order="F")
         static = self.config.static_obstacles(ellipses).astype(float)
-        return np.concatenate([x0, v_tgt, ref, u_prev, [cane_angle], obs, static])
+        floored = self.config.floor_obstacles(ellipses, np.asarray(x0)[:2]).astype(float)
+        return np.concatenate([x0, v_tgt, ref, u_prev, [cane_angle], obs, static, floored])
 
     def _angles(
         self, states: NDArray[np.float64], obstacles: Any, cane_angle: float

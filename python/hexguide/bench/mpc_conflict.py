@@ -54,6 +54,9 @@ def posts(kappa_robot: float, kappa_user: float, **overrides: Any) -> Scenario:
         s=0.9,
         d_safe_robot=0.35,
         d_safe_user=0.3,
+        # both agents start inside the contact floor of these static posts, which would hold
+        # them where they are: off, so that the slacks' priority alone decides
+        contact_floor="none",
     )
     settings.update(overrides)
     cfg = MPCConfig(**settings)

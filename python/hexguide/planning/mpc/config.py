@@ -14,6 +14,7 @@ from ..cbf import BARRIERS
 __all__ = [
     "CBF_CONSTRAINTS",
     "CBF_MODES",
+    "CONTACT_FLOORS",
     "SLACK_CLASSES",
     "USER_HEADINGS",
     "USER_MODELS",
@@ -26,6 +27,10 @@ CBF_CONSTRAINTS = ("soft", "hard")
 USER_MODELS = ("trailer", "rigid")
 USER_HEADINGS = ("held", "coupled")
 SLACK_CLASSES = ("static_moving", "shared")
+CONTACT_FLOORS = ("static_receding", "static", "all", "none")
+# how much nearer (m) than now an obstacle's predicted centre may come and still count as
+# receding (a track's jitter)
+RECEDING_TOLERANCE = 0.05
 
 
 def _weight(value: Any, name: str) -> Tuple[Tuple[float, ...], ...]:
@@ -100,6 +105,20 @@ class MPCConfig:
         agent's kappa (walls give way only at a far higher price than people's margins).
     static_motion : an obstacle whose predicted centre moves at most this far (m) over the
         horizon (an elongated one: across its long axis) counts as static.
+    contact_floor : soft mode: a floor under the soft barriers at contact, `h_{k+1} >= -(d_safe -
+        radius - floor_margin)` for each agent, k = 0..Z-1, so that no slack can buy a contact
+        (docs/mpc.md, "Contact floor"): under the barriers of "static" obstacles only, of the
+        static ones and those that never come nearer the robot's position than now over the
+        horizon ("static_receding": a post's fragments whose tracks drift away as the robot
+        closes in, never a walker coming at the pair, whose barrier the slack is for), of "all"
+        obstacles, or "none" (the default until the closed-loop regressions in docs/mpc.md are
+        resolved).
+        The rows have no slack; where the plan a pass starts from is already below the floor,
+        they ask only that the step go no deeper, so the QP stays feasible.
+    robot_radius, user_radius : the footprints' radii (m) the floor keeps off static obstacles.
+    floor_margin : the floor's clearance (m) beyond the footprint.
+    floor_weight : the SQP's merit price per metre below the floor (summed over the steps), so
+        that a step check prefers the plan that climbs back to it.
     cbf : "none" (OA off), "robot" or "robot_user".
     cbf_constraint : "soft" (slack) or "hard" (no slack).
     barrier : the clearance the barrier rows measure: "distance" (the Euclidean distance to the
@@ -158,6 +177,11 @@ class MPCConfig:
     slack_classes: str = "shared"
     static_slack_factor: float = 100.0
     static_motion: float = 0.3
+    contact_floor: str = "none"
+    robot_radius: float = 0.3
+    user_radius: float = 0.25
+    floor_margin: float = 0.03
+    floor_weight: float = 1.0e5
     cbf: str = "robot_user"
     cbf_constraint: str = "soft"
     barrier: str = "distance"
@@ -230,6 +254,14 @@ class MPCConfig:
             v.positive(self.static_slack_factor, "static_slack_factor"),
         )
         put(self, "static_motion", v.non_negative(self.static_motion, "static_motion"))
+        if self.contact_floor not in CONTACT_FLOORS:
+            raise ValueError(
+                f"contact_floor must be one of {CONTACT_FLOORS}, got {self.contact_floor!r}"
+            )
+        put(self, "robot_radius", v.non_negative(self.robot_radius, "robot_radius"))
+        put(self, "user_radius", v.non_negative(self.user_radius, "user_radius"))
+        put(self, "floor_margin", v.non_negative(self.floor_margin, "floor_margin"))
+        put(self, "floor_weight", v.positive(self.floor_weight, "floor_weight"))
         if self.cbf not in CBF_MODES:
             raise ValueError(f"cbf must be one of {CBF_MODES}, got {self.cbf!r}")
         if self.barrier not in BARRIERS:
@@ -329,6 +361,35 @@ class MPCConfig:
     @property
     def soft(self) -> bool:
         return self.cbf_constraint == "soft" and self.agents > 0
+
+    @property
+    def floor_rows(self) -> bool:
+        """The soft QP holds the contact floor's rows under the static obstacles' barriers."""
+        return self.soft and self.contact_floor != "none"
+
+    def floor_obstacles(
+        self, obs: NDArray[np.float64], position: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        """Which of the obstacles (m, Z+1, 5) have contact floor rows, the robot at `position`
+        (x, y) now."""
+        if self.contact_floor == "all":
+            return np.ones(obs.shape[0], dtype=bool)
+        static = self.static_obstacles(obs)
+        if self.contact_floor == "static_receding" and obs.shape[0]:
+            reach = np.hypot(obs[:, :, 0] - position[0], obs[:, :, 1] - position[1])
+            static |= reach.min(axis=1) >= reach[:, 0] - RECEDING_TOLERANCE
+        return static
+
+    def floor_depths(self) -> NDArray[np.float64]:
+        """Per agent, how far below zero the floor lets h go on a static obstacle (m):
+        `d_safe - radius - floor_margin` (negative: the floor is above the barrier's zero)."""
+        depths = np.array(
+            [
+                self.d_safe_robot - self.robot_radius - self.floor_margin,
+                self.d_safe_user - self.user_radius - self.floor_margin,
+            ]
+        )
+        return depths[: self.agents]
 
     @property
     def slack_kinds(self) -> int:

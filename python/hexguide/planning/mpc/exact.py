@@ -26,6 +26,7 @@ __all__ = [
     "cane_shortfall",
     "evaluate",
     "evaluate_reference",
+    "floor_shortfall",
 ]
 
 
@@ -52,6 +53,25 @@ def cane_shortfall(
     holds), shape (Z,)."""
     angle = wrap(headings[1:] - states[1:, 2])
     return np.maximum(np.abs(angle) - cfg.cane_bound, 0.0)
+
+
+def floor_shortfall(
+    cfg: MPCConfig,
+    h: List[NDArray[np.float64]],
+    obs: NDArray[np.float64],
+    states: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """(2, Z): per agent and step k = 1..Z, how far the worst floored obstacle's h is below the
+    contact floor `-depth` (0 where the floor holds, and everywhere without the floor's rows)."""
+    out = np.zeros((2, cfg.horizon))
+    if not cfg.floor_rows or obs.shape[0] == 0:
+        return out
+    floored = cfg.floor_obstacles(obs, states[0, :2])
+    if not floored.any():
+        return out
+    for agent, (values, depth) in enumerate(zip(h, cfg.floor_depths())):
+        np.maximum(-depth - values[floored, 1:].min(axis=0), 0.0, out=out[agent])
+    return out
 
 
 def barrier_conditions(cfg: MPCConfig, h: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -81,6 +101,7 @@ class PlanCost:
         self.block_weights = cfg.slack_weights() if cfg.agents else np.zeros(0)
         self.no_slack = np.zeros((2, cfg.horizon))
         self.no_slack.flags.writeable = False
+        self.floor_weight = cfg.floor_weight if cfg.floor_rows else 0.0
 
     def no_barrier(self, count: int) -> List[NDArray[np.float64]]:
         """Barrier values for a configuration's agents when there is nothing to evaluate."""
@@ -103,6 +124,10 @@ class PlanCost:
         np.subtract(inputs[1:], inputs[:-1], out=du[1:])
         total = float(((err[:-1] @ self.qm) * err[:-1]).sum()) + float(err[-1] @ self.qt @ err[-1])
         return total + float(((fc @ self.rm) * fc).sum()) + float(((du @ self.sm) * du).sum())
+
+    def floor(self, shortfall: NDArray[np.float64]) -> float:
+        """The merit's price of a plan below the contact floor: `floor_weight` per metre."""
+        return self.floor_weight * float(shortfall.sum()) if self.floor_weight else 0.0
 
     def slack(self, blocks: NDArray[np.float64]) -> float:
         """The slack term of eq. 22 over the QP's slack blocks (B, Z), each block priced by
@@ -137,6 +162,8 @@ class ExactPlan:
     tracking : the eq. 22 cost without the slack term; cost : with it.
     headings : (Z+1,) the user's headings psi_k along the states (the trailer's prediction, or
         theta_k + phi on the rigid cane).
+    floor : (2, Z) how far each agent is below the contact floor of the static obstacles, per
+        step (`MPCConfig.contact_floor`); floor_price : its price in the merit.
     """
 
     inputs: NDArray[np.float64]
@@ -152,12 +179,19 @@ class ExactPlan:
     cost: float
     headings: NDArray[np.float64]
     slack_blocks: NDArray[np.float64]
+    floor: NDArray[np.float64]
+    floor_price: float = 0.0
 
     def merit(self, weight: float, curvature: float = 0.0) -> float:
         """The exact merit `cost + weight * violation_sum + curvature * violation_sq`: in soft
-        mode the eq. 22 cost itself (minimised over the slack), in hard mode the cost plus the
-        priced violation."""
-        return self.cost + weight * self.violation_sum + curvature * self.violation_sq
+        mode the eq. 22 cost itself (minimised over the slack) plus the price of going below the
+        contact floor, in hard mode the cost plus the priced violation."""
+        return (
+            self.cost
+            + weight * self.violation_sum
+            + curvature * self.violation_sq
+            + self.floor_price
+        )
 
 
 def evaluate(
@@ -215,10 +249,12 @@ def evaluate(
         slack, violation, violation_sum, violation_sq = shortfall, 0.0, 0.0, 0.0
     else:
         slack, violation, violation_sum, violation_sq = weights.no_slack, worst, total, squares
+    h_list = list(h) if agents else weights.no_barrier(obs.shape[0])
+    floor = floor_shortfall(cfg, h_list, obs, states)
     return ExactPlan(
         inputs=inputs,
         states=states,
-        h=list(h) if agents else weights.no_barrier(obs.shape[0]),
+        h=h_list,
         conditions=list(conditions) if obs.shape[0] else [],
         shortfall=shortfall,
         slack=slack,
@@ -229,6 +265,8 @@ def evaluate(
         cost=tracking + slack_cost,
         headings=headings,
         slack_blocks=blocks,
+        floor=floor,
+        floor_price=weights.floor(floor),
     )
 
 
@@ -298,6 +336,7 @@ def evaluate_reference(
         violation_sq = float((shortfall * shortfall).sum())
     tracking = weights.tracking(states, inputs, v_tgt, reference, u_prev)
     blocks = _slack_blocks(cfg, shortfall, states, obs, conditions, headings)
+    floor = floor_shortfall(cfg, h, obs, states)
     return ExactPlan(
         inputs=inputs,
         states=states,
@@ -312,4 +351,6 @@ def evaluate_reference(
         cost=tracking + weights.slack(blocks),
         headings=headings,
         slack_blocks=blocks,
+        floor=floor,
+        floor_price=weights.floor(floor),
     )

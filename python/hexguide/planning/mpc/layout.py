@@ -10,7 +10,11 @@ the headings' trust region (`|psi_k - psi_bar_k| <= heading_step_max`), input bo
 acceleration bounds (if set), slack >= 0 (soft mode), cane angle rows (`theta_k - psi_k +
 delta_2,k >= -bound` and `psi_k - theta_k + delta_2,k >= -bound` on the branch of the nominal
 plan, with psi_k a variable or held, sharing the user's slack), CBF rows ordered (agent,
-obstacle, k).
+obstacle, k), then (soft mode with a `contact_floor`) the contact floor's rows in the same order:
+`h_{k+1} >= -depth` linearised, on the static obstacles (-inf on the others), without slack.
+Where the plan the pass linearises about is below the floor, the row asks only that the step
+go no deeper (along the row's gradient) than that plan: the plan itself meets every row of the
+QP it is linearised about, so the floor never makes the QP infeasible.
 
 The soft slack `delta` has, per agent and step, one entry for the moving obstacles and (with
 `slack_classes="static_moving"`) one for the static ones: the agents' moving slacks first, then
@@ -29,7 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from .barrier import cane_rows, cbf_rows, trailer_rows
+from .barrier import barrier, cane_rows, cbf_rows, trailer_rows
 from .config import MPCConfig
 from .kinematics import wrap
 from .solver import OSQP_INF
@@ -37,6 +41,10 @@ from .solver import OSQP_INF
 __all__ = ["ELASTIC_CURVATURE", "QPLayout"]
 
 ELASTIC_CURVATURE = 1e-2
+# the QP's price per metre below the contact floor where its plan already is (the gradient of
+# an l1 penalty, without slack): enough to point the step back up, which the merit's price then
+# checks; 1e4 and more left ADMM at its iteration cap with a walker running into the robot
+CLIMB_WEIGHT = 1e3
 
 
 def as_slice(slots: NDArray[np.int64]) -> slice:
@@ -95,6 +103,7 @@ class QPLayout:
         self.kinds = cfg.slack_kinds if cfg.soft else 1
         nd = n_agents * z * self.kinds if cfg.soft else (n_agents * z if self.elastic else 0)
         n_psi = z if cfg.heading_variables else 0
+        self.floor = cfg.floor_rows and not self.elastic and m > 0
         self.nu, self.nx, self.n_psi, self.nd = 3 * z, 3 * z, n_psi, nd
         n = 6 * z + n_psi + nd
         self.n = n
@@ -119,7 +128,8 @@ class QPLayout:
         n_cane = 2 * z if cfg.cane_rows else 0
         r_cbf = r_cane + n_cane
         n_cbf = n_agents * m * z
-        n_rows = r_cbf + n_cbf
+        r_flr = r_cbf + n_cbf
+        n_rows = r_flr + (n_cbf if self.floor else 0)
         self.rows = dict(
             dyn=r_dyn,
             trl=r_trl,
@@ -129,6 +139,7 @@ class QPLayout:
             slk=r_slk,
             cane=r_cane,
             cbf=r_cbf,
+            flr=r_flr,
             n=n_rows,
         )
         self.n_cane = n_cane
@@ -192,12 +203,9 @@ class QPLayout:
         self.cbf_slots: List[Dict[str, NDArray[np.int64]]] = []
         for agent in range(n_agents):
             # the robot's rows on (x, y), the user's on (x, y, theta) and psi when it is a variable
-            state_cols = 2 if agent == 0 else 3
             base = r_cbf + agent * m * z
             rows = base + np.arange(m)[:, None] * z + ks[None, :]  # (m, z)
-            cols = ox + 3 * ks[:, None] + np.arange(state_cols)[None, :]  # (z, width) of x_{k+1}
-            if agent == 1 and n_psi:
-                cols = np.concatenate([cols, op + ks[:, None]], axis=1)
+            cols = self._next_columns(agent, ox, op, ks)
             width = cols.shape[1]
             slots = {
                 "next": pat.add(rows[:, :, None], np.broadcast_to(cols, (m, z, width))),
@@ -217,12 +225,24 @@ class QPLayout:
                     )
             self.cbf_slots.append(slots)
 
+        # the contact floor: the CBF rows' x_{k+1} coefficients again, nothing else
+        self.floor_slots: List[NDArray[np.int64]] = []
+        if self.floor:
+            for agent in range(n_agents):
+                width = self.cbf_slots[agent]["next"].shape[2]
+                cols = self._next_columns(agent, ox, op, ks)
+                rows = r_flr + agent * m * z + np.arange(m)[:, None] * z + ks[None, :]
+                self.floor_slots.append(
+                    pat.add(rows[:, :, None], np.broadcast_to(cols, (m, z, width)))
+                )
+
         # every block got consecutive slots: per-cycle writes are slice copies, not scatters
         self.sl_b = as_slice(self.s_b)
         self.sl_xth = as_slice(self.s_xth)
         if n_psi:
             self.sl_trl = (as_slice(self.s_trl_next), as_slice(self.s_trl_prev))
         self.sl_cbf = [(as_slice(c["next"]), as_slice(c["prev"])) for c in self.cbf_slots]
+        self.sl_floor = [as_slice(slots) for slots in self.floor_slots]
         a_pattern, self.a_order = pat.finish()
         self.a_values = np.zeros(pat.count)
         # constant entries
@@ -263,6 +283,8 @@ class QPLayout:
             self.upper[r_slk : r_slk + nd] = OSQP_INF
         self.lower[r_cane:] = -OSQP_INF
         self.upper[r_cane:] = OSQP_INF
+        self.floor_depths = cfg.floor_depths()
+        self._climb: List[NDArray[np.float64]] = []
         np.clip(self.lower, -OSQP_INF, OSQP_INF, out=self.lower)
         np.clip(self.upper, -OSQP_INF, OSQP_INF, out=self.upper)
         # per-cycle work buffers (the cycle allocates as little as it can)
@@ -334,7 +356,20 @@ class QPLayout:
         if self.m:
             for block in range(self.config.agents * self.m):
                 per_k(r["cbf"] + block * z, z, 1)
+        if self.floor:
+            for block in range(self.config.agents * self.m):
+                per_k(r["flr"] + block * z, z, 1)
         return shift
+
+    def _next_columns(
+        self, agent: int, ox: int, op: int, ks: NDArray[np.int64]
+    ) -> NDArray[np.int64]:
+        """(Z, width) columns of an agent's barrier at x_{k+1}: the robot's on (x, y), the
+        user's on (x, y, theta) and psi_{k+1} when the headings are variables."""
+        cols = ox + 3 * ks[:, None] + np.arange(2 if agent == 0 else 3)[None, :]
+        if agent == 1 and self.n_psi:
+            cols = np.concatenate([cols, op + ks[:, None]], axis=1)
+        return cols
 
     def objective(self, z: NDArray[np.float64]) -> float:
         """The QP's objective `0.5 z'Pz + q'z` at z with this cycle's q (constants left out)."""
@@ -360,12 +395,15 @@ class QPLayout:
         headings: NDArray[np.float64],
         up: NDArray[np.float64],
         margins: Optional[NDArray[np.float64]],
+        h_bar: Optional[List[NDArray[np.float64]]] = None,
     ) -> NDArray[np.float64]:
         """Write this cycle's numbers into `q`, `lower`, `upper` and the value slots; returns the
         values of A in CSC order (OSQP's `Ax`). `headings` (Z+1,) are the user's headings psi_k
         along x_bar: the nominal of the coupled trailer's rows, or held. `margins` (agents *
         m_max * Z,) backs each CBF row off (ordered agent, obstacle slot, k) on top of the
-        configured `cbf_margin`; None for none."""
+        configured `cbf_margin`; None for none. `h_bar` holds per agent the exact barrier
+        values (m, Z+1) along x_bar at these headings, for the floor's rows (evaluated here when
+        not given)."""
         cfg = self.config
         z = cfg.horizon
         dt = cfg.dt
@@ -432,13 +470,15 @@ class QPLayout:
                     lower[rows0 : rows0 + self.m * z],
                 )
             if margins is not None:
-                lower[r["cbf"] :] += margins
+                lower[r["cbf"] : r["flr"]] += margins
             if self.kinds == 2:
                 static = np.zeros((self.m, 1), dtype=bool)
                 static[: obs.shape[0], 0] = cfg.static_obstacles(obs)
                 for slots in self.cbf_slots:
                     vals[slots["slack"]] = ~static
                     vals[slots["slack_static"]] = static
+            if self.floor:
+                self._floor_rows(x_bar, obs, phi, headings, h_bar)
 
         # linear cost (the weights are symmetric)
         qu = q[: 3 * z].reshape(z, 3)
@@ -449,11 +489,69 @@ class QPLayout:
         qx = q[3 * z : 6 * z].reshape(z, 3)
         np.matmul(xd, -2.0 * self.qm, out=qx)
         qx[-1] = -2.0 * self.qt @ xd[-1]
+        if self.floor:
+            self._floor_climb(q)
 
         self._ax = vals[self.a_order]
         return self._ax
 
+    def _floor_rows(
+        self,
+        x_bar: NDArray[np.float64],
+        obs: NDArray[np.float64],
+        phi: float,
+        headings: NDArray[np.float64],
+        h_bar: Optional[List[NDArray[np.float64]]],
+    ) -> None:
+        """The floor's rows `G_{k+1} x_{k+1} >= G_{k+1} x_bar_{k+1} - max(h_{k+1} + depth, 0)`
+        on the floored obstacles, with the CBF rows' coefficients G just written: the floor
+        where x_bar meets it, no deeper than x_bar where it does not."""
+        cfg = self.config
+        z = cfg.horizon
+        m_act = obs.shape[0]
+        lower = self.lower
+        vals = self.a_values
+        floored = cfg.floor_obstacles(obs, x_bar[0, :2])
+        self._climb.clear()
+        for agent, (sl_next, _) in enumerate(self.sl_cbf):
+            start = self.rows["flr"] + agent * self.m * z
+            bound = lower[start : start + self.m * z].reshape(self.m, z)
+            bound[:] = -OSQP_INF
+            coefficients = vals[sl_next]
+            vals[self.sl_floor[agent]] = coefficients
+            if not floored.any():
+                continue
+            if h_bar is None:
+                h = barrier(cfg, x_bar, obs, agent == 1, phi, headings)[0]
+            else:
+                h = h_bar[agent]
+            width = self.floor_slots[agent].shape[2]
+            nominal = x_bar[1:, :width] if width < 4 else np.column_stack([x_bar, headings])[1:]
+            g = coefficients.reshape(self.m, z, width)[:m_act]
+            linear = np.einsum("mkw,kw->mk", g, nominal)
+            above = h[:, 1:] + self.floor_depths[agent]
+            rows = linear - np.maximum(above, 0.0)
+            bound[:m_act][floored] = rows[floored]
+            below = floored[:, None] & (above < 0.0)
+            if below.any():
+                # the gradient of an l1 price on the steps below the floor
+                climb = -CLIMB_WEIGHT * (g * below[..., None]).sum(axis=0)  # (z, width)
+                self._climb.append(climb)
+
+    def _floor_climb(self, q: NDArray[np.float64]) -> None:
+        """Where the plan is below the floor, its rows only hold it there; the QP's cost gets the
+        gradient of an l1 price (`CLIMB_WEIGHT`) on those steps' states, so the step climbs
+        back."""
+        z = self.config.horizon
+        if self.n_psi:
+            q[self.op : self.od] = 0.0  # the headings' cost is this term's alone
+        qx = q[3 * z : 6 * z].reshape(z, 3)
+        for climb in self._climb:
+            qx[:, : min(climb.shape[1], 3)] += climb[:, :3]
+            if climb.shape[1] == 4:
+                q[self.op : self.od] += climb[:, 3]
+
     def cbf_row_values(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
         """`A z` of the CBF rows at a QP point z, with the last assembly's coefficients."""
         self.a_current.data[:] = self._ax
-        return (self.a_current @ z)[self.rows["cbf"] :]
+        return (self.a_current @ z)[self.rows["cbf"] : self.rows["flr"]]

@@ -96,7 +96,7 @@ class SQP:
         hard = config.agents > 0 and not config.soft
         self.elastic_layout: Optional[QPLayout] = QPLayout(config, elastic=True) if hard else None
         # margins are sized in hard mode only: a soft plan's slack is exact, it needs none
-        self.n_cbf = self.layout.rows["n"] - self.layout.rows["cbf"] if hard else 0
+        self.n_cbf = self.layout.rows["flr"] - self.layout.rows["cbf"] if hard else 0
         accel = self.layout.acc_step
         self._limits = (self.layout.ubound, accel)
         self.reset()
@@ -198,6 +198,7 @@ class SQP:
                 current.headings,
                 pb.u_prev,
                 self.margins,
+                current.h,
             )
             solver.update(layout.q, layout.lower, layout.upper, ax)
             solver.set_max_iter(min(cfg.osqp_max_iter, budget))
@@ -334,7 +335,7 @@ class SQP:
         cfg = self.config
         z = cfg.horizon
         values = layout.cbf_row_values(x_sol)
-        lower = layout.lower[layout.rows["cbf"] :]
+        lower = layout.lower[layout.rows["cbf"] : layout.rows["flr"]]
         per_slot = self.margins.reshape(cfg.agents, layout.m, z)
         rows = values.reshape(cfg.agents, layout.m, z)[:, :m_kept]
         bounds = lower.reshape(cfg.agents, layout.m, z)[:, :m_kept]
