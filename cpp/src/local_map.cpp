@@ -77,6 +77,7 @@ LocalMap::LocalMap(const LocalMapConfig& config) : config_(config) {
   coarse_col_.resize(static_cast<std::size_t>(n_));
   coarse_row_.resize(static_cast<std::size_t>(n_));
   coarse_ground_.assign(static_cast<std::size_t>(nc_ * nc_), kInf);
+  coarse_ground_cell_.assign(coarse_ground_.size(), 0);
   near_lowest_.assign(coarse_ground_.size(), kInf);
   scratch_.assign(coarse_ground_.size(), kInf);
   ground_.configure(nc_, config_.ground_scans);
@@ -434,18 +435,30 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
   stats.known_cells = newest_cells_;
 
   // 2. The remembered ground joins the reference, re-levelled against the newest scan where
-  // both have a return (the newest cells' lowest returns include obstacles; the median is the
-  // ground's shift).
+  // both have a return in the same fine cell (the newest cells' lowest returns include
+  // obstacles; the median is the ground's shift). The fine cell, not the coarse one: the rings
+  // move with the robot, so within a coarse cell the newest scan's returns lie systematically
+  // further along the robot's way than the remembered ones, and on a slope the coarse cells'
+  // differences read the slope over that shift as well; on a 1:12 plane walked down at
+  // 0.5 m/s they read a third of the true shift, and the memory sank 3 cm in a second.
   ground_.place(coarse_x0_, coarse_y0_, scan_);
   if (config_.ground_scans > 0) {
     std::vector<float>& differences = differences_;
     differences.clear();
-    for (Eigen::Index cy = 0; cy < nc_ && differences.size() < 512; ++cy) {
+    for (Eigen::Index cy = 0; cy < nc_; ++cy) {
       for (Eigen::Index cx = 0; cx < nc_; ++cx) {
-        const float newest = reference_.lowest(cx, cy);
         const float known = ground_.at(cx, cy);
-        if (newest < kInf && known < kInf) {
-          differences.push_back(newest - known);
+        if (!(known < kInf)) {
+          continue;
+        }
+        const std::int64_t ix = ground_.fine_x(cx, cy) - origin_ix_;
+        const std::int64_t iy = ground_.fine_y(cx, cy) - origin_iy_;
+        if (ix < 0 || iy < 0 || ix >= n_ || iy >= n_) {
+          continue;
+        }
+        const auto cell = static_cast<std::size_t>(iy * n_ + ix);
+        if (count_[cell] != 0) {
+          differences.push_back(zmin_[cell] - known);
         }
       }
     }
@@ -502,9 +515,9 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       if (certain) {
         certain_.push_back(cell);
       }
-    } else if (keep_ground) {
-      float& lowest = coarse_ground_[coarse];
-      lowest = std::min(lowest, zmin);
+    } else if (keep_ground && zmin < coarse_ground_[coarse]) {
+      coarse_ground_[coarse] = zmin;
+      coarse_ground_cell_[coarse] = cell;
     }
   }
   if (keep_ground) {
@@ -512,7 +525,11 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       float* row = coarse_ground_.data() + cy * nc_;
       for (Eigen::Index cx = 0; cx < nc_; ++cx) {
         if (row[cx] < kInf) {
-          ground_.observe(cx, cy, row[cx]);
+          Eigen::Index ix = 0;
+          Eigen::Index iy = 0;
+          locate(coarse_ground_cell_[static_cast<std::size_t>(cy * nc_ + cx)], ix, iy);
+          ground_.observe(cx, cy, row[cx], static_cast<std::int32_t>(origin_ix_ + ix),
+                          static_cast<std::int32_t>(origin_iy_ + iy));
           row[cx] = kInf;
         }
       }

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <random>
@@ -150,6 +151,53 @@ TEST(LocalMap, ARaisedTopsLastReturnIsMarkedWhenTheRayBeyondMeetsNothing) {
   }
   EXPECT_GT(far_top, 20);  // the ring along 2 m of the strip
   EXPECT_EQ(beyond, 0);
+}
+
+// Heights above the ground reference of the cells with a return within `reach` of (x, y).
+std::vector<float> heights_near(const LocalMap& map, double x, double y, double reach) {
+  std::vector<float> out;
+  const GridGeometry& g = map.geometry();
+  const Eigen::Index n = map.cells_per_side();
+  for (Eigen::Index iy = 0; iy < n; ++iy) {
+    for (Eigen::Index ix = 0; ix < n; ++ix) {
+      const float h = map.height()[iy * n + ix];
+      const double cx = g.origin_x + (static_cast<double>(ix) + 0.5) * g.resolution;
+      const double cy = g.origin_y + (static_cast<double>(iy) + 0.5) * g.resolution;
+      if (std::isfinite(h) && std::hypot(cx - x, cy - y) <= reach) {
+        out.push_back(h);
+      }
+    }
+  }
+  return out;
+}
+
+TEST(LocalMap, TheRememberedGroundStaysLevelOnAPlaneWalkedDown) {
+  // A 1:12 plane walked down at 0.5 m/s for 2 s. The rings move with the robot, so within a
+  // coarse cell of the ground memory the newest returns lie further down the slope than the
+  // remembered ones: re-levelled coarse cell by coarse cell, the memory read about half of the
+  // true 4.2 mm shift a scan and sank scan after scan. Compared fine cell by fine cell the
+  // shift is read within a millimetre; the heights above the reference are then the plane's
+  // rise within a coarse cell of the reference (up to 1.8 cm), a single scan's as much as the
+  // twentieth's.
+  const Surface plane = [](double x, double) { return x / 12.0; };
+  LocalMap map(config());
+  double worst = 0.0;
+  for (int k = 0; k < 20; ++k) {
+    const double x = -0.05 * k;
+    const auto xyz = scan(plane, x, 0.0, 0.005, k + 1);
+    const LocalMapStats stats = map.update(xyz.data(), xyz.size() / 3, x, 0.0);
+    if (k > 0) {
+      // Each step down lifts every remembered height by 0.05 / 12 in the robot's frame.
+      EXPECT_NEAR(stats.ground_offset, 0.05 / 12.0, 0.0012) << "scan " << k;
+    }
+    auto h = heights_near(map, x, 0.0, 5.0);
+    ASSERT_GT(h.size(), 1000u);
+    const auto at = h.begin() + static_cast<std::ptrdiff_t>(0.99 * static_cast<double>(h.size()));
+    std::nth_element(h.begin(), at, h.end());
+    worst = std::max(worst, static_cast<double>(*at));
+  }
+  EXPECT_LT(worst, 0.03);
+  EXPECT_EQ(map.obstacle_cells().size(), 0u);
 }
 
 TEST(LocalMap, StaticCellsAreRememberedAndClearedByRaysThatPassThrough) {

@@ -31,11 +31,23 @@ class GroundMemory {
     return scan_ - c.seen <= max_age_ ? c.z + bias_ : std::numeric_limits<float>::infinity();
   }
 
-  // This scan's ground at window cell (ix, iy).
-  void observe(Eigen::Index ix, Eigen::Index iy, float z) {
+  // This scan's ground at window cell (ix, iy): its lowest return z, which lies in the fine world
+  // cell (fine_x, fine_y) of the local map's lattice.
+  void observe(Eigen::Index ix, Eigen::Index iy, float z, std::int32_t fine_x,
+               std::int32_t fine_y) {
     Cell& c = cells_[static_cast<std::size_t>(iy * n_ + ix)];
     c.z = z - bias_;
     c.seen = scan_;
+    c.fine_x = fine_x;
+    c.fine_y = fine_y;
+  }
+  // The fine world cell the remembered ground of window cell (ix, iy) was seen in (meaningful
+  // only where at() is finite).
+  std::int32_t fine_x(Eigen::Index ix, Eigen::Index iy) const {
+    return cells_[static_cast<std::size_t>(iy * n_ + ix)].fine_x;
+  }
+  std::int32_t fine_y(Eigen::Index ix, Eigen::Index iy) const {
+    return cells_[static_cast<std::size_t>(iy * n_ + ix)].fine_y;
   }
 
   // Adds dz to every remembered height.
@@ -47,6 +59,8 @@ class GroundMemory {
   struct Cell {
     float z = 0.0f;
     std::int32_t seen = std::numeric_limits<std::int32_t>::min() / 2;  // never
+    std::int32_t fine_x = 0;
+    std::int32_t fine_y = 0;
   };
   Eigen::Index n_ = 0;
   int max_age_ = 0;

@@ -156,7 +156,8 @@ class LocalMap {
   std::vector<std::int32_t> coarse_col_;  // fine column -> ground-reference column
   std::vector<std::int32_t> coarse_row_;  // fine row -> ground-reference row
   std::vector<float> coarse_ground_;      // per ground-reference cell: this scan's lowest ground
-  std::vector<float> near_lowest_;        // per ground-reference cell: lowest within edge_reach
+  std::vector<std::int32_t> coarse_ground_cell_;  // and the fine cell it lies in
+  std::vector<float> near_lowest_;  // per ground-reference cell: lowest within edge_reach
   std::vector<float> scratch_;
   std::vector<float> differences_;
   std::vector<std::int32_t> below_;  // per range-image column: the last return seen
