@@ -176,14 +176,20 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
   // Pairs of neighbouring returns of the range image: consecutive rings of a column, and the
   // same ring in neighbouring columns, a nearer return N and a farther F. On ground no steeper
   // than max_slope and no rougher than `roughness`:
-  //   - F stands no more than step_height + max_slope * (its extra reach) above N; a return
+  //   - F stands no more than roughness + max_slope * (its extra reach) above N; a return
   //     that stands higher is a step up (a curb's face, however far the street's last ring);
   //   - the ray to F passed (nearly) over N, so it would have met the ground no later than
   //     where it comes down to the lowest such ground could be after N,
   //     z_N - roughness - max_slope (r - r_N); a return beyond that, and lower than N by more
-  //     than a step, lies past a drop. The ground ended between N and the point where the ray
-  //     to F came down to N's height, and that stretch (a drop-off's lip and the shadow behind
+  //     than a step, lies past a drop. So does one lower by a step when N itself stands more
+  //     than the roughness above the reference (the lower envelope of max_slope cones on the
+  //     returns, remembered ground included): no ground within the slope and the roughness
+  //     reaches from there up to N. The ground ended between N and the point where the ray to
+  //     F came down to N's height, and that stretch (a drop-off's lip and the shadow behind
   //     it, the far edge of a raised curb) is marked.
+  // What ground may do is bounded by max_slope and roughness, so those bound the evidence; a
+  // step_height in their place (0.07 m against 0.04 m) left the lips of 0.12-0.2 m drops 3.4-4.6 m
+  // away and low curbs 5-5.5 m away unmarked.
   const RangeImage& image = images_[newest_image_];
   if (image.empty()) {
     return;
@@ -212,7 +218,7 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
     if (!(f.r > n.r) || !(n.r > 0.0)) {
       return;
     }
-    if (f.z - n.z > step + slope * (f.r - n.r)) {
+    if (f.z - n.z > rough + slope * (f.r - n.r)) {
       mark(f.x, f.y, static_cast<float>(f.z - n.z), stats);
       return;
     }
@@ -224,7 +230,7 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
     const double descent = (h - f.z) / f.r;  // the ray's drop per metre
     const bool beyond =
         descent > slope && f.r > (h - n.z + rough - slope * n.r) / (descent - slope) + kRangeNoise;
-    if (beyond || above_ground(n.x, n.y, n.z) > step) {
+    if (beyond || above_ground(n.x, n.y, n.z) > rough) {
       const double cross = std::min((h - n.z) / descent, n.r + kLongestLip);
       const double ux = (n.x - sx) / n.r;
       const double uy = (n.y - sy) / n.r;
@@ -264,8 +270,9 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
   }
   // The last return of a column has no F: the ray above it met nothing within the crop, which
   // reaches farther than any walkable ground behind a raised top would let the ray fly. On a
-  // top standing a step above the reference (the far edge of a raised curb, whose lower ground
-  // behind lies in its shadow) that is the same evidence as an F past the drop.
+  // top standing more than the roughness above the reference (the far edge of a raised curb,
+  // whose lower ground behind lies in its shadow) that is the same evidence as an F past the
+  // drop.
   for (int col = 0; col < cols; ++col) {
     const std::int32_t last = below_[static_cast<std::size_t>(col)];
     if (last < 0) {
@@ -276,7 +283,7 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
       continue;
     }
     const double height = above_ground(n.x, n.y, n.z);
-    if (height > step) {
+    if (height > rough) {
       mark(n.x, n.y, static_cast<float>(height), stats);
     }
   }

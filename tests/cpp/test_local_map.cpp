@@ -200,6 +200,57 @@ TEST(LocalMap, TheRememberedGroundStaysLevelOnAPlaneWalkedDown) {
   EXPECT_EQ(map.obstacle_cells().size(), 0u);
 }
 
+TEST(LocalMap, ADropOffsLipIsMarkedAsTheRobotWalksTowardsItFromBeyondThreeMetres) {
+  // A 0.16 m drop 3.8 m ahead (3.25 m at the end), walked towards at 0.5 m/s. The ring that
+  // passes over the lip comes down on the lower ground about 1.3 m beyond it, where ground
+  // falling at max_slope could have hidden it; the lower ground the earlier scans saw sets the
+  // reference 0.04-0.07 m below the lip: more than the ground's roughness allows, less than a
+  // step. Judged against step_height, as before, no cell of this lip was marked (nor of a
+  // 0.12 m drop 3.4 m ahead, nor of a 0.2 m one 3.8-4.6 m ahead).
+  const Surface drop = [](double x, double) { return x > 3.8 ? -0.16 : 0.0; };
+  LocalMap map(config());
+  for (int k = 0; k < 12; ++k) {
+    const double x = 0.05 * k;
+    const auto xyz = scan(drop, x, 0.0, 0.005, k + 1);
+    map.update(xyz.data(), xyz.size() / 3, x, 0.0);
+  }
+  int lip = 0;
+  int platform = 0;
+  for (const auto& [x, y] : obstacles(map)) {
+    if (std::fabs(y) > 1.0) {
+      continue;
+    }
+    lip += x > 3.5 && x < 3.85 ? 1 : 0;
+    platform += x < 3.3 ? 1 : 0;
+  }
+  EXPECT_GT(lip, 60);  // 138 cells along 2 m of the edge
+  EXPECT_EQ(platform, 0);
+}
+
+TEST(LocalMap, ALowCurbReachedByOneRingPairIsAStepUpWithinTheRoughnessOfTheGround) {
+  // A 0.1 m strip 0.6 m wide, 5.5 m ahead (4.95 m at the end), where the rings are 0.55 m
+  // apart: the strip stands above the street's last return by less than step_height +
+  // max_slope * 0.55 (0.12 m), more than the roughness + max_slope * 0.55 (0.09 m) that ground
+  // may rise over that reach. Judged against step_height, as before, no cell of it was marked.
+  const Surface curb = [](double x, double) { return x >= 5.5 && x <= 6.1 ? 0.10 : 0.0; };
+  LocalMap map(config());
+  for (int k = 0; k < 12; ++k) {
+    const double x = 0.05 * k;
+    const auto xyz = scan(curb, x, 0.0, 0.005, k + 1);
+    map.update(xyz.data(), xyz.size() / 3, x, 0.0);
+  }
+  int edge = 0;
+  int elsewhere = 0;
+  for (const auto& [x, y] : obstacles(map)) {
+    if (std::fabs(y) > 1.0) {
+      continue;
+    }
+    (std::fabs(x - 5.5) < 0.2 ? edge : elsewhere) += 1;
+  }
+  EXPECT_GT(edge, 15);  // 30 cells along 2 m of the edge
+  EXPECT_EQ(elsewhere, 0);
+}
+
 TEST(LocalMap, StaticCellsAreRememberedAndClearedByRaysThatPassThrough) {
   const Surface flat = [](double, double) { return 0.0; };
   // A 20 cm box 2 m ahead, seen in three scans (a cell is remembered from its third).

@@ -170,6 +170,27 @@ def test_a_drop_off_is_an_obstacle_along_its_lip(depth):
     assert (gap > 0.0).all()
 
 
+@pytest.mark.parametrize("depth, edge", [(0.2, 3.9), (0.25, 4.3), (0.3, 4.6)])
+def test_a_drop_off_beyond_three_metres_is_found_as_the_robot_walks_towards_it(depth, edge):
+    # Walking at 0.5 m/s for 1.2 s towards a drop 3.3-4.1 m away at the end: the lower ground
+    # the earlier scans saw beyond the lip's shadow sets the reference 4-7 cm below the lip,
+    # more than the ground's roughness, less than a step (which left these lips unmarked).
+    world = World(terrain=Terrain((Step((edge + 20.0, 0.0), (40.0, 40.0), 0.0, -depth),)))
+    lidar = Lidar(LidarConfig(range_noise=0.01), seed=4)
+    perception = Perception(PerceptionConfig())
+    result, cloud, pose, _ = run_scans(world, perception, 12, speed=0.5, heading=0.0, lidar=lidar)
+    w = world_points(cloud, pose)
+    # the platform's last ring before the edge (the rings are 0.4 m apart there)
+    lip = (w[:, 0] > edge - 0.4) & (w[:, 0] < edge) & (np.abs(w[:, 1]) < 1.0)
+    assert lip.sum() > 10
+    gap = ellipse_signed_distance(w[lip][:, None, :], result.ellipses[None]).min(axis=1)
+    assert (gap <= result.resolution).all()
+    # and the platform before the lip's ring stays free
+    platform = np.stack([np.full(21, edge - 0.8), np.linspace(-1.0, 1.0, 21)], axis=1)
+    gap = ellipse_signed_distance(platform[:, None, :], result.ellipses[None]).min(axis=1)
+    assert (gap > 0.0).all()
+
+
 def _ground_with_a_leg(leg_x: float, leg_y: float) -> np.ndarray:
     """Flat ground returns every 5 cm out to 7.4 m, and four returns stacked 0.05-0.4 m high in
     one cell at (leg_x, leg_y): a bench's leg seen by one column of a scan."""

@@ -74,7 +74,9 @@ class PerceptionConfig:
     max_slope: the steepest the ground may slope (m/m); ramps up to it are not obstacles
         (1:12 ramps are 0.083).
     roughness: peak to peak of the ground's roughness (m): a return this much lower than the
-        slope allows is still ground, one lower still lies beyond a drop.
+        slope allows is still ground, one lower still lies beyond a drop; along the rays, a
+        return more than this above what the slope allows (from the ring before it, or above
+        the ground reference) is a step up, a drop's lip or a raised top's far edge.
     ground_cell: cell of the ground reference (rounded to a multiple of `resolution`).
     cluster_reach: grid DBSCAN reach in metres, k = max(1, round(cluster_reach / resolution))
         cells, so the same scene gives the same obstacles at every resolution.
