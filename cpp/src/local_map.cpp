@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 #include <string>
 
@@ -14,6 +15,8 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 // Scans that must see a cell as an obstacle before it is remembered: a walker's surface moves
 // on within three scans (0.2 s: 0.3 m at 1.5 m/s), a static object's stays.
 constexpr std::int32_t kConfirm = 3;
+// Pairs of remembered and newest ground whose median re-levels the memory.
+constexpr std::size_t kLevelSamples = 512;
 
 void require(bool ok, const char* message) {
   if (!ok) {
@@ -78,6 +81,12 @@ LocalMap::LocalMap(const LocalMapConfig& config) : config_(config) {
   coarse_row_.resize(static_cast<std::size_t>(n_));
   coarse_ground_.assign(static_cast<std::size_t>(nc_ * nc_), kInf);
   coarse_ground_cell_.assign(coarse_ground_.size(), 0);
+  // A row stride coprime to the coarse rows, near 0.618 of them: the walk visits every row once.
+  level_stride_ =
+      std::max<Eigen::Index>(1, static_cast<Eigen::Index>(0.618 * static_cast<double>(nc_)));
+  while (std::gcd(level_stride_, nc_) != 1) {
+    ++level_stride_;
+  }
   near_lowest_.assign(coarse_ground_.size(), kInf);
   scratch_.assign(coarse_ground_.size(), kInf);
   ground_.configure(nc_, config_.ground_scans);
@@ -450,9 +459,12 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
   // 0.5 m/s they read a third of the true shift, and the memory sank 3 cm in a second.
   ground_.place(coarse_x0_, coarse_y0_, scan_);
   if (config_.ground_scans > 0) {
+    // The first kLevelSamples pairs met row by row, the rows in a strided order that spreads
+    // them over the whole window (in their own order they would all come from its first rows).
     std::vector<float>& differences = differences_;
     differences.clear();
-    for (Eigen::Index cy = 0; cy < nc_; ++cy) {
+    Eigen::Index cy = 0;
+    for (Eigen::Index r = 0; r < nc_ && differences.size() < kLevelSamples; ++r) {
       for (Eigen::Index cx = 0; cx < nc_; ++cx) {
         const float known = ground_.at(cx, cy);
         if (!(known < kInf)) {
@@ -468,6 +480,8 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
           differences.push_back(zmin_[cell] - known);
         }
       }
+      cy += level_stride_;
+      cy = cy >= nc_ ? cy - nc_ : cy;
     }
     if (differences.size() >= 8) {
       const auto offset = static_cast<float>(std::clamp(median(differences), -0.2, 0.2));

@@ -157,6 +157,7 @@ class LocalMap {
   std::vector<std::int32_t> coarse_row_;  // fine row -> ground-reference row
   std::vector<float> coarse_ground_;      // per ground-reference cell: this scan's lowest ground
   std::vector<std::int32_t> coarse_ground_cell_;  // and the fine cell it lies in
+  Eigen::Index level_stride_ = 1;                 // rows, of the walk that samples the re-levelling
   std::vector<float> near_lowest_;  // per ground-reference cell: lowest within edge_reach
   std::vector<float> scratch_;
   std::vector<float> differences_;
