@@ -455,8 +455,9 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
   // obstacles; the median is the ground's shift). The fine cell, not the coarse one: the rings
   // move with the robot, so within a coarse cell the newest scan's returns lie systematically
   // further along the robot's way than the remembered ones, and on a slope the coarse cells'
-  // differences read the slope over that shift as well; on a 1:12 plane walked down at
-  // 0.5 m/s they read a third of the true shift, and the memory sank 3 cm in a second.
+  // differences read the slope over that shift as well; on a tilted plane of the scene suite
+  // walked down they read a fifth to a half of the true shift, and the memory sank 3-4 cm in a
+  // second.
   ground_.place(coarse_x0_, coarse_y0_, scan_);
   if (config_.ground_scans > 0) {
     // The first kLevelSamples pairs met row by row, the rows in a strided order that spreads

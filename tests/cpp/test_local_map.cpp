@@ -174,11 +174,11 @@ std::vector<float> heights_near(const LocalMap& map, double x, double y, double 
 TEST(LocalMap, TheRememberedGroundStaysLevelOnAPlaneWalkedDown) {
   // A 1:12 plane walked down at 0.5 m/s for 2 s. The rings move with the robot, so within a
   // coarse cell of the ground memory the newest returns lie further down the slope than the
-  // remembered ones: re-levelled coarse cell by coarse cell, the memory read about half of the
-  // true 4.2 mm shift a scan and sank scan after scan. Compared fine cell by fine cell the
-  // shift is read within a millimetre; the heights above the reference are then the plane's
-  // rise within a coarse cell of the reference (up to 1.8 cm), a single scan's as much as the
-  // twentieth's.
+  // remembered ones: re-levelled coarse cell by coarse cell, the memory read the true 4.2 mm
+  // shift a scan more than 1.2 mm short and sank scan after scan (that re-levelling fails the
+  // shift's check below). Compared fine cell by fine cell the shift is read within a
+  // millimetre; the heights above the reference are then the plane's rise within a coarse cell
+  // of the reference (up to 1.8 cm in a single scan) and stay under 3 cm after twenty scans.
   const Surface plane = [](double x, double) { return x / 12.0; };
   LocalMap map(config());
   double worst = 0.0;
