@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 #include <string>
 
@@ -14,6 +15,8 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 // Scans that must see a cell as an obstacle before it is remembered: a walker's surface moves
 // on within three scans (0.2 s: 0.3 m at 1.5 m/s), a static object's stays.
 constexpr std::int32_t kConfirm = 3;
+// Pairs of remembered and newest ground whose median re-levels the memory.
+constexpr std::size_t kLevelSamples = 512;
 
 void require(bool ok, const char* message) {
   if (!ok) {
@@ -77,6 +80,13 @@ LocalMap::LocalMap(const LocalMapConfig& config) : config_(config) {
   coarse_col_.resize(static_cast<std::size_t>(n_));
   coarse_row_.resize(static_cast<std::size_t>(n_));
   coarse_ground_.assign(static_cast<std::size_t>(nc_ * nc_), kInf);
+  coarse_ground_cell_.assign(coarse_ground_.size(), 0);
+  // A row stride coprime to the coarse rows, near 0.618 of them: the walk visits every row once.
+  level_stride_ =
+      std::max<Eigen::Index>(1, static_cast<Eigen::Index>(0.618 * static_cast<double>(nc_)));
+  while (std::gcd(level_stride_, nc_) != 1) {
+    ++level_stride_;
+  }
   near_lowest_.assign(coarse_ground_.size(), kInf);
   scratch_.assign(coarse_ground_.size(), kInf);
   ground_.configure(nc_, config_.ground_scans);
@@ -175,14 +185,20 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
   // Pairs of neighbouring returns of the range image: consecutive rings of a column, and the
   // same ring in neighbouring columns, a nearer return N and a farther F. On ground no steeper
   // than max_slope and no rougher than `roughness`:
-  //   - F stands no more than step_height + max_slope * (its extra reach) above N; a return
+  //   - F stands no more than roughness + max_slope * (its extra reach) above N; a return
   //     that stands higher is a step up (a curb's face, however far the street's last ring);
   //   - the ray to F passed (nearly) over N, so it would have met the ground no later than
   //     where it comes down to the lowest such ground could be after N,
   //     z_N - roughness - max_slope (r - r_N); a return beyond that, and lower than N by more
-  //     than a step, lies past a drop. The ground ended between N and the point where the ray
-  //     to F came down to N's height, and that stretch (a drop-off's lip and the shadow behind
+  //     than a step, lies past a drop. So does one lower by a step when N itself stands more
+  //     than the roughness above the reference (the lower envelope of max_slope cones on the
+  //     returns, remembered ground included): no ground within the slope and the roughness
+  //     reaches from there up to N. The ground ended between N and the point where the ray to
+  //     F came down to N's height, and that stretch (a drop-off's lip and the shadow behind
   //     it, the far edge of a raised curb) is marked.
+  // What ground may do is bounded by max_slope and roughness, so those bound the evidence; a
+  // step_height in their place (0.07 m against 0.04 m) left the lips of 0.12-0.2 m drops 3.4-4.6 m
+  // away and low curbs 5-5.5 m away unmarked.
   const RangeImage& image = images_[newest_image_];
   if (image.empty()) {
     return;
@@ -211,7 +227,7 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
     if (!(f.r > n.r) || !(n.r > 0.0)) {
       return;
     }
-    if (f.z - n.z > step + slope * (f.r - n.r)) {
+    if (f.z - n.z > rough + slope * (f.r - n.r)) {
       mark(f.x, f.y, static_cast<float>(f.z - n.z), stats);
       return;
     }
@@ -223,7 +239,7 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
     const double descent = (h - f.z) / f.r;  // the ray's drop per metre
     const bool beyond =
         descent > slope && f.r > (h - n.z + rough - slope * n.r) / (descent - slope) + kRangeNoise;
-    if (beyond || above_ground(n.x, n.y, n.z) > step) {
+    if (beyond || above_ground(n.x, n.y, n.z) > rough) {
       const double cross = std::min((h - n.z) / descent, n.r + kLongestLip);
       const double ux = (n.x - sx) / n.r;
       const double uy = (n.y - sy) / n.r;
@@ -263,8 +279,9 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
   }
   // The last return of a column has no F: the ray above it met nothing within the crop, which
   // reaches farther than any walkable ground behind a raised top would let the ray fly. On a
-  // top standing a step above the reference (the far edge of a raised curb, whose lower ground
-  // behind lies in its shadow) that is the same evidence as an F past the drop.
+  // top standing more than the roughness above the reference (the far edge of a raised curb,
+  // whose lower ground behind lies in its shadow) that is the same evidence as an F past the
+  // drop.
   for (int col = 0; col < cols; ++col) {
     const std::int32_t last = below_[static_cast<std::size_t>(col)];
     if (last < 0) {
@@ -275,7 +292,7 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
       continue;
     }
     const double height = above_ground(n.x, n.y, n.z);
-    if (height > step) {
+    if (height > rough) {
       mark(n.x, n.y, static_cast<float>(height), stats);
     }
   }
@@ -434,20 +451,38 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
   stats.known_cells = newest_cells_;
 
   // 2. The remembered ground joins the reference, re-levelled against the newest scan where
-  // both have a return (the newest cells' lowest returns include obstacles; the median is the
-  // ground's shift).
+  // both have a return in the same fine cell (the newest cells' lowest returns include
+  // obstacles; the median is the ground's shift). The fine cell, not the coarse one: the rings
+  // move with the robot, so within a coarse cell the newest scan's returns lie systematically
+  // further along the robot's way than the remembered ones, and on a slope the coarse cells'
+  // differences read the slope over that shift as well; on a tilted plane of the scene suite
+  // walked down they read a fifth to a half of the true shift, and the memory sank 3-4 cm in a
+  // second.
   ground_.place(coarse_x0_, coarse_y0_, scan_);
   if (config_.ground_scans > 0) {
+    // The first kLevelSamples pairs met row by row, the rows in a strided order that spreads
+    // them over the whole window (in their own order they would all come from its first rows).
     std::vector<float>& differences = differences_;
     differences.clear();
-    for (Eigen::Index cy = 0; cy < nc_ && differences.size() < 512; ++cy) {
+    Eigen::Index cy = 0;
+    for (Eigen::Index r = 0; r < nc_ && differences.size() < kLevelSamples; ++r) {
       for (Eigen::Index cx = 0; cx < nc_; ++cx) {
-        const float newest = reference_.lowest(cx, cy);
         const float known = ground_.at(cx, cy);
-        if (newest < kInf && known < kInf) {
-          differences.push_back(newest - known);
+        if (!(known < kInf)) {
+          continue;
+        }
+        const std::int64_t ix = ground_.fine_x(cx, cy) - origin_ix_;
+        const std::int64_t iy = ground_.fine_y(cx, cy) - origin_iy_;
+        if (ix < 0 || iy < 0 || ix >= n_ || iy >= n_) {
+          continue;
+        }
+        const auto cell = static_cast<std::size_t>(iy * n_ + ix);
+        if (count_[cell] != 0) {
+          differences.push_back(zmin_[cell] - known);
         }
       }
+      cy += level_stride_;
+      cy = cy >= nc_ ? cy - nc_ : cy;
     }
     if (differences.size() >= 8) {
       const auto offset = static_cast<float>(std::clamp(median(differences), -0.2, 0.2));
@@ -502,9 +537,9 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       if (certain) {
         certain_.push_back(cell);
       }
-    } else if (keep_ground) {
-      float& lowest = coarse_ground_[coarse];
-      lowest = std::min(lowest, zmin);
+    } else if (keep_ground && zmin < coarse_ground_[coarse]) {
+      coarse_ground_[coarse] = zmin;
+      coarse_ground_cell_[coarse] = cell;
     }
   }
   if (keep_ground) {
@@ -512,7 +547,11 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       float* row = coarse_ground_.data() + cy * nc_;
       for (Eigen::Index cx = 0; cx < nc_; ++cx) {
         if (row[cx] < kInf) {
-          ground_.observe(cx, cy, row[cx]);
+          Eigen::Index ix = 0;
+          Eigen::Index iy = 0;
+          locate(coarse_ground_cell_[static_cast<std::size_t>(cy * nc_ + cx)], ix, iy);
+          ground_.observe(cx, cy, row[cx], static_cast<std::int32_t>(origin_ix_ + ix),
+                          static_cast<std::int32_t>(origin_iy_ + iy));
           row[cx] = kInf;
         }
       }

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <random>
@@ -150,6 +151,104 @@ TEST(LocalMap, ARaisedTopsLastReturnIsMarkedWhenTheRayBeyondMeetsNothing) {
   }
   EXPECT_GT(far_top, 20);  // the ring along 2 m of the strip
   EXPECT_EQ(beyond, 0);
+}
+
+// Heights above the ground reference of the cells with a return within `reach` of (x, y).
+std::vector<float> heights_near(const LocalMap& map, double x, double y, double reach) {
+  std::vector<float> out;
+  const GridGeometry& g = map.geometry();
+  const Eigen::Index n = map.cells_per_side();
+  for (Eigen::Index iy = 0; iy < n; ++iy) {
+    for (Eigen::Index ix = 0; ix < n; ++ix) {
+      const float h = map.height()[iy * n + ix];
+      const double cx = g.origin_x + (static_cast<double>(ix) + 0.5) * g.resolution;
+      const double cy = g.origin_y + (static_cast<double>(iy) + 0.5) * g.resolution;
+      if (std::isfinite(h) && std::hypot(cx - x, cy - y) <= reach) {
+        out.push_back(h);
+      }
+    }
+  }
+  return out;
+}
+
+TEST(LocalMap, TheRememberedGroundStaysLevelOnAPlaneWalkedDown) {
+  // A 1:12 plane walked down at 0.5 m/s for 2 s. The rings move with the robot, so within a
+  // coarse cell of the ground memory the newest returns lie further down the slope than the
+  // remembered ones: re-levelled coarse cell by coarse cell, the memory read the true 4.2 mm
+  // shift a scan more than 1.2 mm short and sank scan after scan (that re-levelling fails the
+  // shift's check below). Compared fine cell by fine cell the shift is read within a
+  // millimetre; the heights above the reference are then the plane's rise within a coarse cell
+  // of the reference (up to 1.8 cm in a single scan) and stay under 3 cm after twenty scans.
+  const Surface plane = [](double x, double) { return x / 12.0; };
+  LocalMap map(config());
+  double worst = 0.0;
+  for (int k = 0; k < 20; ++k) {
+    const double x = -0.05 * k;
+    const auto xyz = scan(plane, x, 0.0, 0.005, k + 1);
+    const LocalMapStats stats = map.update(xyz.data(), xyz.size() / 3, x, 0.0);
+    if (k > 0) {
+      // Each step down lifts every remembered height by 0.05 / 12 in the robot's frame.
+      EXPECT_NEAR(stats.ground_offset, 0.05 / 12.0, 0.0012) << "scan " << k;
+    }
+    auto h = heights_near(map, x, 0.0, 5.0);
+    ASSERT_GT(h.size(), 1000u);
+    const auto at = h.begin() + static_cast<std::ptrdiff_t>(0.99 * static_cast<double>(h.size()));
+    std::nth_element(h.begin(), at, h.end());
+    worst = std::max(worst, static_cast<double>(*at));
+  }
+  EXPECT_LT(worst, 0.03);
+  EXPECT_EQ(map.obstacle_cells().size(), 0u);
+}
+
+TEST(LocalMap, ADropOffsLipIsMarkedAsTheRobotWalksTowardsItFromBeyondThreeMetres) {
+  // A 0.16 m drop 3.8 m ahead (3.25 m at the end), walked towards at 0.5 m/s. The ring that
+  // passes over the lip comes down on the lower ground about 1.3 m beyond it, where ground
+  // falling at max_slope could have hidden it; the lower ground the earlier scans saw sets the
+  // reference 0.04-0.07 m below the lip: more than the ground's roughness allows, less than a
+  // step. Judged against step_height, as before, no cell of this lip was marked (nor of a
+  // 0.12 m drop 3.4 m ahead, nor of a 0.2 m one 3.8-4.6 m ahead).
+  const Surface drop = [](double x, double) { return x > 3.8 ? -0.16 : 0.0; };
+  LocalMap map(config());
+  for (int k = 0; k < 12; ++k) {
+    const double x = 0.05 * k;
+    const auto xyz = scan(drop, x, 0.0, 0.005, k + 1);
+    map.update(xyz.data(), xyz.size() / 3, x, 0.0);
+  }
+  int lip = 0;
+  int platform = 0;
+  for (const auto& [x, y] : obstacles(map)) {
+    if (std::fabs(y) > 1.0) {
+      continue;
+    }
+    lip += x > 3.5 && x < 3.85 ? 1 : 0;
+    platform += x < 3.3 ? 1 : 0;
+  }
+  EXPECT_GT(lip, 60);  // 138 cells along 2 m of the edge
+  EXPECT_EQ(platform, 0);
+}
+
+TEST(LocalMap, ALowCurbReachedByOneRingPairIsAStepUpWithinTheRoughnessOfTheGround) {
+  // A 0.1 m strip 0.6 m wide, 5.5 m ahead (4.95 m at the end), where the rings are 0.55 m
+  // apart: the strip stands above the street's last return by less than step_height +
+  // max_slope * 0.55 (0.12 m), more than the roughness + max_slope * 0.55 (0.09 m) that ground
+  // may rise over that reach. Judged against step_height, as before, no cell of it was marked.
+  const Surface curb = [](double x, double) { return x >= 5.5 && x <= 6.1 ? 0.10 : 0.0; };
+  LocalMap map(config());
+  for (int k = 0; k < 12; ++k) {
+    const double x = 0.05 * k;
+    const auto xyz = scan(curb, x, 0.0, 0.005, k + 1);
+    map.update(xyz.data(), xyz.size() / 3, x, 0.0);
+  }
+  int edge = 0;
+  int elsewhere = 0;
+  for (const auto& [x, y] : obstacles(map)) {
+    if (std::fabs(y) > 1.0) {
+      continue;
+    }
+    (std::fabs(x - 5.5) < 0.2 ? edge : elsewhere) += 1;
+  }
+  EXPECT_GT(edge, 15);  // 30 cells along 2 m of the edge
+  EXPECT_EQ(elsewhere, 0);
 }
 
 TEST(LocalMap, StaticCellsAreRememberedAndClearedByRaysThatPassThrough) {
