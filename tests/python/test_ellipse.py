@@ -71,10 +71,38 @@ def reference_area(points: NDArray[np.float64]) -> float:
         options={"ftol": 1e-14, "maxiter": 1000},
     )
     B, d = unpack(result.x)
+    if np.linalg.eigvalsh(B).min() <= 0.0:
+        # SLSQP stepped out of the positive definite cone (it does, rarely, on thin hulls): the
+        # same problem again with B = L L' (L lower triangular), which never leaves it
+        B, d = _cholesky_solve(q, radius)
     worst = math.sqrt(np.max(np.sum((q @ B + d) ** 2, axis=1)))
     det = np.linalg.det(B / worst)
     assert det > 0
     return math.pi / det * scale * scale
+
+
+def _cholesky_solve(q: NDArray[np.float64], radius: float):
+    def unpack(z):
+        lower = np.array([[z[0], 0.0], [z[1], z[2]]])
+        return lower @ lower.T, z[3:]
+
+    def objective(z):
+        return -2.0 * math.log(max(abs(z[0] * z[2]), 1e-300))
+
+    def constraints(z):
+        B, d = unpack(z)
+        r = q @ B + d
+        return 1.0 - np.sum(r * r, axis=1)
+
+    z0 = np.array([1.0 / math.sqrt(radius), 0.0, 1.0 / math.sqrt(radius), 0.0, 0.0])
+    result = minimize(
+        objective,
+        z0,
+        method="SLSQP",
+        constraints=[{"type": "ineq", "fun": constraints}],
+        options={"ftol": 1e-14, "maxiter": 1000},
+    )
+    return unpack(result.x)
 
 
 def cell_corners(cells: NDArray[np.int64], origin, res: float) -> NDArray[np.float64]:
