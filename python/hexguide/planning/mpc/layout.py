@@ -11,7 +11,8 @@ acceleration bounds (if set), slack >= 0 (soft mode), cane angle rows (`theta_k 
 delta_2,k >= -bound` and `psi_k - theta_k + delta_2,k >= -bound` on the branch of the nominal
 plan, with psi_k a variable or held, sharing the user's slack), CBF rows ordered (agent,
 obstacle, k), then (soft mode with a `contact_floor`) the contact floor's rows in the same order:
-`h_{k+1} >= -depth` linearised, on the static obstacles (-inf on the others), without slack.
+`h_{k+1} >= -depth` linearised, on the obstacles `MPCConfig.floor_obstacles` picks (-inf on the
+others), without slack.
 Where the plan the pass linearises about is below the floor, the row asks only that the step
 go no deeper (along the row's gradient) than that plan: the plan itself meets every row of the
 QP it is linearised about, so the floor never makes the QP infeasible.
