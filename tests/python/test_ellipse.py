@@ -51,50 +51,37 @@ def reference_area(points: NDArray[np.float64]) -> float:
     q = (hull - centre) / scale
     radius = 1.01 * np.linalg.norm(q, axis=1).max()
 
-    def unpack(z):
+    def symmetric(z):
         return np.array([[z[0], z[1]], [z[1], z[2]]]), z[3:]
 
-    def objective(z):
-        return -math.log(max(z[0] * z[2] - z[1] ** 2, 1e-300))
+    def cholesky(z):
+        lower = np.array([[z[0], 0.0], [z[1], z[2]]])
+        return lower @ lower.T, z[3:]
 
-    def constraints(z):
-        B, d = unpack(z)
-        r = q @ B + d
-        return 1.0 - np.sum(r * r, axis=1)
-
-    z0 = np.array([1.0 / radius, 0.0, 1.0 / radius, 0.0, 0.0])
-    result = minimize(
-        objective,
-        z0,
-        method="SLSQP",
-        constraints=[{"type": "ineq", "fun": constraints}],
-        options={"ftol": 1e-14, "maxiter": 1000},
-    )
-    B, d = unpack(result.x)
+    B, d = _slsqp(q, symmetric, np.array([1.0 / radius, 0.0, 1.0 / radius, 0.0, 0.0]))
     if np.linalg.eigvalsh(B).min() <= 0.0:
         # SLSQP stepped out of the positive definite cone (it does, rarely, on thin hulls): the
         # same problem again with B = L L' (L lower triangular), which never leaves it
-        B, d = _cholesky_solve(q, radius)
+        root = 1.0 / math.sqrt(radius)
+        B, d = _slsqp(q, cholesky, np.array([root, 0.0, root, 0.0, 0.0]))
     worst = math.sqrt(np.max(np.sum((q @ B + d) ** 2, axis=1)))
     det = np.linalg.det(B / worst)
     assert det > 0
     return math.pi / det * scale * scale
 
 
-def _cholesky_solve(q: NDArray[np.float64], radius: float):
-    def unpack(z):
-        lower = np.array([[z[0], 0.0], [z[1], z[2]]])
-        return lower @ lower.T, z[3:]
+def _slsqp(q: NDArray[np.float64], unpack, z0: NDArray[np.float64]):
+    """min -log det B subject to |q B + d| <= 1 over z, with (B, d) = unpack(z)."""
 
     def objective(z):
-        return -2.0 * math.log(max(abs(z[0] * z[2]), 1e-300))
+        B, _ = unpack(z)
+        return -math.log(max(B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0], 1e-300))
 
     def constraints(z):
         B, d = unpack(z)
         r = q @ B + d
         return 1.0 - np.sum(r * r, axis=1)
 
-    z0 = np.array([1.0 / math.sqrt(radius), 0.0, 1.0 / math.sqrt(radius), 0.0, 0.0])
     result = minimize(
         objective,
         z0,

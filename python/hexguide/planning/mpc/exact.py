@@ -250,7 +250,8 @@ def evaluate(
     else:
         slack, violation, violation_sum, violation_sq = weights.no_slack, worst, total, squares
     h_list = list(h) if agents else weights.no_barrier(obs.shape[0])
-    floor = floor_shortfall(cfg, h_list, obs, states)
+    # the default planner has no floor: its hot path shares one read-only zero array
+    floor = floor_shortfall(cfg, h_list, obs, states) if cfg.floor_rows else weights.no_slack
     return ExactPlan(
         inputs=inputs,
         states=states,
