@@ -162,7 +162,7 @@ class ExactPlan:
     tracking : the eq. 22 cost without the slack term; cost : with it.
     headings : (Z+1,) the user's headings psi_k along the states (the trailer's prediction, or
         theta_k + phi on the rigid cane).
-    floor : (2, Z) how far each agent is below the contact floor of the static obstacles, per
+    floor : (2, Z) how far each agent is below the contact floor of the floored obstacles, per
         step (`MPCConfig.contact_floor`); floor_price : its price in the merit.
     """
 
