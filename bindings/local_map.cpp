@@ -61,6 +61,7 @@ py::dict update(PyLocalMap& self, const py::handle& points_obj, double robot_x, 
   py::dict out;
   out["known_cells"] = stats.known_cells;
   out["obstacle_cells"] = stats.obstacle_cells;
+  out["structure_cells"] = stats.structure_cells;
   out["ground_records"] = stats.ground_records;
   out["remembered"] = stats.remembered;
   out["remembered_new"] = stats.remembered_new;
@@ -87,6 +88,7 @@ void bind_local_map(py::module_& m) {
       .def_readwrite("ground_scans", &LocalMapConfig::ground_scans)
       .def_readwrite("memory_scans", &LocalMapConfig::memory_scans)
       .def_readwrite("free_scans", &LocalMapConfig::free_scans)
+      .def_readwrite("structure_scans", &LocalMapConfig::structure_scans)
       .def_readwrite("clear_margin", &LocalMapConfig::clear_margin)
       .def_readwrite("footprint_radius", &LocalMapConfig::footprint_radius)
       .def_readwrite("edge_margin", &LocalMapConfig::edge_margin)
@@ -138,7 +140,12 @@ seen from above (robot_x, robot_y). Returns the scan's counters as a dict.)doc")
           "certain_cells",
           [](const PyLocalMap& self) { return copy_cells(self.map.certain_cells()); },
           "Flat indices of the obstacle cells that are obstacles on their own "
-          "(an upright surface or a tall return in the cell).");
+          "(an upright surface or a tall return in the cell).")
+      .def_property_readonly(
+          "structure_cells",
+          [](const PyLocalMap& self) { return copy_cells(self.map.structure_cells()); },
+          "Flat indices of the obstacle cells that are static structure: remembered cells "
+          "that structure_scans scans or more saw as obstacles and none saw through.");
 }
 
 }  // namespace

@@ -202,6 +202,10 @@ void bind_tracking(py::module_& m) {
           "(n, m) centre distances from the tracks to detections (m, 5); pairs outside the gate "
           "hold `outside`.")
       .def("clear", &ObstacleTrackSet::clear)
+      .def(
+          "erase",
+          [](ObstacleTrackSet& set, const py::handle& rows) { set.erase(as_rows(rows, "rows")); },
+          py::arg("rows"), "Remove the tracks at rows (k,); the others keep their order.")
       .def_property_readonly("size", &ObstacleTrackSet::size)
       .def_property_readonly("has_time", &ObstacleTrackSet::has_time)
       .def_property_readonly("time", &ObstacleTrackSet::time)

@@ -53,6 +53,7 @@ void LocalMapConfig::validate() const {
   require(ground_scans >= 0, "ground_scans must be >= 0");
   require(memory_scans >= 0, "memory_scans must be >= 0");
   require(free_scans >= 0, "free_scans must be >= 0");
+  require(structure_scans >= 1, "structure_scans must be >= 1");
   require(std::isfinite(clear_margin) && clear_margin >= 0.0,
           "clear_margin must be finite and >= 0");
   require(std::isfinite(footprint_radius) && footprint_radius >= 0.0,
@@ -324,6 +325,7 @@ void LocalMap::clear_last() {
   touched_.clear();
   obstacles_.clear();
   certain_.clear();
+  structure_.clear();
   marked_.clear();
   newest_cells_ = 0;
 }
@@ -641,6 +643,7 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
     }
     // Remembered cells this scan did not see as obstacles are obstacles too.
     std::size_t remembered = 0;
+    const std::int32_t structure_hits = std::max(kConfirm, config_.structure_scans);
     for (const Remembered& m : memory_) {
       if (m.hits < kConfirm) {
         continue;
@@ -649,21 +652,24 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       const Eigen::Index ix = m.gx - origin_ix_;
       const Eigen::Index iy = m.gy - origin_iy_;
       const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
-      if (binary_[cell] != 0) {
-        continue;
+      if (binary_[cell] == 0) {
+        if (in_footprint(ix, iy)) {
+          ++stats.footprint_cells;
+          continue;
+        }
+        binary_[cell] = 1;
+        obstacles_.push_back(cell);
+        if (std::isnan(height_[cell])) {
+          height_[cell] = m.height;
+          touched_.push_back(cell);
+        }
       }
-      if (in_footprint(ix, iy)) {
-        ++stats.footprint_cells;
-        continue;
-      }
-      binary_[cell] = 1;
-      obstacles_.push_back(cell);
-      if (std::isnan(height_[cell])) {
-        height_[cell] = m.height;
-        touched_.push_back(cell);
+      if (m.hits >= structure_hits) {
+        structure_.push_back(cell);
       }
     }
     stats.remembered = remembered;
+    stats.structure_cells = structure_.size();
   }
   stats.obstacle_cells = obstacles_.size();
   return stats;

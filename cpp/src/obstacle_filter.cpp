@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "hexguide/bounding_ellipse.hpp"
 
@@ -577,6 +578,26 @@ void ObstacleTrackSet::clear() {
   tracks_.clear();
   has_time_ = false;
   time_ = 0.0;
+}
+
+void ObstacleTrackSet::erase(const std::vector<int>& rows) {
+  std::vector<char> gone(tracks_.size(), 0);
+  for (const int row : rows) {
+    if (row < 0 || row >= size()) {
+      throw std::invalid_argument("erase: track row out of range");
+    }
+    gone[static_cast<std::size_t>(row)] = 1;
+  }
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < tracks_.size(); ++i) {
+    if (gone[i] == 0) {
+      if (kept != i) {
+        tracks_[kept] = std::move(tracks_[i]);
+      }
+      ++kept;
+    }
+  }
+  tracks_.erase(tracks_.begin() + static_cast<std::ptrdiff_t>(kept), tracks_.end());
 }
 
 std::vector<int> ObstacleTrackSet::reported(bool include_tentative) const {

@@ -59,6 +59,11 @@ _FILTER_NON_NEGATIVE = ("q_static", "q_velocity", "q_jerk", "q_axis", "q_theta")
 _MAX_PREDICT_DT = 60.0
 _MAX_NOISE = 1e6
 
+#: A missed track whose centre lies within this distance (m) of a settled ellipse's axes (the
+#: ellipse grown by it on both) has become that structure: a wall's or a post's old track, or
+#: a walker who stopped. About two cells of the map's 5 cm, and far less than a walker's width.
+SETTLED_MARGIN = 0.1
+
 # Cost of a pair outside the gate: large enough that the assignment first maximises the number
 # of pairs inside the gate, finite so scipy accepts it.
 _OUTSIDE_GATE = 1e9
@@ -201,6 +206,8 @@ class TrackerStatus:
     tracks_confirmed: int = 0
     """Tracks currently confirmed or coasting."""
     last_time: Optional[float] = None
+    tracks_settled: int = 0
+    """Missed tracks deleted because they lay inside a frame's settled structure."""
 
     @property
     def tracks_deleted(self) -> int:
@@ -285,6 +292,7 @@ class ObstacleTracker:
         self._nonfinite = 0
         self._out_of_range = 0
         self._born0 = 0
+        self._settled = 0
         self._lock = threading.RLock()
 
     @property
@@ -296,6 +304,7 @@ class ObstacleTracker:
         with self._lock:
             self._set.clear()
             self._frames = self._stale = self._nonfinite = self._out_of_range = 0
+            self._settled = 0
             self._born0 = self._set.next_id
 
     @property
@@ -317,9 +326,10 @@ class ObstacleTracker:
                 tracks_alive=int(statuses.size),
                 tracks_confirmed=int(np.count_nonzero(statuses != TrackStatus.TENTATIVE)),
                 last_time=self.last_time,
+                tracks_settled=self._settled,
             )
 
-    def update(self, t: float, ellipses: Any) -> TrackerStatus:
+    def update(self, t: float, ellipses: Any, settled: Any = None) -> TrackerStatus:
         """Take the ellipses of the frame stamped ``t`` (s).
 
         Parameters
@@ -332,6 +342,13 @@ class ObstacleTracker:
             ``(cx, cy, a, b, theta)`` rows; any labelling of an ellipse is accepted. Rows with
             NaN or inf are dropped and counted (``rows_dropped_nonfinite``); a finite row with a
             semi-axis <= 0 raises ValueError.
+        settled : array_like, shape (k, 5), optional
+            Ellipses of static structure that the frame does not give the tracker to follow
+            (the perception stage's ``ellipse_structure``). A track that no detection of this
+            frame updated and whose centre lies inside one of them, grown by
+            ``SETTLED_MARGIN``, is an object that has settled into the structure: it is
+            deleted (``tracks_settled``) rather than left to coast on its last velocity. Rows
+            with NaN or inf are ignored.
 
         Returns
         -------
@@ -354,6 +371,12 @@ class ObstacleTracker:
         far = int(in_range.size - np.count_nonzero(in_range))
         if far:
             detections = np.ascontiguousarray(detections[in_range])
+        structure = None
+        if settled is not None:
+            structure = _as_ellipses(settled)
+            structure = structure[np.isfinite(structure).all(axis=1)]
+            if structure.shape[0] and not (structure[:, 2:4] > 0.0).all():
+                raise ValueError("settled ellipses must have semi-axes a, b > 0")
         with self._lock:
             if self._set.has_time and t <= self._set.time:
                 self._stale += 1
@@ -363,8 +386,26 @@ class ObstacleTracker:
             self._set.advance(t)
             track_rows, det_rows = self._associate(detections)
             self._set.apply(track_rows, det_rows, detections)
+            if structure is not None and structure.shape[0] and self._set.size:
+                self._retire_settled(t, structure)
             self._frames += 1
             return self.status
+
+    def _retire_settled(self, t: float, structure: NDArray[np.float64]) -> None:
+        _ids, _status, _hits, last_hit, states, _p = self._set.tracks()
+        missed = np.flatnonzero(last_hit < t)
+        if missed.size == 0:
+            return
+        centres = states[missed, :2]
+        dx = centres[:, None, 0] - structure[None, :, 0]
+        dy = centres[:, None, 1] - structure[None, :, 1]
+        c, s = np.cos(structure[:, 4]), np.sin(structure[:, 4])
+        u = (c * dx + s * dy) / (structure[:, 2] + SETTLED_MARGIN)
+        v = (-s * dx + c * dy) / (structure[:, 3] + SETTLED_MARGIN)
+        inside = (u * u + v * v <= 1.0).any(axis=1)
+        if inside.any():
+            self._set.erase(missed[inside])
+            self._settled += int(np.count_nonzero(inside))
 
     def _associate(self, detections: NDArray[np.float64]) -> Tuple[NDArray[Any], NDArray[Any]]:
         n, m = self._set.size, detections.shape[0]

@@ -265,6 +265,15 @@ TEST(LocalMap, StaticCellsAreRememberedAndClearedByRaysThatPassThrough) {
   }
   const std::size_t seen = map.obstacle_cells().size();
   ASSERT_GT(seen, 3u);
+  // Static structure once structure_scans scans have seen it, and then every cell of the box.
+  EXPECT_TRUE(map.structure_cells().empty());
+  for (int k = 3; k < cfg.structure_scans; ++k) {
+    const auto xyz = scan(box);
+    map.update(xyz.data(), xyz.size() / 3, 0.0, 0.0);
+    EXPECT_EQ(map.obstacle_cells().size(), seen) << "scan " << k;
+    EXPECT_EQ(map.structure_cells().size(), k + 1 < cfg.structure_scans ? 0u : seen)
+        << "scan " << k;
+  }
   // A scan with no returns there at all (blocked by a dropout): the box is remembered.
   auto xyz = scan(box);
   std::vector<float> blind;
@@ -276,12 +285,14 @@ TEST(LocalMap, StaticCellsAreRememberedAndClearedByRaysThatPassThrough) {
   }
   map.update(blind.data(), blind.size() / 3, 0.0, 0.0);
   EXPECT_EQ(map.obstacle_cells().size(), seen);
+  EXPECT_EQ(map.structure_cells().size(), seen);
   // The box is gone and rays reach the ground beyond it: cleared within two scans.
   for (int k = 0; k < 2; ++k) {
     xyz = scan(flat);
     map.update(xyz.data(), xyz.size() / 3, 0.0, 0.0);
   }
   EXPECT_EQ(map.obstacle_cells().size(), 0u);
+  EXPECT_EQ(map.structure_cells().size(), 0u);
 }
 
 TEST(LocalMap, SomethingThatMovesIntoSpaceJustSeenFreeIsNotRemembered) {
@@ -294,10 +305,12 @@ TEST(LocalMap, SomethingThatMovesIntoSpaceJustSeenFreeIsNotRemembered) {
     };
     const auto xyz = scan(post);
     map.update(xyz.data(), xyz.size() / 3, 0.0, 0.0);
-    // Only the post where it is now is an obstacle: no trail.
+    // Only the post where it is now is an obstacle: no trail, and none of it is structure.
     for (const auto& [x, y] : obstacles(map)) {
       EXPECT_LT(std::hypot(x - 3.0, y - py), 0.35) << "scan " << k;
     }
+    EXPECT_FALSE(map.obstacle_cells().empty()) << "scan " << k;
+    EXPECT_TRUE(map.structure_cells().empty()) << "scan " << k;
   }
 }
 
@@ -320,6 +333,9 @@ TEST(LocalMap, ValidatesItsConfiguration) {
   EXPECT_THROW(LocalMap{c}, std::invalid_argument);
   c = config();
   c.resolution = 10.0;
+  EXPECT_THROW(LocalMap{c}, std::invalid_argument);
+  c = config();
+  c.structure_scans = 0;
   EXPECT_THROW(LocalMap{c}, std::invalid_argument);
   LocalMap map(config());
   EXPECT_THROW(map.update(nullptr, 3, 0.0, 0.0), std::invalid_argument);

@@ -157,6 +157,23 @@ TEST(ObstacleTrackSet, LifecycleAndIds) {
   EXPECT_THROW(set.apply({3}, {0}, det, 1), std::invalid_argument);
 }
 
+TEST(ObstacleTrackSet, EraseRemovesTheGivenRowsAndKeepsTheOthersInOrder) {
+  ObstacleTrackSet set(ObstacleFilterConfig{}, TrackLifecycleConfig{});
+  const double det[15] = {0, 0, 0.3, 0.2, 0, 1, 0, 0.3, 0.2, 0, 2, 0, 0.3, 0.2, 0};
+  set.advance(0.0);
+  set.apply({}, {}, det, 3);
+  set.erase({1, 1});
+  ASSERT_EQ(set.size(), 2);
+  EXPECT_EQ(set.id(0), 0);
+  EXPECT_EQ(set.id(1), 2);
+  EXPECT_DOUBLE_EQ(set.filter(1).state()(0), 2.0);
+  EXPECT_THROW(set.erase({2}), std::invalid_argument);
+  EXPECT_THROW(set.erase({-1}), std::invalid_argument);
+  EXPECT_EQ(set.size(), 2);
+  set.erase({});
+  EXPECT_EQ(set.size(), 2);
+}
+
 TEST(ObstacleTrackSet, GatedDistancesTightenForConfidentTracks) {
   TrackLifecycleConfig lifecycle;
   ObstacleTrackSet set(ObstacleFilterConfig{}, lifecycle);

@@ -172,12 +172,12 @@ def test_a_stale_pose_stops_the_robot_at_once_smoothly():
 
 def test_a_pose_jump_stops_the_robot_and_clears_the_map():
     controller, t, pose, last = _cruising_controller()
-    assert len(controller.tracker) > 0
+    assert controller.obstacles_at(t).shape[0] > 0
     jumped = pose + np.array([2.0, 1.0, 0.0])
     command, status = controller.step(t, jumped)
     assert Watchdog.POSE_JUMP in status.watchdogs
     assert [d.code for d in status.dropped] == ["jump"]
-    assert len(controller.tracker) == 0
+    assert len(controller.tracker) == 0 and controller.obstacles_at(t).shape[0] == 0
     assert command[0] == pytest.approx(last[0] - controller.config.robot.a_max * TICK)
     # it moves again once the pose has been plausible for pose_settle
     _, _, commands, statuses = _drive(controller, 2.5, _open_world(), t0=t + TICK, pose=jumped)
@@ -240,6 +240,52 @@ def test_rejected_or_missing_force_samples_zero_the_compliance_term():
     timeout = controller.config.watchdog.force_timeout
     _command, status = controller.step(0.04 + timeout + 0.01, (0.0, 0.0, 0.0))
     assert Watchdog.FORCE in status.watchdogs and not status.v_tgt.any()
+
+
+# ---------------------------------------------------------------------- structure and tracks
+def test_static_structure_reaches_the_planner_as_it_stands_and_only_what_moves_is_tracked():
+    # A robot standing still before a wall and a post, a walker crossing at 1 m/s.
+    from hexguide.sim.world import Pedestrian
+
+    world = World(
+        statics=(Box((3.0, 2.0), (4.0, 0.2), 0.0, 1.5), Cylinder((2.5, -1.0), 0.15, 1.0)),
+        pedestrians=(Pedestrian((4.0, -3.0), (0.0, 1.0), 0.25, 1.7),),
+    )
+    # Structure from the tenth scan on; the tracks the wall and the post had before coast for a
+    # second more.
+    controller = GuideController()
+    lidar = Lidar(seed=8)
+    for k in range(25):
+        t = 0.1 * k
+        controller.step(t, (0.0, 0.0, 0.0), cloud=lidar.scan(world, (0.0, 0.0, 0.0), t))
+    obstacles = controller.obstacles_at(t)
+    z = controller.config.mpc.horizon
+    assert obstacles.shape[1:] == (z + 1, 5)
+    still = (obstacles == obstacles[:, :1]).all(axis=(1, 2))
+    centres = obstacles[:, 0, :2]
+    on_wall = (np.abs(centres[:, 0] - 3.0) < 2.1) & (np.abs(centres[:, 1] - 2.0) < 0.3)
+    on_post = np.hypot(centres[:, 0] - 2.5, centres[:, 1] + 1.0) < 0.3
+    assert on_wall.any() and on_post.any()
+    assert still[on_wall | on_post].all()
+    # the tracker holds the walker and no piece of the wall or the post
+    _ids, tracked = controller.tracker.predict(z, controller.config.mpc.dt, include_tentative=True)
+    walker = world.pedestrians[0].at(t).center
+    assert tracked.shape[0] >= 1
+    gaps = np.hypot(tracked[:, 0, 0] - walker[0], tracked[:, 0, 1] - walker[1])
+    assert gaps.min() < 0.3
+    t_wall = (np.abs(tracked[:, 0, 0] - 3.0) < 2.1) & (np.abs(tracked[:, 0, 1] - 2.0) < 0.3)
+    t_post = np.hypot(tracked[:, 0, 0] - 2.5, tracked[:, 0, 1] + 1.0) < 0.3
+    assert not (t_wall | t_post).any()
+    # the walker is predicted to move on; with the split off, the wall and post are tracked
+    mover = np.argmin(np.hypot(centres[:, 0] - walker[0], centres[:, 1] - walker[1]))
+    assert obstacles[mover, -1, 1] - obstacles[mover, 0, 1] > 0.3 * z * controller.config.mpc.dt
+    plain = GuideController(GuideConfig.from_mapping({"perception": {"split_structure": False}}))
+    lidar = Lidar(seed=8)
+    for k in range(25):
+        t = 0.1 * k
+        plain.step(t, (0.0, 0.0, 0.0), cloud=lidar.scan(world, (0.0, 0.0, 0.0), t))
+    _ids, everything = plain.tracker.predict(z, plain.config.mpc.dt, include_tentative=True)
+    assert everything.shape[0] > tracked.shape[0]
 
 
 # ---------------------------------------------------------------------- latency

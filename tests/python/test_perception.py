@@ -272,6 +272,55 @@ def test_static_structure_is_remembered_when_it_drops_out_of_view():
     assert with_memory.process(hidden, (0.0, 0.0, 0.0)).n_ellipses == 0
 
 
+def test_structure_is_flagged_once_seen_long_enough_and_a_walker_never_is():
+    # A wall, a post and a walker crossing at 1.2 m/s, seen by a robot standing still, by a
+    # LiDAR of another seed and a rotated mounting of the scene: the flag follows the map's
+    # memory, which refuses what moved in and takes structure_scans scans to call a cell
+    # structure.
+    yaw = 0.7
+    c, s = math.cos(yaw), math.sin(yaw)
+
+    def turned(x, y):
+        return (c * x - s * y, s * x + c * y)
+
+    wall, post = np.array(turned(3.0, 1.5)), np.array(turned(2.0, -1.0))
+    along, across = np.array([c, s]), np.array([-s, c])
+    scene = World(
+        statics=(Box(tuple(wall), (3.0, 0.2), yaw, 1.5), Cylinder(tuple(post), 0.15, 1.0)),
+        pedestrians=(Pedestrian(turned(4.0, -2.5), (-1.2 * s, 1.2 * c), 0.25, 1.7),),
+    )
+    perception = Perception(PerceptionConfig())
+    split_off = Perception(PerceptionConfig(split_structure=False))
+    lidar = Lidar(seed=11)
+    pose = (0.0, 0.0, 0.3)
+    first = PerceptionConfig().structure_scans - 1
+    for k in range(first + 4):
+        t = k * lidar.config.period
+        cloud = lidar.scan(scene, pose, t)
+        result = perception.process(cloud, pose)
+        plain = split_off.process(cloud, pose)
+        # the flag changes no ellipse
+        np.testing.assert_array_equal(result.ellipses, plain.ellipses)
+        assert not plain.ellipse_structure.any()
+        walker = scene.pedestrians[0].at(t).center
+        near_walker = (
+            np.hypot(result.ellipses[:, 0] - walker[0], result.ellipses[:, 1] - walker[1]) < 0.5
+        )
+        assert near_walker.any(), k
+        assert not result.ellipse_structure[near_walker].any(), k
+        # what stands: the ellipses whose centres lie within 0.3 m of the wall or the post
+        centres = result.ellipses[:, :2]
+        to_wall = np.abs((centres - wall).dot(along)) - 1.5, np.abs((centres - wall).dot(across))
+        on_wall = (to_wall[0] < 0.3) & (to_wall[1] < 0.4)
+        on_post = np.hypot(*(centres - post).T) < 0.45
+        stands = on_wall | on_post
+        assert stands.sum() >= 2, k
+        if k < first:
+            assert not result.ellipse_structure.any(), k
+        else:
+            assert result.ellipse_structure[stands].all(), (k, result.ellipses[stands])
+
+
 def test_the_reach_is_in_metres_so_every_resolution_finds_the_same_obstacles():
     world = clustering_scene(0)
     counts = {}
@@ -423,6 +472,8 @@ def test_bad_poses():
         ({"footprint_radius": -0.1}, ValueError, "footprint_radius"),
         ({"noise_reach": -0.1}, ValueError, "noise_reach"),
         ({"noise_range": math.inf}, ValueError, "noise_range"),
+        ({"split_structure": 1}, TypeError, "split_structure"),
+        ({"structure_scans": 0}, ValueError, "structure_scans"),
     ],
 )
 def test_bad_configs(kwargs, error, match):

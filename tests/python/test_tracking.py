@@ -274,6 +274,55 @@ def test_lifecycle_confirm_coast_delete_and_stable_ids():
     assert status.tracks_born == 2 and status.tracks_deleted == 1
 
 
+def test_a_missed_track_inside_settled_structure_is_retired_and_an_updated_one_is_not():
+    # A box tracked for 0.5 s, then given as structure; a walker passing beside it still
+    # has its own detection, and one a metre off the wall line keeps coasting.
+    tracker = ObstacleTracker()
+    box = [2.0, 1.0, 0.4, 0.3, 0.3]
+    for k in range(6):
+        walker = [0.0, -1.0 + 0.1 * k, 0.25, 0.2, 0.0]
+        far = [5.0, 3.0 + 0.12 * k, 0.25, 0.2, 0.0]
+        tracker.update(0.1 * k, [box, walker, far])
+    assert len(tracker) == 3 and tracker.status.tracks_confirmed == 3
+    ids_before = tracker.tracks().ids.tolist()
+    # the box's cells are structure now: its detection is gone from the frame
+    wall = [2.0, 0.0, 3.0, 0.12, np.pi / 2]  # along x = 2, reaching the box's centre
+    status = tracker.update(0.6, [[0.0, -0.4, 0.25, 0.2, 0.0]], settled=[box, wall])
+    left = tracker.tracks()
+    assert status.tracks_settled == 1
+    assert left.ids.tolist() == [ids_before[1], ids_before[2]]
+    assert left.status.tolist() == [TrackStatus.CONFIRMED, TrackStatus.COASTING]
+    # the walker's track is inside the wall's grown ellipse but was updated: kept. Missed, it
+    # would go too.
+    tracker.update(0.7, [], settled=[[0.0, -0.3, 0.5, 0.5, 0.0]])
+    assert tracker.tracks().ids.tolist() == [ids_before[2]]
+    assert tracker.status.tracks_settled == 2
+    # settled rows with NaN are ignored; a bad one is refused
+    tracker.update(0.8, [], settled=[[np.nan, 0.0, 1.0, 1.0, 0.0]])
+    assert len(tracker) == 1
+    with pytest.raises(ValueError, match="settled"):
+        tracker.update(0.9, [], settled=[[5.0, 3.0, 0.0, 1.0, 0.0]])
+    with pytest.raises(ValueError, match="shape"):
+        tracker.update(0.9, [], settled=[[5.0, 3.0, 1.0]])
+    tracker.reset()
+    assert tracker.status.tracks_settled == 0
+
+
+def test_track_set_erase_keeps_the_order_of_the_others():
+    tracks = _core.ObstacleTrackSet(_core.ObstacleFilterConfig(), _core.TrackLifecycleConfig())
+    det = np.array([[float(i), 0.0, 0.3, 0.2, 0.0] for i in range(5)])
+    tracks.advance(0.0)
+    tracks.apply(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), det)
+    tracks.erase(np.array([3, 1, 3]))
+    ids, *_ = tracks.tracks()
+    assert ids.tolist() == [0, 2, 4]
+    tracks.erase(np.zeros(0, dtype=np.int64))
+    assert tracks.size == 3
+    with pytest.raises(ValueError, match="out of range"):
+        tracks.erase(np.array([3]))
+    assert tracks.size == 3
+
+
 def test_tentative_tracks_are_hidden_unless_asked():
     tracker = ObstacleTracker()
     tracker.update(0.0, [[0.0, 0.0, 0.3, 0.2, 0.0]])

@@ -58,6 +58,8 @@ struct LocalMapConfig {
   int memory_scans = 300;         // an obstacle cell not seen for this many scans is forgotten;
                                   // 0: no memory
   int free_scans = 5;             // earlier scans that must not have seen through a new cell
+  int structure_scans = 10;       // scans that must have seen a remembered cell as an obstacle
+                                  // before it is static structure (at least three)
   double clear_margin = 0.1;      // m a ray must reach beyond a cell's far side to clear it
   double footprint_radius = 0.3;  // m, the robot's own footprint: never an obstacle
   double edge_margin = 1.5;       // m beyond the window: returns farther out only clear the map
@@ -72,6 +74,7 @@ struct LocalMapStats {
   std::size_t obstacle_cells = 0;   // cells of the binary grid
   std::size_t ground_records = 0;   // remembered ground cells (coarse) used this scan
   std::size_t remembered = 0;       // remembered obstacle cells after this scan
+  std::size_t structure_cells = 0;  // obstacle cells of the binary grid that are remembered
   std::size_t remembered_new = 0;   // of which added by this scan
   std::size_t cleared = 0;          // remembered cells this scan's rays passed through
   std::size_t refused_moving = 0;   // new obstacle cells seen through by an earlier scan
@@ -105,6 +108,12 @@ class LocalMap {
   // more than step_height (an upright surface) or standing more than tall_height above the
   // ground reference. Sparse as they may be, they are no rough-ground noise.
   const std::vector<std::int32_t>& certain_cells() const { return certain_; }
+  // Those of them that are static structure: remembered cells that `structure_scans` scans or
+  // more have seen as obstacles (a second at 10 Hz) and none saw through when they were new.
+  // They stand still, so the planner can take them as they are; the rest (what moved in, what
+  // is too new to tell, and a walker's surface that lingers in a cell for a few scans) is for
+  // the tracker to follow.
+  const std::vector<std::int32_t>& structure_cells() const { return structure_; }
 
  private:
   struct GroundRecord {
@@ -173,6 +182,7 @@ class LocalMap {
   std::vector<std::int32_t> touched_;    // cells with data this scan
   std::vector<std::int32_t> obstacles_;
   std::vector<std::int32_t> certain_;
+  std::vector<std::int32_t> structure_;
   std::vector<std::int32_t> marked_;  // cells with a memory_at_ entry
   std::size_t newest_cells_ = 0;      // touched_[0, newest_cells_) are the newest scan's cells
   GroundMemory ground_;

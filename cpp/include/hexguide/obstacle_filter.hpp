@@ -163,6 +163,9 @@ class ObstacleTrackSet {
                        double outside, double* out) const;
   // Removes every track and forgets the time (ids keep counting).
   void clear();
+  // Removes the tracks at `rows` (rows of the current order, any order, repeats allowed); the
+  // others keep their order. Throws std::invalid_argument for a row out of range.
+  void erase(const std::vector<int>& rows);
 
   int size() const { return static_cast<int>(tracks_.size()); }
   bool has_time() const { return has_time_; }

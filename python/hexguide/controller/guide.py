@@ -47,6 +47,9 @@ _POSE_HISTORY = 2.0
 _FUTURE_TOLERANCE = 0.02
 #: Tick period assumed before two ticks have been seen, and when a tick's time is rejected.
 _NOMINAL_TICK = 0.02
+# No static structure seen yet (read only: it is never written, only replaced).
+_NO_STRUCTURE = np.zeros((0, 5))
+_NO_STRUCTURE.flags.writeable = False
 
 
 def _finite_float(value: Any) -> Optional[float]:
@@ -186,6 +189,7 @@ class GuideController:
         self._jump_until = -math.inf
         self._cane: Optional[float] = None
         self._cloud_stamp = -math.inf
+        self._structure = _NO_STRUCTURE
         self._force_stamp = -math.inf
         self._force_seen = False
         self._force_ok = False
@@ -379,6 +383,7 @@ class GuideController:
         self._plan_t = -math.inf
         self._report = _NO_PLAN
         self._cloud_stamp = -math.inf
+        self._structure = _NO_STRUCTURE
         self._s_hint = None
 
     def _accept_cane(self, cane_angle: Any, drops: List[Drop]) -> None:
@@ -506,16 +511,30 @@ class GuideController:
             drops.append(Drop("cloud", "no_returns", str(error)))
             return kept.n_removed, int(kept.points.shape[0])
         since = clock.stage("perception", since)
-        self.tracker.update(stamp, result.ellipses)
+        # Static structure is taken as the map holds it; the tracker follows the rest, so that
+        # the pieces a wall or a post is cut into from scan to scan never become tracks whose
+        # jumps read as motion, and retires the tracks of what has become structure.
+        structure = result.ellipse_structure
+        self._structure = result.ellipses[structure]
+        self.tracker.update(stamp, result.ellipses[~structure], settled=self._structure)
         clock.stage("tracking", since)
         self._cloud_stamp = stamp
         return kept.n_removed, result.n_non_finite
 
     # ------------------------------------------------------------------ planning
     def obstacles_at(self, now: float) -> NDArray[np.float64]:
-        """The tracked obstacles predicted at now, now + dt, ..., now + Z dt (dt = mpc.dt):
-        (m, Z+1, 5) ellipses, from the tracker's prediction from the stamp of its last cloud,
-        interpolated in time. This is what the planner is given."""
+        """The obstacles at now, now + dt, ..., now + Z dt (dt = mpc.dt): (m, Z+1, 5)
+        ellipses. First the tracked ones, predicted by the tracker from the stamp of its last
+        cloud and interpolated in time, then the static structure of the last cloud, the same
+        at every step. This is what the planner is given."""
+        cfg = self.config.mpc
+        tracked = self._tracked_at(now)
+        if self._structure.shape[0] == 0:
+            return tracked
+        structure = np.repeat(self._structure[:, None, :], cfg.horizon + 1, axis=1)
+        return np.ascontiguousarray(np.concatenate([tracked, structure]))
+
+    def _tracked_at(self, now: float) -> NDArray[np.float64]:
         cfg = self.config.mpc
         last = self.tracker.last_time
         if last is None:

@@ -95,6 +95,9 @@ class PerceptionConfig:
         it leaves the window, or it has not been seen again for this many scans (0: no memory).
     free_scans: a newly seen obstacle cell is remembered only if none of this many earlier
         scans saw through it (it did not move in).
+    structure_scans: a remembered cell is static structure (`ellipse_structure`) once this
+        many scans have seen it as an obstacle (three at least): a walker's surface can linger
+        in a cell it was not seen to move into for a few scans, a wall's stays.
     clear_margin: how far beyond a cell a ray must reach to count as passing through it (m).
     footprint_radius: the robot's own footprint: no obstacle cell within it (grown by half a
         cell diagonal), and no ellipse reaching into it nearer the robot than its own cells by
@@ -108,6 +111,8 @@ class PerceptionConfig:
         area (the footprint rule still applies): so short an ellipse cannot take much free
         space, and a pedestrian stays one detection from scan to scan, so the tracker does not
         see its centre jump by half a body width.
+    split_structure: flag the ellipses of static structure (`ellipse_structure`), so that the
+        guide loop takes them as they stand and tracks only what is new or moving.
     max_ellipses: at most this many ellipses per frame (splitting stops there; beyond it the
         farthest are dropped); every result reports the cap and whether it was reached.
     """
@@ -131,12 +136,14 @@ class PerceptionConfig:
     n_scans: int = _MAP_DEFAULTS.ground_scans + 1
     memory_scans: int = _MAP_DEFAULTS.memory_scans
     free_scans: int = _MAP_DEFAULTS.free_scans
+    structure_scans: int = _MAP_DEFAULTS.structure_scans
     clear_margin: float = _MAP_DEFAULTS.clear_margin
     footprint_radius: float = _MAP_DEFAULTS.footprint_radius
     max_area_ratio: float = _COVER_DEFAULTS.max_area_ratio
     min_cell: float = _COVER_DEFAULTS.min_cell
     min_split_length: float = _COVER_DEFAULTS.min_split_length
     max_ellipses: int = _COVER_DEFAULTS.max_ellipses
+    split_structure: bool = True
 
     def __post_init__(self) -> None:
         positive(self.window_size, "window_size")
@@ -169,12 +176,17 @@ class PerceptionConfig:
         integer_at_least(self.n_scans, "n_scans", 1)
         integer_at_least(self.memory_scans, "memory_scans", 0)
         integer_at_least(self.free_scans, "free_scans", 0)
+        integer_at_least(self.structure_scans, "structure_scans", 1)
         non_negative(self.clear_margin, "clear_margin")
         non_negative(self.footprint_radius, "footprint_radius")
         positive(self.max_area_ratio, "max_area_ratio")
         non_negative(self.min_cell, "min_cell")
         non_negative(self.min_split_length, "min_split_length")
         integer_at_least(self.max_ellipses, "max_ellipses", 1)
+        if not isinstance(self.split_structure, bool):
+            raise TypeError(
+                f"split_structure must be a bool, got {type(self.split_structure).__name__}"
+            )
 
     @property
     def grid_cells(self) -> int:
@@ -201,6 +213,7 @@ class PerceptionConfig:
         config.ground_scans = int(self.n_scans) - 1
         config.memory_scans = int(self.memory_scans)
         config.free_scans = int(self.free_scans)
+        config.structure_scans = int(self.structure_scans)
         config.clear_margin = float(self.clear_margin)
         config.footprint_radius = float(self.footprint_radius)
         config.edge_margin = float(FREE_SPACE_MARGIN)
@@ -215,6 +228,10 @@ class PerceptionResult:
     ellipses: (m, 5) float64 (cx, cy, a, b, theta), world frame; one or more per cluster.
     ellipse_clusters: (m,) int32 the cluster (label) each ellipse covers part of.
     ellipse_cells: (m,) int32 how many cells of that cluster it covers.
+    ellipse_structure: (m,) bool whether it covers static structure: a cluster at least half
+    of whose cells the local map holds as structure (cells `structure_scans` scans saw as
+    obstacles and none saw through) rather than something new or moving (`split_structure`;
+    all False without it).
     elevation: (n, n) float32 highest return per cell (NaN = unknown); height: (n, n) float32
     height of that return above the local ground reference (NaN = unknown); binary: (n, n)
     bool obstacle cells; labels: (n, n) int32 (-1 free/noise). The grids are read-only views of
@@ -236,6 +253,7 @@ class PerceptionResult:
     ellipses: NDArray[np.float64]
     ellipse_clusters: NDArray[np.int32]
     ellipse_cells: NDArray[np.int32]
+    ellipse_structure: NDArray[np.bool_]
     elevation: NDArray[np.float32]
     height: NDArray[np.float32]
     binary: NDArray[np.bool_]
@@ -308,6 +326,17 @@ class Perception:
         # The map, the label grid, the crop buffer and the cover's footprint are the stage's
         # own state, rewritten by every frame: calls from several threads take turns.
         self._lock = threading.Lock()
+
+    def _structure_clusters(
+        self, obstacle_cells: NDArray[np.int32], n_clusters: int
+    ) -> NDArray[np.bool_]:
+        """Per cluster, whether at least half its cells are static structure."""
+        flat = self._labels.reshape(-1)
+        structure = flat[self._map.structure_cells]
+        everything = flat[obstacle_cells]
+        held = np.bincount(structure[structure >= 0], minlength=n_clusters)
+        total = np.bincount(everything[everything >= 0], minlength=n_clusters)
+        return np.asarray(2 * held >= np.maximum(total, 1), dtype=bool)
 
     def reset(self) -> None:
         """Forget the remembered ground and obstacles (after a relocalisation or a pose jump);
@@ -382,15 +411,16 @@ class Perception:
         binary = self._map.binary
         t2 = clock()
         self._clusterer(binary, self._labels)
+        n_clusters = self._clusterer.clusters
         obstacle_cells = self._map.obstacle_cells
         if cfg.noise_reach > 0.0:
             certain = self._map.certain_cells
             if certain.size:
-                _core.adopt_noise(
+                n_clusters = _core.adopt_noise(
                     self._labels,
                     certain,
                     self._noise_reach,
-                    self._clusterer.clusters,
+                    n_clusters,
                     ((x - ox) / res, (y - oy) / res),
                     cfg.noise_range / res,
                 )
@@ -401,6 +431,10 @@ class Perception:
         ellipses, clusters, cells, info = _core.cover_clusters(
             self._labels, obstacle_cells, ox, oy, res, cover
         )
+        if cfg.split_structure and clusters.size:
+            structure = self._structure_clusters(obstacle_cells, n_clusters)[clusters]
+        else:
+            structure = np.zeros(clusters.shape, dtype=bool)
         ellipses[:, 0] += ax
         ellipses[:, 1] += ay
         t4 = clock()
@@ -409,6 +443,7 @@ class Perception:
             ellipses=ellipses,
             ellipse_clusters=clusters,
             ellipse_cells=cells,
+            ellipse_structure=structure,
             elevation=self._map.elevation,
             height=self._map.height,
             binary=binary,
@@ -419,7 +454,7 @@ class Perception:
             n_non_finite=int(n_non_finite),
             n_kept=int(n_kept),
             n_history=int(stats["ground_records"]),
-            n_clusters=int(info["clusters"]),
+            n_clusters=int(n_clusters),
             max_ellipses=int(cfg.max_ellipses),
             cap_reached=bool(info["cap_reached"]),
             n_dropped=int(info["dropped"]),
