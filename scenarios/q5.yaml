@@ -1,9 +1,10 @@
 name: q5
 description: >
-  Long-distance guiding indoors and out (paper Q5): a route of about 220 m from a building's
-  corridor, through a glass door, along a plaza and a path, with static obstacles (planters, a
-  door frame, posts, benches, a curb along the path) and moving ones: electric bikes at 2 m/s,
-  a person pushing a cart at 1.5 m/s, a runner at 3 m/s and a stroller at 0.8 m/s.
+  Long-distance guiding indoors and out (paper Q5): a route of 152 m (the paper's is about
+  220 m) from a building's corridor, through a glass door, along a plaza and a path, with
+  static obstacles (planters, a door frame, posts, benches, a curb along the path) and moving
+  ones: electric bikes at 2 m/s, a person pushing a cart at 1.5 m/s, a runner at 3 m/s and a
+  stroller at 0.8 m/s.
 duration: 600.0
 start: [0.0, 0.0, 0.0]
 goal: [60.0, 62.0]
