@@ -312,7 +312,22 @@ def test_obstacle_appearing_inside_the_safety_set():
 
 
 # ------------------------------------------------------------------ disjoint safe sets
-def test_disjoint_safe_sets_put_the_user_first():
+@pytest.mark.parametrize(
+    "split_structure",
+    [
+        False,
+        pytest.param(
+            True,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="known defect (docs/reliability.md, 'Disjoint safe sets'): with the walls "
+                "taken as static structure the robot stops 0.63 m down the gap, its own "
+                "barrier at 0, the user's at -0.07 m, and a converged solve stays there too",
+            ),
+        ),
+    ],
+)
+def test_disjoint_safe_sets_put_the_user_first(split_structure):
     # walls 0.8 m ahead of the robot's centre and 0.6 m behind the user's: with 0.75 m each
     # the robot needs x <= 0.05 and the user needs the robot at x >= 0.15, disjoint. The cane
     # angle is bounded to 0.3 rad here: folded to the default 1.2 rad the trailer's user would
@@ -320,7 +335,19 @@ def test_disjoint_safe_sets_put_the_user_first():
     world = World(
         statics=(Box((0.95, 0.0), (0.3, 3.0), 0.0, 1.5), Box((-1.65, 0.0), (0.3, 3.0), 0.0, 1.5))
     )
-    config = _config(d_safe_robot=0.75, d_safe_user=0.75, Q=0.0, Q_terminal=0.0, cane_angle_max=0.3)
+    config = hexguide.GuideConfig.from_mapping(
+        {
+            "mpc": {
+                "osqp_time_limit": 0.0,
+                "d_safe_robot": 0.75,
+                "d_safe_user": 0.75,
+                "Q": 0.0,
+                "Q_terminal": 0.0,
+                "cane_angle_max": 0.3,
+            },
+            "perception": {"split_structure": split_structure},
+        }
+    )
     run = _run(
         lambda t, inputs: None,
         6.0,
