@@ -74,7 +74,7 @@ struct LocalMapStats {
   std::size_t obstacle_cells = 0;   // cells of the binary grid
   std::size_t ground_records = 0;   // remembered ground cells (coarse) used this scan
   std::size_t remembered = 0;       // remembered obstacle cells after this scan
-  std::size_t structure_cells = 0;  // obstacle cells of the binary grid that are remembered
+  std::size_t structure_cells = 0;  // obstacle cells of the binary grid that are structure
   std::size_t remembered_new = 0;   // of which added by this scan
   std::size_t cleared = 0;          // remembered cells this scan's rays passed through
   std::size_t refused_moving = 0;   // new obstacle cells seen through by an earlier scan

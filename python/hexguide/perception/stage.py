@@ -334,8 +334,8 @@ class Perception:
         flat = self._labels.reshape(-1)
         structure = flat[self._map.structure_cells]
         everything = flat[obstacle_cells]
-        held = np.bincount(structure[structure >= 0], minlength=n_clusters)
         total = np.bincount(everything[everything >= 0], minlength=n_clusters)
+        held = np.bincount(structure[structure >= 0], minlength=total.size)
         return np.asarray(2 * held >= np.maximum(total, 1), dtype=bool)
 
     def reset(self) -> None:
