@@ -164,15 +164,9 @@ void LocalMap::mark(double x, double y, float height, LocalMapStats& stats) {
   const auto ix = static_cast<Eigen::Index>(fx);
   const auto iy = static_cast<Eigen::Index>(fy);
   const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
-  if (binary_[cell] != 0) {
+  if (binary_[cell] != 0 || !occupy(cell, ix, iy, stats)) {
     return;
   }
-  if (in_footprint(ix, iy)) {
-    ++stats.footprint_cells;
-    return;
-  }
-  binary_[cell] = 1;
-  obstacles_.push_back(cell);
   if (std::isnan(height_[cell])) {
     touched_.push_back(cell);
     height_[cell] = height;
@@ -336,6 +330,16 @@ double LocalMap::centre_x(Eigen::Index ix) const {
 
 double LocalMap::centre_y(Eigen::Index iy) const {
   return geometry_.origin_y + (static_cast<double>(iy) + 0.5) * config_.resolution;
+}
+
+bool LocalMap::occupy(std::int32_t cell, Eigen::Index ix, Eigen::Index iy, LocalMapStats& stats) {
+  if (in_footprint(ix, iy)) {
+    ++stats.footprint_cells;
+    return false;
+  }
+  binary_[cell] = 1;
+  obstacles_.push_back(cell);
+  return true;
 }
 
 bool LocalMap::in_footprint(Eigen::Index ix, Eigen::Index iy) const {
@@ -530,12 +534,9 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
     const bool certain = zmax - zmin > step || h > tall;
     const bool obstacle = certain || (h > step && near_lowest_[coarse] < zmax - step);
     if (obstacle) {
-      if (in_footprint(ix, iy)) {
-        ++stats.footprint_cells;
+      if (!occupy(cell, ix, iy, stats)) {
         continue;
       }
-      binary_[cell] = 1;
-      obstacles_.push_back(cell);
       if (certain) {
         certain_.push_back(cell);
       }
@@ -653,12 +654,9 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       const Eigen::Index iy = m.gy - origin_iy_;
       const auto cell = static_cast<std::int32_t>(iy * n_ + ix);
       if (binary_[cell] == 0) {
-        if (in_footprint(ix, iy)) {
-          ++stats.footprint_cells;
+        if (!occupy(cell, ix, iy, stats)) {
           continue;
         }
-        binary_[cell] = 1;
-        obstacles_.push_back(cell);
         if (std::isnan(height_[cell])) {
           height_[cell] = m.height;
           touched_.push_back(cell);

@@ -355,28 +355,14 @@ class ObstacleTracker:
         TrackerStatus
         """
         t = finite(t, "t")
-        detections = _as_ellipses(ellipses)
-        keep = np.isfinite(detections).all(axis=1)
-        dropped = int(keep.size - np.count_nonzero(keep))
-        if dropped:
-            detections = np.ascontiguousarray(detections[keep])
-        if detections.shape[0] and not (detections[:, 2:4] > 0.0).all():
-            bad = int(np.flatnonzero((detections[:, 2:4] <= 0.0).any(axis=1))[0])
-            raise ValueError(
-                f"ellipses must have semi-axes a, b > 0; got {detections[bad].tolist()}"
-            )
+        detections, dropped = _finite_ellipses(ellipses, "ellipses")
         in_range = (np.abs(detections[:, :2]) <= MAX_COORDINATE).all(axis=1) & (
             detections[:, 2:4] <= AXIS_RANGE[1]
         ).all(axis=1)
         far = int(in_range.size - np.count_nonzero(in_range))
         if far:
             detections = np.ascontiguousarray(detections[in_range])
-        structure = None
-        if settled is not None:
-            structure = _as_ellipses(settled)
-            structure = structure[np.isfinite(structure).all(axis=1)]
-            if structure.shape[0] and not (structure[:, 2:4] > 0.0).all():
-                raise ValueError("settled ellipses must have semi-axes a, b > 0")
+        structure = None if settled is None else _finite_ellipses(settled, "settled")[0]
         with self._lock:
             if self._set.has_time and t <= self._set.time:
                 self._stale += 1
@@ -506,10 +492,19 @@ def _match(
     return rows[r[inside]], cols[c[inside]]
 
 
-def _as_ellipses(value: Any) -> NDArray[np.float64]:
-    array = real_array(value, "ellipses")
-    if array.size == 0:
-        return np.zeros((0, 5))
-    if array.ndim != 2 or array.shape[1] != 5:
-        raise ValueError(f"ellipses must have shape (m, 5), got {array.shape}")
-    return array
+def _finite_ellipses(value: Any, name: str) -> Tuple[NDArray[np.float64], int]:
+    """The finite rows of the ellipses `value` (m, 5) and how many were not; a wrong shape or a
+    finite row with a semi-axis <= 0 raises ValueError naming `name`."""
+    rows = real_array(value, name)
+    if rows.size == 0:
+        return np.zeros((0, 5)), 0
+    if rows.ndim != 2 or rows.shape[1] != 5:
+        raise ValueError(f"{name} must have shape (m, 5), got {rows.shape}")
+    keep = np.isfinite(rows).all(axis=1)
+    dropped = int(keep.size - np.count_nonzero(keep))
+    if dropped:
+        rows = np.ascontiguousarray(rows[keep])
+    if rows.shape[0] and not (rows[:, 2:4] > 0.0).all():
+        bad = int(np.flatnonzero((rows[:, 2:4] <= 0.0).any(axis=1))[0])
+        raise ValueError(f"{name} must have semi-axes a, b > 0; got {rows[bad].tolist()}")
+    return rows, dropped

@@ -251,13 +251,18 @@ def test_static_structure_reaches_the_planner_as_it_stands_and_only_what_moves_i
         statics=(Box((3.0, 2.0), (4.0, 0.2), 0.0, 1.5), Cylinder((2.5, -1.0), 0.15, 1.0)),
         pedestrians=(Pedestrian((4.0, -3.0), (0.0, 1.0), 0.25, 1.7),),
     )
+
+    def standing(controller: GuideController, scans: int = 25) -> float:
+        lidar = Lidar(seed=8)
+        for k in range(scans):
+            t = 0.1 * k
+            controller.step(t, (0.0, 0.0, 0.0), cloud=lidar.scan(world, (0.0, 0.0, 0.0), t))
+        return t
+
     # Structure from the tenth scan on; the tracks the wall and the post had before coast for a
     # second more.
     controller = GuideController()
-    lidar = Lidar(seed=8)
-    for k in range(25):
-        t = 0.1 * k
-        controller.step(t, (0.0, 0.0, 0.0), cloud=lidar.scan(world, (0.0, 0.0, 0.0), t))
+    t = standing(controller)
     obstacles = controller.obstacles_at(t)
     z = controller.config.mpc.horizon
     assert obstacles.shape[1:] == (z + 1, 5)
@@ -280,10 +285,7 @@ def test_static_structure_reaches_the_planner_as_it_stands_and_only_what_moves_i
     mover = np.argmin(np.hypot(centres[:, 0] - walker[0], centres[:, 1] - walker[1]))
     assert obstacles[mover, -1, 1] - obstacles[mover, 0, 1] > 0.3 * z * controller.config.mpc.dt
     plain = GuideController(GuideConfig.from_mapping({"perception": {"split_structure": False}}))
-    lidar = Lidar(seed=8)
-    for k in range(25):
-        t = 0.1 * k
-        plain.step(t, (0.0, 0.0, 0.0), cloud=lidar.scan(world, (0.0, 0.0, 0.0), t))
+    standing(plain)
     _ids, everything = plain.tracker.predict(z, plain.config.mpc.dt, include_tentative=True)
     assert everything.shape[0] > tracked.shape[0]
 

@@ -48,9 +48,11 @@ def _world() -> World:
     )
 
 
-def _config(**mpc: Any) -> hexguide.GuideConfig:
+def _config(perception: Optional[Dict[str, Any]] = None, **mpc: Any) -> hexguide.GuideConfig:
     # no OSQP wall-clock limit: the runs do not depend on the machine's load
-    return hexguide.GuideConfig.from_mapping({"mpc": {"osqp_time_limit": 0.0, **mpc}})
+    return hexguide.GuideConfig.from_mapping(
+        {"mpc": {"osqp_time_limit": 0.0, **mpc}, "perception": perception or {}}
+    )
 
 
 def _run(
@@ -335,18 +337,13 @@ def test_disjoint_safe_sets_put_the_user_first(split_structure):
     world = World(
         statics=(Box((0.95, 0.0), (0.3, 3.0), 0.0, 1.5), Box((-1.65, 0.0), (0.3, 3.0), 0.0, 1.5))
     )
-    config = hexguide.GuideConfig.from_mapping(
-        {
-            "mpc": {
-                "osqp_time_limit": 0.0,
-                "d_safe_robot": 0.75,
-                "d_safe_user": 0.75,
-                "Q": 0.0,
-                "Q_terminal": 0.0,
-                "cane_angle_max": 0.3,
-            },
-            "perception": {"split_structure": split_structure},
-        }
+    config = _config(
+        {"split_structure": split_structure},
+        d_safe_robot=0.75,
+        d_safe_user=0.75,
+        Q=0.0,
+        Q_terminal=0.0,
+        cane_angle_max=0.3,
     )
     run = _run(
         lambda t, inputs: None,

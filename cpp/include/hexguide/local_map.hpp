@@ -136,6 +136,8 @@ class LocalMap {
     ix = cell - iy * n_;
   }
   bool in_footprint(Eigen::Index ix, Eigen::Index iy) const;
+  // Makes the free cell an obstacle cell, unless it lies in the footprint (counted, false).
+  bool occupy(std::int32_t cell, Eigen::Index ix, Eigen::Index iy, LocalMapStats& stats);
   double centre_x(Eigen::Index ix) const;
   double centre_y(Eigen::Index iy) const;
   float ground_at(std::int32_t cell, Eigen::Index ix, Eigen::Index iy) const;

@@ -532,7 +532,7 @@ class GuideController:
         if self._structure.shape[0] == 0:
             return tracked
         structure = np.repeat(self._structure[:, None, :], cfg.horizon + 1, axis=1)
-        return np.ascontiguousarray(np.concatenate([tracked, structure]))
+        return np.concatenate([tracked, structure])
 
     def _tracked_at(self, now: float) -> NDArray[np.float64]:
         cfg = self.config.mpc

@@ -56,19 +56,21 @@ def cane_shortfall(
 
 
 def floor_shortfall(
-    cfg: MPCConfig,
+    weights: PlanCost,
     h: List[NDArray[np.float64]],
     obs: NDArray[np.float64],
     states: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     """(2, Z): per agent and step k = 1..Z, how far the worst floored obstacle's h is below the
-    contact floor `-depth` (0 where the floor holds, and everywhere without the floor's rows)."""
-    out = np.zeros((2, cfg.horizon))
+    contact floor `-depth` (0 where the floor holds). Without the floor's rows or a floored
+    obstacle it is `weights.no_slack`, the shared read-only zeros (the default hot path)."""
+    cfg = weights.config
     if not cfg.floor_rows or obs.shape[0] == 0:
-        return out
+        return weights.no_slack
     floored = cfg.floor_obstacles(obs, states[0, :2])
     if not floored.any():
-        return out
+        return weights.no_slack
+    out = np.zeros((2, cfg.horizon))
     for agent, (values, depth) in enumerate(zip(h, cfg.floor_depths())):
         np.maximum(-depth - values[floored, 1:].min(axis=0), 0.0, out=out[agent])
     return out
@@ -250,8 +252,7 @@ def evaluate(
     else:
         slack, violation, violation_sum, violation_sq = weights.no_slack, worst, total, squares
     h_list = list(h) if agents else weights.no_barrier(obs.shape[0])
-    # the default planner has no floor: its hot path shares one read-only zero array
-    floor = floor_shortfall(cfg, h_list, obs, states) if cfg.floor_rows else weights.no_slack
+    floor = floor_shortfall(weights, h_list, obs, states)
     return ExactPlan(
         inputs=inputs,
         states=states,
@@ -337,7 +338,7 @@ def evaluate_reference(
         violation_sq = float((shortfall * shortfall).sum())
     tracking = weights.tracking(states, inputs, v_tgt, reference, u_prev)
     blocks = _slack_blocks(cfg, shortfall, states, obs, conditions, headings)
-    floor = floor_shortfall(cfg, h, obs, states)
+    floor = floor_shortfall(weights, h, obs, states)
     return ExactPlan(
         inputs=inputs,
         states=states,
