@@ -51,7 +51,9 @@ class DetourConfig:
     lookahead : the longest leg, and the length of clear line it must reach (m); beyond the
         planner's horizon at walking speed.
     margin : the corridor's half-width beyond the larger of the robot's and the user's safety
-        distance (`mpc.d_safe_robot`, `mpc.d_safe_user`), m.
+        distance (`mpc.d_safe_robot`, `mpc.d_safe_user`), m. The corridor is the robot's line,
+        and the user, trailing on the cane, cuts inside every dog-leg's corner: the margin is
+        the room for that cut.
     max_turn : the largest turn away from the push's direction (rad).
     turn_step : the spacing of the rays' turns (rad).
     spacing : the side of the grid's cells (m).
@@ -61,7 +63,7 @@ class DetourConfig:
 
     enabled: bool = True
     lookahead: float = 2.5
-    margin: float = 0.05
+    margin: float = 0.15
     max_turn: float = 1.5708
     turn_step: float = 0.0873
     spacing: float = 0.1
