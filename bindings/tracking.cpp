@@ -99,6 +99,8 @@ void bind_tracking(py::module_& m) {
       .def_readwrite("sigma_acceleration0", &ObstacleFilterConfig::sigma_acceleration0)
       .def_readwrite("initial_probability", &ObstacleFilterConfig::initial_probability)
       .def_readwrite("leave_rate", &ObstacleFilterConfig::leave_rate)
+      .def_readwrite("single_model", &ObstacleFilterConfig::single_model,
+                     "-1: the IMM of the three models; 0-2: that MotionModel alone.")
       .def_readwrite("min_axis", &ObstacleFilterConfig::min_axis)
       .def("validate", &ObstacleFilterConfig::validate, "Raise ValueError naming a bad field.");
 

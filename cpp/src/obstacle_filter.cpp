@@ -98,6 +98,9 @@ void ObstacleFilterConfig::validate() const {
   for (double r : leave_rate) {
     require_non_negative(r, "leave_rate");
   }
+  require(single_model >= -1 && single_model < kMotionModels,
+          "single_model must be -1 (all models) or a MotionModel 0-2, got " +
+              std::to_string(single_model));
   require_positive(min_axis, "min_axis");
 }
 
@@ -206,11 +209,13 @@ ObstacleFilter::ObstacleFilter(const ObstacleFilterConfig& config, const Ellipse
   const double sv2 = config.sigma_velocity0 * config.sigma_velocity0;
   const double sa2 = config.sigma_acceleration0 * config.sigma_acceleration0;
   P.diagonal() << sp2, sp2, sv2, sv2, sa2, sa2;
+  const int single = config.single_model;
   for (int j = 0; j < kMotionModels; ++j) {
     kin_[j] = x;
     kin_cov_[j] = P;
-    pin(static_cast<MotionModel>(j), kin_[j], kin_cov_[j]);
-    probability_[j] = config.initial_probability[j];
+    // a single filter runs its model in every slot, so that any model's view is that filter
+    pin(static_cast<MotionModel>(single < 0 ? j : single), kin_[j], kin_cov_[j]);
+    probability_[j] = single < 0 ? config.initial_probability[j] : (j == single ? 1.0 : 0.0);
   }
   shape_ << z(2), z(3), z(4);
   const double sx2 = config.sigma_axis * config.sigma_axis;
@@ -220,6 +225,20 @@ ObstacleFilter::ObstacleFilter(const ObstacleFilterConfig& config, const Ellipse
 void ObstacleFilter::predict(double dt) {
   require(std::isfinite(dt) && dt >= 0.0, "dt must be finite and >= 0");
   if (dt == 0.0) {
+    return;
+  }
+  shape_cov_(0, 0) += config_.q_axis * dt;
+  shape_cov_(1, 1) += config_.q_axis * dt;
+  shape_cov_(2, 2) += config_.q_theta * dt;
+  if (config_.single_model >= 0) {
+    const auto model = static_cast<MotionModel>(config_.single_model);
+    Kinematics x = kin_[config_.single_model];
+    KinematicCovariance P = kin_cov_[config_.single_model];
+    propagate_state(x, dt);
+    propagate_covariance(P, dt);
+    P += obstacle_process_noise(model, dt, config_).topLeftCorner<6, 6>();
+    kin_.fill(x);
+    kin_cov_.fill(P);
     return;
   }
   // Markov switching over dt: model i is left with probability 1 - exp(-rate_i dt), the mass
@@ -261,9 +280,6 @@ void ObstacleFilter::predict(double dt) {
   kin_ = mixed_x;
   kin_cov_ = mixed_P;
   probability_ = predicted;
-  shape_cov_(0, 0) += config_.q_axis * dt;
-  shape_cov_(1, 1) += config_.q_axis * dt;
-  shape_cov_(2, 2) += config_.q_theta * dt;
 }
 
 void ObstacleFilter::update(const EllipseVector& measurement) {
@@ -280,7 +296,8 @@ void ObstacleFilter::update(const EllipseVector& measurement) {
   // leading rows of each block, so H P and P H^T are picked out rather than multiplied.
   std::array<double, kMotionModels> log_likelihood{};
   const Eigen::Vector2d zp = z.head<2>();
-  for (int j = 0; j < kMotionModels; ++j) {
+  const int single = config_.single_model;
+  for (int j = single < 0 ? 0 : single; j < (single < 0 ? kMotionModels : single + 1); ++j) {
     Kinematics& x = kin_[j];
     KinematicCovariance& P = kin_cov_[j];
     const Eigen::Vector2d y = zp - x.head<2>();
@@ -303,6 +320,12 @@ void ObstacleFilter::update(const EllipseVector& measurement) {
     const Eigen::Matrix3d M = shape_cov_ - K * shape_cov_;
     shape_cov_ = M - (M - K * R_shape) * K.transpose();
     shape_cov_ = 0.5 * (shape_cov_ + shape_cov_.transpose()).eval();
+  }
+  if (single >= 0) {
+    kin_.fill(kin_[single]);
+    kin_cov_.fill(kin_cov_[single]);
+    normalize_labels();
+    return;
   }
   const double top = *std::max_element(log_likelihood.begin(), log_likelihood.end());
   double total = 0.0;

@@ -60,6 +60,7 @@ class ObstacleFilterConfig:
     sigma_acceleration0: float
     initial_probability: List[float]
     leave_rate: List[float]
+    single_model: int
     min_axis: float
     def __init__(self) -> None: ...
     def validate(self) -> None: ...

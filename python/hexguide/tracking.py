@@ -64,6 +64,10 @@ _MAX_NOISE = 1e6
 #: a walker who stopped. About two cells of the map's 5 cm, and far less than a walker's width.
 SETTLED_MARGIN = 0.1
 
+#: `TrackerConfig.motion_model`'s choices and the C++ filter's `single_model` of each: the IMM
+#: of all three models, or one MotionModel alone.
+MOTION_MODELS = {"imm": -1, "static": 0, "constant-velocity": 1, "constant-acceleration": 2}
+
 # Cost of a pair outside the gate: large enough that the assignment first maximises the number
 # of pairs inside the gate, finite so scipy accepts it.
 _OUTSIDE_GATE = 1e9
@@ -139,6 +143,12 @@ class TrackerConfig:
     """Prior of a new track over (static, constant velocity, constant acceleration)."""
     leave_rate: Tuple[float, float, float] = _triple(_FILTER_DEFAULTS.leave_rate, "leave_rate")
     """Rate (1/s) of leaving each motion model."""
+    motion_model: str = next(
+        name for name, model in MOTION_MODELS.items() if model == _FILTER_DEFAULTS.single_model
+    )
+    """``"imm"``: the three motion models interacting. ``"constant-acceleration"``: the paper's
+    single Kalman filter of eq. 32 alone, and ``"constant-velocity"`` or ``"static"`` the other
+    models alone, for the ablations (initial_probability and leave_rate are then not used)."""
     min_axis: float = _FILTER_DEFAULTS.min_axis
 
     def __post_init__(self) -> None:
@@ -170,6 +180,12 @@ class TrackerConfig:
             raise ValueError(f"leave_rate must be >= 0, got {rates}")
         object.__setattr__(self, "initial_probability", prior)
         object.__setattr__(self, "leave_rate", rates)
+        if not isinstance(self.motion_model, str):
+            raise TypeError(f"motion_model must be a str, got {type(self.motion_model).__name__}")
+        if self.motion_model not in MOTION_MODELS:
+            raise ValueError(
+                f"motion_model must be one of {', '.join(MOTION_MODELS)}, got {self.motion_model!r}"
+            )
 
     def filter_config(self) -> Any:
         """The C++ filter parameters (``_core.ObstacleFilterConfig``)."""
@@ -178,6 +194,7 @@ class TrackerConfig:
             setattr(config, name, float(getattr(self, name)))
         config.initial_probability = list(self.initial_probability)
         config.leave_rate = list(self.leave_rate)
+        config.single_model = MOTION_MODELS[self.motion_model]
         return config
 
     def lifecycle_config(self) -> Any:

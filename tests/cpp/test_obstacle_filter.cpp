@@ -116,6 +116,31 @@ TEST(ObstacleFilter, WalkerVelocityAndCovarianceStaysSymmetric) {
   EXPECT_GT(inflated[10 * 5 + 2] - plain[10 * 5 + 2], inflated[2] - plain[2]);
 }
 
+TEST(ObstacleFilter, OneModelAloneStaysOneFilterAndTheStaticOneStaysStill) {
+  // the paper's single constant-acceleration filter: its probability stays 1 and every model's
+  // view is that filter; the static model alone never learns the walker's velocity
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.02);
+  for (int single = 0; single < kMotionModels; ++single) {
+    ObstacleFilterConfig config;
+    config.single_model = single;
+    ObstacleFilter f(config, ellipse(0, 0, 0.3, 0.2, 0));
+    for (int k = 1; k <= 30; ++k) {
+      f.predict(0.1);
+      f.update(ellipse(0.15 * k + noise(rng), noise(rng), 0.3, 0.2, 0));
+      for (int j = 0; j < kMotionModels; ++j) {
+        EXPECT_EQ(f.probabilities()[j], j == single ? 1.0 : 0.0);
+        EXPECT_EQ(f.model_state(static_cast<MotionModel>(j)), f.state());
+      }
+    }
+    if (single == 0) {
+      EXPECT_EQ(f.state().segment<4>(2).norm(), 0.0);
+    } else {
+      EXPECT_NEAR(f.state()(2), 1.5, 0.15) << "model " << single;
+    }
+  }
+}
+
 TEST(ObstacleFilter, RejectsBadInput) {
   ObstacleFilterConfig config;
   ObstacleFilter f(config, ellipse(0, 0, 0.3, 0.2, 0));
@@ -125,6 +150,11 @@ TEST(ObstacleFilter, RejectsBadInput) {
   EXPECT_THROW(ObstacleFilter(config, ellipse(0, 0, 0.0, 0.0, 0)), std::invalid_argument);
   config.leave_rate[1] = -1.0;
   EXPECT_THROW(config.validate(), std::invalid_argument);
+  config.leave_rate[1] = 0.1;
+  for (int bad : {-2, kMotionModels}) {
+    config.single_model = bad;
+    EXPECT_THROW(config.validate(), std::invalid_argument) << bad;
+  }
 }
 
 TEST(ObstacleTrackSet, LifecycleAndIds) {

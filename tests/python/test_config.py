@@ -15,7 +15,7 @@ from hexguide.controller.config import ConfigError, GuideConfig, RobotConfig, Wa
 from hexguide.force import ForceConfig
 from hexguide.perception import BodyFilterConfig, PerceptionConfig
 from hexguide.planning import MPCConfig
-from hexguide.tracking import TrackerConfig
+from hexguide.tracking import MOTION_MODELS, TrackerConfig
 
 # --- round trip --------------------------------------------------------------------------------
 
@@ -213,6 +213,9 @@ def test_tracker_defaults_are_the_cpp_structs():
         expected = getattr(cpp_filter, name)
         if isinstance(expected, list):
             expected = tuple(expected)
+        if name == "single_model":  # by name in Python
+            assert MOTION_MODELS[tracker.motion_model] == expected
+            continue
         assert getattr(tracker, name) == expected, name
     lifecycle = _core.TrackLifecycleConfig()
     for name in ("confirm_hits", "tentative_timeout", "coast_timeout"):

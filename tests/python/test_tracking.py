@@ -63,20 +63,26 @@ def theta_var(c, a, b):
     return c.sigma_theta**2 + s2 * cap / ((a - b) ** 2 * cap + s2)
 
 
-def reference_imm(c, measurements, dt):
-    """A direct numpy IMM (Blom and Bar-Shalom) over the same three models."""
+def initial_track(c, z0):
+    """A new track's state and covariance at its first measured ellipse, and the measurement
+    matrix."""
     H = np.zeros((5, 9))
     H[range(5), MEASURED] = 1.0
-    z0 = measurements[0]
     x = np.zeros(9)
     x[[0, 1, 6, 7, 8]] = z0
-    P0 = np.diag(
+    P = np.diag(
         [c.sigma_position**2] * 2
         + [c.sigma_velocity0**2] * 2
         + [c.sigma_acceleration0**2] * 2
         + [c.sigma_axis**2] * 2
         + [theta_var(c, z0[2], z0[3])]
     )
+    return x, P, H
+
+
+def reference_imm(c, measurements, dt):
+    """A direct numpy IMM (Blom and Bar-Shalom) over the same three models."""
+    x, P0, H = initial_track(c, measurements[0])
     xs, Ps = [], []
     for j in range(3):
         xj, Pj = x.copy(), P0.copy()
@@ -144,6 +150,44 @@ def test_filter_matches_reference_imm(seed):
     np.testing.assert_allclose(f.state, x, atol=1e-9)
     np.testing.assert_allclose(f.covariance, P, atol=1e-9)
     np.testing.assert_allclose(f.probabilities, mu, atol=1e-9)
+
+
+def reference_kalman(c, measurements, dt, model):
+    """A textbook numpy Kalman filter of one motion model over the 9-state."""
+    x, P, H = initial_track(c, measurements[0])
+    x[PINNED[model]] = 0
+    P[PINNED[model], :] = 0
+    P[:, PINNED[model]] = 0
+    A = _core.obstacle_transition(dt)
+    Q = _core.obstacle_process_noise(_core.MotionModel(model), dt, c)
+    for z in measurements[1:]:
+        x, P = A @ x, A @ P @ A.T + Q
+        R = np.diag([c.sigma_position**2] * 2 + [c.sigma_axis**2] * 2 + [theta_var(c, x[6], x[7])])
+        K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
+        x, P = x + K @ (z - H @ x), (np.eye(9) - K @ H) @ P
+    return x, P
+
+
+@pytest.mark.parametrize(
+    "name, model", [("static", 0), ("constant-velocity", 1), ("constant-acceleration", 2)]
+)
+def test_one_motion_model_alone_is_a_textbook_kalman_filter(name, model):
+    """`motion_model` other than "imm" (the paper's single filter of eq. 32 for the ablation)."""
+    c = TrackerConfig(motion_model=name).filter_config()
+    assert c.single_model == model
+    rng = np.random.default_rng(model)
+    zs = [
+        np.array([0.12 * k, -0.04 * k + 0.002 * k * k, 0.5, 0.2, 0.3]) + rng.normal(0, 0.02, 5)
+        for k in range(30)
+    ]
+    f = _core.ObstacleFilter(c, zs[0])
+    for z in zs[1:]:
+        f.predict(0.1)
+        f.update(z)
+    x, P = reference_kalman(c, zs, 0.1, model)
+    np.testing.assert_allclose(f.state, x, atol=1e-9)
+    np.testing.assert_allclose(f.covariance, P, atol=1e-9)
+    np.testing.assert_array_equal(f.probabilities, np.eye(3)[model])
 
 
 def test_single_model_update_is_the_textbook_step():
@@ -497,6 +541,7 @@ def test_bad_time_and_predict_arguments_raise():
         ({"initial_probability": (0.5, 0.5, 0.5)}, "initial_probability"),
         ({"leave_rate": (0.1, -0.1, 0.1)}, "leave_rate"),
         ({"leave_rate": (0.1, 0.1)}, "leave_rate"),
+        ({"motion_model": "kalman"}, "motion_model must be one of imm, static"),
     ],
 )
 def test_config_validation(kwargs, fragment):
@@ -509,6 +554,8 @@ def test_config_type_errors():
         ObstacleTracker(config={"d_max": 1.0})
     with pytest.raises(TypeError, match="confirm_hits"):
         TrackerConfig(confirm_hits=2.5)
+    with pytest.raises(TypeError, match="motion_model must be a str"):
+        TrackerConfig(motion_model=2)
     with pytest.raises(ValueError, match="sigma_axis"):
         bad = _core.ObstacleFilterConfig()
         bad.sigma_axis = -1.0
@@ -539,9 +586,18 @@ def test_config_reaches_every_field_of_the_cpp_filter_and_lifecycle():
     changed = {name: 0.5 + 0.01 * i for i, name in enumerate(cpp_fields)}
     changed["initial_probability"] = (0.2, 0.3, 0.5)
     changed["leave_rate"] = (0.7, 0.8, 0.9)
-    config = TrackerConfig(**changed, confirm_hits=7, tentative_timeout=0.3, coast_timeout=2.5)
+    # the C++ single_model is TrackerConfig's motion_model, by name
+    del changed["single_model"]
+    config = TrackerConfig(
+        **changed,
+        motion_model="constant-velocity",
+        confirm_hits=7,
+        tentative_timeout=0.3,
+        coast_timeout=2.5,
+    )
     filt = config.filter_config()
     for name, value in changed.items():
         assert getattr(filt, name) == pytest.approx(value), name
+    assert filt.single_model == 1
     life = config.lifecycle_config()
     assert (life.confirm_hits, life.tentative_timeout, life.coast_timeout) == (7, 0.3, 2.5)

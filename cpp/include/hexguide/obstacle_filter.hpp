@@ -46,6 +46,10 @@ struct ObstacleFilterConfig {
   // Rate (1/s) of leaving each model; the leaving mass goes equally to the other two. Rates, not
   // per-frame probabilities, so a late or dropped frame switches with the real elapsed time.
   std::array<double, kMotionModels> leave_rate{{0.5, 0.1, 0.5}};
+  // -1: the three models interact (the IMM above). 0-2: that MotionModel alone, a single Kalman
+  // filter whose probability stays 1, and initial_probability and leave_rate are not used; the
+  // paper's filter is the constant-acceleration one of eq. 32 (2), kept for the ablation.
+  int single_model = -1;
   // Semi-axes are kept at least this large (m) so a wild update can never flip an ellipse.
   double min_axis = 1e-3;
 
