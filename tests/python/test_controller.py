@@ -4,12 +4,13 @@ latency compensation of the obstacle predictions."""
 from __future__ import annotations
 
 import math
+from typing import Tuple
 
 import numpy as np
 import pytest
 
 import hexguide
-from hexguide import GuideConfig, GuideController, Watchdog
+from hexguide import GuideConfig, GuideController, GuideStatus, TrackStatus, Watchdog
 from hexguide.sim.lidar import Lidar
 from hexguide.sim.user import CaneUser
 from hexguide.sim.world import Box, Cylinder, World
@@ -252,17 +253,19 @@ def test_static_structure_reaches_the_planner_as_it_stands_and_only_what_moves_i
         pedestrians=(Pedestrian((4.0, -3.0), (0.0, 1.0), 0.25, 1.7),),
     )
 
-    def standing(controller: GuideController, scans: int = 25) -> float:
+    def standing(controller: GuideController, scans: int = 25) -> Tuple[float, GuideStatus]:
         lidar = Lidar(seed=8)
         for k in range(scans):
             t = 0.1 * k
-            controller.step(t, (0.0, 0.0, 0.0), cloud=lidar.scan(world, (0.0, 0.0, 0.0), t))
-        return t
+            _, status = controller.step(
+                t, (0.0, 0.0, 0.0), cloud=lidar.scan(world, (0.0, 0.0, 0.0), t)
+            )
+        return t, status
 
     # Structure from the tenth scan on; the tracks the wall and the post had before coast for a
     # second more.
     controller = GuideController()
-    t = standing(controller)
+    t, status = standing(controller)
     obstacles = controller.obstacles_at(t)
     z = controller.config.mpc.horizon
     assert obstacles.shape[1:] == (z + 1, 5)
@@ -281,11 +284,17 @@ def test_static_structure_reaches_the_planner_as_it_stands_and_only_what_moves_i
     t_wall = (np.abs(tracked[:, 0, 0] - 3.0) < 2.1) & (np.abs(tracked[:, 0, 1] - 2.0) < 0.3)
     t_post = np.hypot(tracked[:, 0, 0] - 2.5, tracked[:, 0, 1] + 1.0) < 0.3
     assert not (t_wall | t_post).any()
+    # the status counts the planner's obstacles by where they come from
+    confirmed = np.count_nonzero(controller.tracker.tracks().status != TrackStatus.TENTATIVE)
+    assert status.n_tracks == confirmed >= 1
+    assert status.n_structure >= 2  # the wall's and the post's ellipses
+    assert status.n_structure + status.n_tracks == obstacles.shape[0]
     # the walker is predicted to move on; with the split off, the wall and post are tracked
     mover = np.argmin(np.hypot(centres[:, 0] - walker[0], centres[:, 1] - walker[1]))
     assert obstacles[mover, -1, 1] - obstacles[mover, 0, 1] > 0.3 * z * controller.config.mpc.dt
     plain = GuideController(GuideConfig.from_mapping({"perception": {"split_structure": False}}))
-    standing(plain)
+    _, plain_status = standing(plain)
+    assert plain_status.n_structure == 0 and plain_status.n_tracks >= 3
     _ids, everything = plain.tracker.predict(z, plain.config.mpc.dt, include_tentative=True)
     assert everything.shape[0] > tracked.shape[0]
 

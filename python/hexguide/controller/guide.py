@@ -686,5 +686,7 @@ class GuideController:
             wrench=self._wrench.copy(),
             v_tgt=self._v_tgt.copy(),
             detour_turn=self.detour.turn,
+            n_structure=int(self._structure.shape[0]),
+            n_tracks=self.tracker.status.tracks_confirmed,
             timings=clock.timings,  # the tick's own clock, not kept after it
         )

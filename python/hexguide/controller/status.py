@@ -80,6 +80,9 @@ class GuideStatus:
         (zero while the force watchdog is in force); detour_turn : how far (rad, + left) the
         planner's target was turned from it to lead the user round a static obstacle
         (planning/detour.py), 0 when it was not.
+    n_structure : ellipses of the newest cloud's static structure, given to the planner as they
+        stand (docs/perception.md); n_tracks : confirmed and coasting tracks of what moves, the
+        tracker's part of the planner's obstacles (tentative tracks are not given to it).
     timings : wall time of each stage this tick and of the whole tick ("total"), s.
     """
 
@@ -108,6 +111,8 @@ class GuideStatus:
     wrench: NDArray[np.float64]
     v_tgt: NDArray[np.float64]
     detour_turn: float = 0.0
+    n_structure: int = 0
+    n_tracks: int = 0
     timings: Dict[str, float] = field(default_factory=dict)
 
     @property
