@@ -31,8 +31,13 @@ import hexguide as h
 settings.register_profile(
     "suite", max_examples=25, deadline=None, suppress_health_check=list(HealthCheck)
 )
+# the long run explores: fresh draws each time, unlike the suite's repeatable ones (conftest.py)
 settings.register_profile(
-    "long", max_examples=500, deadline=None, suppress_health_check=list(HealthCheck)
+    "long",
+    max_examples=500,
+    deadline=None,
+    suppress_health_check=list(HealthCheck),
+    derandomize=False,
 )
 PROFILE = settings.get_profile(os.environ.get("HEXGUIDE_FUZZ_PROFILE", "suite"))
 
