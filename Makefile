@@ -29,10 +29,11 @@ cpp: setup
 test-cpp: cpp
 	cd $(BUILD)/cpp && ctest --output-on-failure -j $(JOBS)
 
-# The Python suite on $(JOBS) worker processes (pytest-xdist); every test is independent of
-# the others and of load.
+# The Python suite on $(JOBS) worker processes (pytest-xdist), here and under ASan; every test
+# is independent of the others and of load.
+PYTEST_WORKERS = -n $(JOBS)
 test-python: install
-	$(PYTHON) -m pytest -q -n $(JOBS)
+	$(PYTHON) -m pytest -q $(PYTEST_WORKERS)
 
 # The robot's build under emulation: the core, its tests, the extension and a wheel for aarch64,
 # the C++ tests (long property tests in their short mode) and the Python smoke suite under
@@ -154,7 +155,7 @@ $(DEMANGLE_FRAME): scripts/sanitize/demangle_frame.c
 
 sanitize-asan: install $(DEMANGLE_FRAME)
 	$(call san_build,asan,address)
-	$(call san_run,asan,$(ASAN_ENV),$(ASAN_LIB),$(SAN_CTEST),-n $(JOBS) $(SANITIZE_TESTS))
+	$(call san_run,asan,$(ASAN_ENV),$(ASAN_LIB),$(SAN_CTEST),$(PYTEST_WORKERS) $(SANITIZE_TESTS))
 
 sanitize-tsan: install
 	$(call san_build,tsan,thread)
@@ -163,7 +164,7 @@ sanitize-tsan: install
 # The long C++ property tests in their short mode (HEXGUIDE_TEST_SHORT), as cross-test runs them.
 sanitize-ci-asan: install $(DEMANGLE_FRAME)
 	$(call san_build,asan,address)
-	$(call san_run,asan,HEXGUIDE_TEST_SHORT=1 $(ASAN_ENV),$(ASAN_LIB),$(SAN_CTEST),-n $(JOBS) $(SANITIZE_CI_TESTS))
+	$(call san_run,asan,HEXGUIDE_TEST_SHORT=1 $(ASAN_ENV),$(ASAN_LIB),$(SAN_CTEST),$(PYTEST_WORKERS) $(SANITIZE_CI_TESTS))
 
 # Of the C++ suite only the files that start threads (hexguide_thread_tests), built and run.
 sanitize-ci-tsan: install

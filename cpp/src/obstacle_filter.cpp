@@ -72,6 +72,16 @@ void propagate_state(Kinematics& x, double dt) {
   }
 }
 
+// One model's time update of its (mixed) kinematics: pinned, propagated by eq. 32, its process
+// noise added.
+void predict_model(MotionModel model, double dt, const ObstacleFilterConfig& config, Kinematics& x,
+                   KinematicCovariance& P) {
+  pin(model, x, P);
+  propagate_state(x, dt);
+  propagate_covariance(P, dt);
+  P += obstacle_process_noise(model, dt, config).topLeftCorner<6, 6>();
+}
+
 double wrap_near(double angle, double reference) {
   return angle - kPi * std::round((angle - reference) / kPi);
 }
@@ -231,12 +241,9 @@ void ObstacleFilter::predict(double dt) {
   shape_cov_(1, 1) += config_.q_axis * dt;
   shape_cov_(2, 2) += config_.q_theta * dt;
   if (config_.single_model >= 0) {
-    const auto model = static_cast<MotionModel>(config_.single_model);
     Kinematics x = kin_[config_.single_model];
     KinematicCovariance P = kin_cov_[config_.single_model];
-    propagate_state(x, dt);
-    propagate_covariance(P, dt);
-    P += obstacle_process_noise(model, dt, config_).topLeftCorner<6, 6>();
+    predict_model(static_cast<MotionModel>(config_.single_model), dt, config_, x, P);
     kin_.fill(x);
     kin_cov_.fill(P);
     return;
@@ -270,12 +277,9 @@ void ObstacleFilter::predict(double dt) {
       const Kinematics d = kin_[i] - x;
       P += w[i] * (kin_cov_[i] + d * d.transpose());
     }
-    const auto model = static_cast<MotionModel>(j);
-    pin(model, x, P);
-    propagate_state(x, dt);
-    propagate_covariance(P, dt);
+    predict_model(static_cast<MotionModel>(j), dt, config_, x, P);
     mixed_x[j] = x;
-    mixed_P[j] = P + obstacle_process_noise(model, dt, config_).topLeftCorner<6, 6>();
+    mixed_P[j] = P;
   }
   kin_ = mixed_x;
   kin_cov_ = mixed_P;
@@ -296,8 +300,11 @@ void ObstacleFilter::update(const EllipseVector& measurement) {
   // leading rows of each block, so H P and P H^T are picked out rather than multiplied.
   std::array<double, kMotionModels> log_likelihood{};
   const Eigen::Vector2d zp = z.head<2>();
+  // a single filter updates its one model, the IMM each of them
   const int single = config_.single_model;
-  for (int j = single < 0 ? 0 : single; j < (single < 0 ? kMotionModels : single + 1); ++j) {
+  const int first = single < 0 ? 0 : single;
+  const int end = single < 0 ? kMotionModels : single + 1;
+  for (int j = first; j < end; ++j) {
     Kinematics& x = kin_[j];
     KinematicCovariance& P = kin_cov_[j];
     const Eigen::Vector2d y = zp - x.head<2>();

@@ -65,8 +65,14 @@ _MAX_NOISE = 1e6
 SETTLED_MARGIN = 0.1
 
 #: `TrackerConfig.motion_model`'s choices and the C++ filter's `single_model` of each: the IMM
-#: of all three models, or one MotionModel alone.
-MOTION_MODELS = {"imm": -1, "static": 0, "constant-velocity": 1, "constant-acceleration": 2}
+#: of all three models, or one `_core.MotionModel` alone, by its name ("constant-velocity").
+MOTION_MODELS = {
+    "imm": -1,
+    **{
+        name.lower().replace("_", "-"): int(model)
+        for name, model in _core.MotionModel.__members__.items()
+    },
+}
 
 # Cost of a pair outside the gate: large enough that the assignment first maximises the number
 # of pairs inside the gate, finite so scipy accepts it.

@@ -190,6 +190,7 @@ class GuideController:
         self._cane: Optional[float] = None
         self._cloud_stamp = -math.inf
         self._structure = _NO_STRUCTURE
+        self._n_tracks = 0
         self._force_stamp = -math.inf
         self._force_seen = False
         self._force_ok = False
@@ -384,6 +385,7 @@ class GuideController:
         self._report = _NO_PLAN
         self._cloud_stamp = -math.inf
         self._structure = _NO_STRUCTURE
+        self._n_tracks = 0
         self._s_hint = None
 
     def _accept_cane(self, cane_angle: Any, drops: List[Drop]) -> None:
@@ -516,7 +518,9 @@ class GuideController:
         # jumps read as motion, and retires the tracks of what has become structure.
         structure = result.ellipse_structure
         self._structure = result.ellipses[structure]
-        self.tracker.update(stamp, result.ellipses[~structure], settled=self._structure)
+        tracked = self.tracker.update(stamp, result.ellipses[~structure], settled=self._structure)
+        # tracks are born and die only in an update: counted here, not asked for every tick
+        self._n_tracks = tracked.tracks_confirmed
         clock.stage("tracking", since)
         self._cloud_stamp = stamp
         return kept.n_removed, result.n_non_finite
@@ -687,6 +691,6 @@ class GuideController:
             v_tgt=self._v_tgt.copy(),
             detour_turn=self.detour.turn,
             n_structure=int(self._structure.shape[0]),
-            n_tracks=self.tracker.status.tracks_confirmed,
+            n_tracks=self._n_tracks,
             timings=clock.timings,  # the tick's own clock, not kept after it
         )
