@@ -148,8 +148,10 @@ def test_stale_clouds_slow_the_robot_then_stop_it():
     assert (
         speed <= scale * controller.config.robot.v_max + controller.config.robot.a_max * 0.5
     ).all()
-    # decelerating, never speeding up, and at rest once the stop has had time to act
-    assert (np.diff(speed) <= 1e-12).all()
+    # decelerating, never speeding up (to OSQP's accuracy: an interior speed a few 1e-8 m/s
+    # below the shrinking bound may meet the bound itself in the next cycle), and at rest once
+    # the stop has had time to act
+    assert (np.diff(speed) <= 1e-6).all()
     stopped_by = wd.cloud_stop_after + last[0] / controller.config.robot.a_max + 0.05
     assert np.all(speed[ages > stopped_by] == 0.0)
 

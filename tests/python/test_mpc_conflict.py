@@ -12,11 +12,19 @@ import pytest
 from hexguide.bench import mpc_conflict
 from hexguide.planning.mpc import FCMPC, MPCConfig
 
+# The share of cycles whose QPs converge to tolerance within the budget. The held headings
+# reach it in nearly every cycle; the coupled ones, whose trailer linearisation the exact step
+# check cuts short when the robot backs towards its user (intruders 0: 30 of 40 cycles, up to
+# 9 passes each; posts with the user first: 26 of 40), spend the whole budget more often and
+# then plan with their best iterate (docs/mpc.md, "The coupled headings").
+CONVERGED_SHARE = {"held": 0.9, "coupled": 0.6}
 
+
+@pytest.mark.parametrize("heading", sorted(CONVERGED_SHARE))
 @pytest.mark.parametrize("name", sorted(mpc_conflict.SCENARIOS))
-def test_conflict_cycles_plan_within_the_default_budget(name):
+def test_conflict_cycles_plan_within_the_default_budget(name, heading):
     # the default iteration cap, budget and tolerances
-    scenario = mpc_conflict.SCENARIOS[name]()
+    scenario = mpc_conflict.SCENARIOS[name](user_heading=heading)
     defaults = MPCConfig()
     assert scenario[0].osqp_max_iter == defaults.osqp_max_iter
     assert scenario[0].sqp_iteration_budget == defaults.sqp_iteration_budget
@@ -25,8 +33,8 @@ def test_conflict_cycles_plan_within_the_default_budget(name):
     assert set(log["status"]) <= {"solved", "solved_inaccurate"}
     assert log["iterations"][0] <= defaults.sqp_cold_iteration_budget  # a fresh planner's
     assert max(log["iterations"][1:]) <= defaults.sqp_iteration_budget
-    # and the budget binds rarely: the QPs converge to tolerance in nearly every cycle
-    assert log["status"].count("solved") >= 0.9 * len(log["status"])
+    # and the budget binds in few cycles: the QPs converge to tolerance in the others
+    assert log["status"].count("solved") >= CONVERGED_SHARE[heading] * len(log["status"])
 
 
 def test_posts_are_a_conflict_in_every_cycle():

@@ -46,3 +46,21 @@ def test_short_quality_run_reports_every_variant_and_meets_the_targets():
 def test_quality_run_refuses_no_instances(capsys):
     assert main(["bench", "mpc-quality", "--instances", "0"]) == 2
     assert "--instances must be >= 1" in capsys.readouterr().err
+
+
+def test_quality_run_is_the_same_on_two_workers():
+    pytest.importorskip("casadi")
+    from concurrent.futures import ProcessPoolExecutor
+
+    from hexguide.bench.mpc_quality import run_variant
+
+    alone = run_variant("robot", "soft", 2, 11)
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        shared = run_variant("robot", "soft", 2, 11, pool=pool, workers=2)
+    for doc in (alone, shared):  # CPU times are the machine's, not the planner's
+        for key in ("cold_cpu_ms", "warm_cpu_ms"):
+            doc.pop(key)
+        for r in doc["results"]:
+            r.pop("cycle_cpu_ms")
+    assert alone == shared
+    assert main(["bench", "mpc-quality", "--workers", "0"]) == 2

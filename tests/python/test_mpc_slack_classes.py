@@ -76,7 +76,11 @@ def test_a_walkers_slack_leaves_the_walls_barrier_in_force():
 
 
 def test_the_users_rows_take_their_own_kinds_of_slack():
-    cfg = MPCConfig(slack_classes="static_moving", Q=0.0, Q_terminal=0.0)
+    # solved to convergence: from rest, the coupled headings' SQP reaches this plan in about 20
+    # passes and 10 000 OSQP iterations, twice the cold budget (the default budget ends 3 mm
+    # short, on its best iterate)
+    converged = dict(sqp_cold_passes=40, sqp_cold_iteration_budget=20000, osqp_max_iter=4000)
+    cfg = MPCConfig(slack_classes="static_moving", Q=0.0, Q_terminal=0.0, **converged)
     sol = FCMPC(cfg).solve(np.zeros(3), np.array([0.4, 0.0, 0.0]), None, _corridor())
     assert sol.status == "solved"
     for h in (sol.h_robot, sol.h_user):

@@ -25,8 +25,10 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from collections import deque
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass, replace
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Deque, Dict, List, Optional, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -273,6 +275,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--instances", type=int, default=200, help="scored instances per variant")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="worker processes (the table is the same for any number; CPU times are not)",
+    )
+    parser.add_argument(
         "--set",
         dest="assignments",
         action="append",
@@ -294,32 +302,71 @@ def _quantiles(values: List[float]) -> Dict[str, float]:
     }
 
 
+# Each worker process keeps one planner and one IPOPT reference per (variant, Z, overrides):
+# building IPOPT's NLP is the expensive part, and `run_instance` resets the planner first, so a
+# reused planner scores an instance exactly as a fresh one would.
+_SOLVERS: Dict[Tuple[Any, ...], Tuple[FCMPC, Reference]] = {}
+
+
+def _solvers(
+    cbf: str, constraint: str, z: int, overrides: Dict[str, Any]
+) -> Tuple[FCMPC, Reference]:
+    key = (cbf, constraint, z, tuple(sorted(overrides.items())))
+    if key not in _SOLVERS:
+        cfg = real_time_config(cbf, constraint, z, overrides)
+        _SOLVERS[key] = (FCMPC(cfg), Reference(cfg))
+    return _SOLVERS[key]
+
+
+def instance_job(job: Tuple[str, str, int, Dict[str, Any], Scene]) -> Dict[str, Any]:
+    """One instance, (cbf, constraint, Z, overrides, scene) -> its scores; a pure function of
+    its argument, so that the table does not depend on the number of workers."""
+    cbf, constraint, z, overrides, sc = job
+    planner, reference = _solvers(cbf, constraint, z, overrides)
+    scores = run_instance(planner, reference, sc)
+    scores["horizon"] = z
+    return scores
+
+
 def run_variant(
     cbf: str,
     constraint: str,
     count: int,
     seed: int,
     overrides: Optional[Dict[str, Any]] = None,
+    pool: Optional[Executor] = None,
+    workers: int = 1,
 ) -> Dict[str, Any]:
     """`count` scored instances of one variant, Z taking turns over HORIZONS, on the planner's
-    defaults with `overrides` of MPCConfig fields."""
+    defaults with `overrides` of MPCConfig fields. With a `pool`, up to twice its `workers`
+    instances are in flight; they are drawn and scored in the same order as without one, so
+    the result is the same."""
     rng = np.random.default_rng([seed, VARIANTS.index((cbf, constraint))])
-    planners: Dict[int, Tuple[FCMPC, Reference]] = {}
-    for z in HORIZONS:
-        cfg = real_time_config(cbf, constraint, z, overrides)
-        planners[z] = (FCMPC(cfg), Reference(cfg))
+    extra = dict(overrides or {})
+    configs = {z: real_time_config(cbf, constraint, z, extra) for z in HORIZONS}
+    drawn = 0
+
+    def next_job() -> Tuple[str, str, int, Dict[str, Any], Scene]:
+        nonlocal drawn
+        z = HORIZONS[drawn % len(HORIZONS)]
+        drawn += 1
+        return (cbf, constraint, z, extra, scene(rng, constraint == "hard", configs[z]))
+
     results: List[Dict[str, Any]] = []
     tried: List[Dict[str, Any]] = []
+    in_flight: Deque[Future[Dict[str, Any]]] = deque()
     while len(results) < count:
-        z = HORIZONS[len(tried) % len(HORIZONS)]
-        planner, reference = planners[z]
-        cfg = planner.config
-        sc = scene(rng, constraint == "hard", cfg)
-        scores = run_instance(planner, reference, sc)
-        scores["horizon"] = z
+        if pool is None:
+            scores = instance_job(next_job())
+        else:
+            while len(in_flight) < 2 * workers:
+                in_flight.append(pool.submit(instance_job, next_job()))
+            scores = in_flight.popleft().result()
         tried.append(scores)
         if scores["active"]:
             results.append(scores)
+    for future in in_flight:  # drawn beyond the count: not part of the table
+        future.cancel()
     cold = [r["cycle_cpu_ms"][0] for r in results]
     warm = [t for r in results for t in r["cycle_cpu_ms"][1:]]
     found: Dict[str, int] = {}
@@ -371,7 +418,17 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--instances must be >= 1, got {args.instances}")
     overrides = config_overrides(args.assignments)
     MPCConfig(**overrides)  # unknown fields and bad values fail here, before any instance runs
-    rows = [run_variant(cbf, con, args.instances, args.seed, overrides) for cbf, con in VARIANTS]
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    pool = ProcessPoolExecutor(max_workers=args.workers) if args.workers > 1 else None
+    try:
+        rows = [
+            run_variant(cbf, con, args.instances, args.seed, overrides, pool, args.workers)
+            for cbf, con in VARIANTS
+        ]
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
     headers = ["CBF", "instances (tried)", "cold gap median %", "p90 %", "worst %"]
     headers += ["closed-loop gap median %", "p90 %", "worst %", "worst violation mm"]
     headers += ["other basin better by > 1 %"]

@@ -87,14 +87,16 @@ class MPCConfig:
         so this is a further bound on the angle (`cane_bound`); at or beyond s (the distance
         on a straight cane) no angle meets it and the bound is 0.
     user_heading : trailer only, with the user's barrier on: how a QP sees the user's headings
-        psi_k. "held" (default): evaluated on the plan the pass linearises about and held, so
-        the user moves with the robot through the hinge only; "coupled": QP variables tied to
-        the robot's states by the linearised trailer equation, so that each step's user
-        follows every earlier move of the hinge (docs/mpc.md, "Where the user is").
+        psi_k. "coupled" (default): QP variables tied to the robot's states by the linearised
+        trailer equation, so that each step's user follows every earlier move of the hinge;
+        "held": evaluated on the plan the pass linearises about and held, so the user moves
+        with the robot through the hinge only (docs/mpc.md, "Where the user is").
     heading_step_max : with `user_heading="coupled"`: how far (rad) one QP may move each user
         heading from the plan it was linearised about (a trust region on the trailer, the most
         nonlinear part of the model; the SQP's next pass re-linearises).
-    kappa_robot, kappa_user : slack weights kappa_1, kappa_2 of eq. 22 (soft mode).
+    kappa_robot, kappa_user : slack weights kappa_1, kappa_2 of eq. 22 (soft mode); the user's
+        is ten times the robot's, so the robot gives way first but not at any price
+        (docs/mpc.md, "The slack prices").
     slack_classes : soft mode: "shared" (default) is the paper's one slack per agent and step
         for every obstacle; "static_moving" gives each agent two slacks per step, one shared by
         the obstacles that stand still over the horizon, one by those that move. With one
@@ -170,9 +172,9 @@ class MPCConfig:
     hinge_offset: float = 0.3
     cane_angle_max: float = 1.2
     d_user_robot: float = 0.7
-    user_heading: str = "held"
+    user_heading: str = "coupled"
     heading_step_max: float = 0.2
-    kappa_robot: float = 1.0e3
+    kappa_robot: float = 1.0e4
     kappa_user: float = 1.0e5
     slack_classes: str = "shared"
     static_slack_factor: float = 100.0
