@@ -48,11 +48,35 @@ py::array occupancy_grid(const py::handle& obj) {
 
 py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle& occupancy,
                                         const py::object& out, std::mutex* lock,
-                                        const py::object& core, std::int32_t* clusters = nullptr) {
+                                        const py::object& core, std::int32_t* clusters = nullptr,
+                                        const py::object& stale = py::none()) {
   const py::array grid = occupancy_grid(occupancy);
   const py::ssize_t rows = grid.shape(0);
   const py::ssize_t cols = grid.shape(1);
   auto labels = output_array<std::int32_t>(out, "out", rows, cols);
+  // `stale`: the only cells of `out` that may hold anything but -1 (the cells an earlier
+  // labelling of the same grid set); they are reset and the rest of `out` is not rewritten.
+  py::array_t<std::int32_t, py::array::c_style> stale_cells;
+  const bool labels_free = !stale.is_none();
+  if (labels_free) {
+    if (out.is_none()) {
+      throw py::value_error("stale needs out: the grid whose other cells already hold -1");
+    }
+    if (!py::isinstance<py::array>(stale)) {
+      throw py::type_error("stale must be a numpy int32 array of flat indices");
+    }
+    auto stale_arr = py::reinterpret_borrow<py::array>(stale);
+    if (!stale_arr.dtype().is(py::dtype::of<std::int32_t>()) || stale_arr.ndim() != 1) {
+      throw py::type_error("stale must be a 1-D int32 array of flat indices");
+    }
+    stale_cells = py::array_t<std::int32_t, py::array::c_style>::ensure(stale_arr);
+    const std::int32_t* data = stale_cells.data();
+    for (py::ssize_t i = 0; i < stale_cells.shape(0); ++i) {
+      if (data[i] < 0 || data[i] >= rows * cols) {
+        throw py::value_error("stale must hold flat indices into the grid");
+      }
+    }
+  }
   std::uint8_t* core_data = nullptr;
   if (!core.is_none()) {
     // numpy bools are single bytes holding 0 or 1, which is what the kernel writes.
@@ -68,7 +92,14 @@ py::array_t<std::int32_t> run_clusterer(GridDbscan& clusterer, const py::handle&
     if (lock != nullptr) {
       guard = std::unique_lock<std::mutex>(*lock);
     }
-    const GridDbscanStats stats = clusterer.run(cells, rows, cols, label_data, stride, core_data);
+    if (labels_free) {
+      const std::int32_t* data = stale_cells.data();
+      for (py::ssize_t i = 0; i < stale_cells.shape(0); ++i) {
+        label_data[data[i]] = -1;
+      }
+    }
+    const GridDbscanStats stats =
+        clusterer.run(cells, rows, cols, label_data, stride, core_data, labels_free);
     if (clusters != nullptr) {
       *clusters = stats.num_clusters;
     }
@@ -157,12 +188,15 @@ after.)doc");
       .def(
           "__call__",
           [](SharedGridDbscan& self, const py::handle& occupancy, const py::object& out,
-             const py::object& core) {
-            return run_clusterer(self.clusterer, occupancy, out, &self.lock, core, &self.clusters);
+             const py::object& core, const py::object& stale) {
+            return run_clusterer(self.clusterer, occupancy, out, &self.lock, core, &self.clusters,
+                                 stale);
           },
           py::arg("occupancy"), py::arg("out") = py::none(), py::arg("core") = py::none(),
+          py::arg("stale") = py::none(),
           "Labels (rows, cols) int32 of an occupancy grid (rows, cols) bool/uint8; see "
-          "grid_dbscan.");
+          "grid_dbscan. With `stale` (int32 flat indices), `out` holds -1 everywhere but at "
+          "those cells, and only they and the occupied cells are written.");
 }
 
 }  // namespace

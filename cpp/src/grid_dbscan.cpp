@@ -17,26 +17,6 @@ constexpr std::int32_t kMaxTapReach = 8;
 // over the core runs of the window's rows are cheaper.
 constexpr std::int32_t kMaxWindowReadReach = 3;
 
-template <typename Count>
-void add_row(const std::uint8_t* occupied, std::int32_t cols, Count* column_sums,
-             std::int32_t* occupied_count) {
-  std::int32_t total = 0;
-  for (std::int32_t x = 0; x < cols; ++x) {
-    const Count bit = occupied[x] != 0 ? 1 : 0;
-    column_sums[x] = static_cast<Count>(column_sums[x] + bit);
-    total += bit;
-  }
-  *occupied_count = total;
-}
-
-template <typename Count>
-void remove_row(const std::uint8_t* occupied, std::int32_t cols, Count* column_sums) {
-  for (std::int32_t x = 0; x < cols; ++x) {
-    const Count bit = occupied[x] != 0 ? 1 : 0;
-    column_sums[x] = static_cast<Count>(column_sums[x] - bit);
-  }
-}
-
 // counts[x] = sum of column_sums[x .. x + 2 * reach]; column_sums is padded by `reach` zeros on
 // both sides, so the window never needs a bounds check.
 template <typename Count>
@@ -67,12 +47,27 @@ void window_counts(const Count* column_sums, std::int32_t cols, std::int32_t rea
   }
 }
 
-template <typename Count>
-void classify(const std::uint8_t* occupied, const Count* counts, std::int32_t cols, Count min_pts,
-              std::uint8_t* state) {
-  for (std::int32_t x = 0; x < cols; ++x) {
-    const std::uint8_t core = counts[x] >= min_pts ? 2 : 1;
-    state[x] = occupied[x] != 0 ? core : 0;
+// Appends the columns of the occupied cells of a row, in order; eight free cells are skipped at
+// a time (most of a row is free).
+void occupied_columns(const std::uint8_t* occupied, std::int32_t cols,
+                      std::vector<std::int32_t>& out) {
+  std::int32_t x = 0;
+  for (; x + 8 <= cols; x += 8) {
+    std::uint64_t word;
+    std::memcpy(&word, occupied + x, sizeof(word));
+    if (word == 0) {
+      continue;
+    }
+    for (std::int32_t i = 0; i < 8; ++i) {
+      if (occupied[x + i] != 0) {
+        out.push_back(x + i);
+      }
+    }
+  }
+  for (; x < cols; ++x) {
+    if (occupied[x] != 0) {
+      out.push_back(x);
+    }
   }
 }
 
@@ -127,7 +122,7 @@ void check_grid_size(std::ptrdiff_t rows, std::ptrdiff_t cols) {
 
 GridDbscanStats GridDbscan::run(const std::uint8_t* occupancy, std::ptrdiff_t rows,
                                 std::ptrdiff_t cols, std::int32_t* labels,
-                                std::ptrdiff_t row_stride, std::uint8_t* core) {
+                                std::ptrdiff_t row_stride, std::uint8_t* core, bool labels_free) {
   check_grid_size(rows, cols);
   if (row_stride < 0) {
     row_stride = cols;
@@ -145,15 +140,18 @@ GridDbscanStats GridDbscan::run(const std::uint8_t* occupancy, std::ptrdiff_t ro
   const auto reach = static_cast<std::int32_t>(std::min<std::ptrdiff_t>(k_, std::max(rows, cols)));
   const std::int64_t window = static_cast<std::int64_t>(2 * reach + 1) * (2 * reach + 1);
   if (window <= std::numeric_limits<std::uint16_t>::max()) {
-    return run_impl<std::uint16_t>(occupancy, rows, cols, row_stride, reach, labels, core);
+    return run_impl<std::uint16_t>(occupancy, rows, cols, row_stride, reach, labels, core,
+                                   labels_free);
   }
-  return run_impl<std::uint32_t>(occupancy, rows, cols, row_stride, reach, labels, core);
+  return run_impl<std::uint32_t>(occupancy, rows, cols, row_stride, reach, labels, core,
+                                 labels_free);
 }
 
 template <typename Count>
 GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff_t rows,
                                      std::ptrdiff_t cols_wide, std::ptrdiff_t row_stride,
-                                     std::int32_t reach, std::int32_t* labels, std::uint8_t* core) {
+                                     std::int32_t reach, std::int32_t* labels, std::uint8_t* core,
+                                     bool labels_free) {
   const auto cols = static_cast<std::int32_t>(cols_wide);
   std::vector<Count>* column_sums_ptr;
   std::vector<Count>* counts_ptr;
@@ -168,9 +166,8 @@ GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff
   std::vector<Count>& counts = *counts_ptr;
   column_sums.assign(static_cast<std::size_t>(cols) + 2 * static_cast<std::size_t>(reach), 0);
   counts.resize(static_cast<std::size_t>(cols));
-  // Eight bytes of slack let the run scanner read whole words.
-  state_.assign(static_cast<std::size_t>(cols) + 8, 0);
-  row_occupied_.assign(static_cast<std::size_t>(rows), 0);
+  occupied_.clear();
+  row_first_occupied_.resize(static_cast<std::size_t>(rows) + 1);
   segments_.clear();
   runs_.clear();
   parent_.clear();
@@ -182,57 +179,91 @@ GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff
   // A threshold above the window size can never be met; clamping keeps it representable.
   const auto min_pts = static_cast<Count>(
       std::min<std::int64_t>({min_pts_, window + 1, std::numeric_limits<Count>::max()}));
+  const std::int32_t width = 2 * reach + 1;
   Count* sums = column_sums.data() + reach;
-  auto occupied_row = [&](std::ptrdiff_t y) { return occupancy + y * row_stride; };
+
+  // The occupied cells of every row, found once: the sweep adds and removes rows through them
+  // and counts the windows of those cells only, so its cost follows the occupied cells rather
+  // than the grid.
+  for (std::ptrdiff_t y = 0; y < rows; ++y) {
+    row_first_occupied_[static_cast<std::size_t>(y)] = static_cast<std::int32_t>(occupied_.size());
+    occupied_columns(occupancy + y * row_stride, cols, occupied_);
+  }
+  row_first_occupied_[static_cast<std::size_t>(rows)] = static_cast<std::int32_t>(occupied_.size());
+  auto row_begin = [&](std::ptrdiff_t y) {
+    return occupied_.data() + row_first_occupied_[static_cast<std::size_t>(y)];
+  };
+  auto row_end_of = [&](std::ptrdiff_t y) {
+    return occupied_.data() + row_first_occupied_[static_cast<std::size_t>(y) + 1];
+  };
+  auto add_row = [&](std::ptrdiff_t y) {
+    for (const std::int32_t* x = row_begin(y); x != row_end_of(y); ++x) {
+      sums[*x] = static_cast<Count>(sums[*x] + 1);
+    }
+  };
+  auto remove_row = [&](std::ptrdiff_t y) {
+    for (const std::int32_t* x = row_begin(y); x != row_end_of(y); ++x) {
+      sums[*x] = static_cast<Count>(sums[*x] - 1);
+    }
+  };
 
   // Column sums over rows y-reach .. y+reach, slid down one row at a time.
   for (std::ptrdiff_t y = 0; y < std::min<std::ptrdiff_t>(reach, rows); ++y) {
-    add_row(occupied_row(y), cols, sums, &row_occupied_[static_cast<std::size_t>(y)]);
+    add_row(y);
   }
   for (std::ptrdiff_t y = 0; y < rows; ++y) {
     if (y + reach < rows) {
-      add_row(occupied_row(y + reach), cols, sums,
-              &row_occupied_[static_cast<std::size_t>(y + reach)]);
+      add_row(y + reach);
     }
     const std::ptrdiff_t leaving = y - reach - 1;
-    if (leaving >= 0 && row_occupied_[static_cast<std::size_t>(leaving)] > 0) {
-      remove_row(occupied_row(leaving), cols, sums);
+    if (leaving >= 0) {
+      remove_row(leaving);
     }
     const auto row_segments = static_cast<std::int32_t>(segments_.size());
     row_first_segment_[static_cast<std::size_t>(y)] = row_segments;
     row_first_run_[static_cast<std::size_t>(y)] = static_cast<std::int32_t>(runs_.size());
-    if (row_occupied_[static_cast<std::size_t>(y)] == 0) {
+    const std::int32_t* first = row_begin(y);
+    const std::int32_t* last = row_end_of(y);
+    if (first == last) {
       continue;
     }
-    window_counts(column_sums.data(), cols, reach, counts.data());
-    classify(occupied_row(y), counts.data(), cols, min_pts, state_.data());
-
-    const std::uint8_t* state = state_.data();
-    const std::int64_t row_base = static_cast<std::int64_t>(y) * cols;
-    std::int32_t x = 0;
-    while (x < cols) {
-      while (x + 8 <= cols) {
-        std::uint64_t word;
-        std::memcpy(&word, state + x, sizeof(word));
-        if (word != 0) {
-          break;
+    // A crowded row (or a wide reach) counts every window in a few vectorised passes; a sparse
+    // one sums the window of each occupied cell. Both give the same counts.
+    const auto occupied_in_row = static_cast<std::int64_t>(last - first);
+    const bool dense = reach > kMaxTapReach || occupied_in_row * width > cols;
+    if (dense) {
+      window_counts(column_sums.data(), cols, reach, counts.data());
+    }
+    core_flags_.resize(static_cast<std::size_t>(occupied_in_row));
+    for (std::int64_t i = 0; i < occupied_in_row; ++i) {
+      const std::int32_t x = first[i];
+      Count count = 0;
+      if (dense) {
+        count = counts[static_cast<std::size_t>(x)];
+      } else {
+        const Count* column = column_sums.data() + x;  // the window's first column
+        for (std::int32_t d = 0; d < width; ++d) {
+          count = static_cast<Count>(count + column[d]);
         }
-        x += 8;
       }
-      while (x < cols && state[x] == 0) {
-        ++x;
-      }
-      if (x >= cols) {
-        break;
-      }
-      if (state[x] == 1) {
-        candidates_.push_back(row_base + x);
-        ++x;
+      core_flags_[static_cast<std::size_t>(i)] = count >= min_pts ? 1 : 0;
+    }
+
+    // Core runs (consecutive core cells) and the non-core occupied cells, in column order.
+    const std::int64_t row_base = static_cast<std::int64_t>(y) * cols;
+    const std::uint8_t* is_core = core_flags_.data();
+    for (std::int64_t i = 0; i < occupied_in_row;) {
+      const std::int32_t begin = first[i];
+      if (is_core[i] == 0) {
+        candidates_.push_back(row_base + begin);
+        ++i;
         continue;
       }
-      const std::int32_t begin = x;
-      while (x < cols && state[x] == 2) {
+      std::int32_t x = begin + 1;
+      ++i;
+      while (i < occupied_in_row && first[i] == x && is_core[i] != 0) {
         ++x;
+        ++i;
       }
       const auto segment_count = static_cast<std::int32_t>(segments_.size());
       if (segment_count > row_segments && begin - (segments_.back().end - 1) <= reach) {
@@ -288,7 +319,9 @@ GridDbscanStats GridDbscan::run_impl(const std::uint8_t* occupancy, std::ptrdiff
   }
 
   const std::size_t cells = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
-  std::memset(labels, 0xFF, cells * sizeof(std::int32_t));  // all bytes 0xFF is -1
+  if (!labels_free) {
+    std::memset(labels, 0xFF, cells * sizeof(std::int32_t));  // all bytes 0xFF is -1
+  }
   if (core != nullptr) {
     std::memset(core, 0, cells);
   }

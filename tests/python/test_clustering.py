@@ -338,3 +338,27 @@ def test_the_clusterer_reports_the_clusters_of_its_last_call(seed):
         grid = rng.random((50, 70)) < density
         labels = clusterer(grid)
         assert clusterer.clusters == int(labels.max(initial=-1)) + 1
+
+
+@pytest.mark.parametrize("k", [1, 2, 6, 9])
+def test_stale_cells_reset_only_what_the_last_labelling_set(k):
+    # The perception stage's loop: each frame resets the previous frame's occupied cells
+    # (relabelled noise included) instead of the whole grid; the labels must be those of a
+    # fresh grid, crowded rows and sparse ones alike.
+    rng = np.random.default_rng(k)
+    clusterer = hexguide.GridDbscan(k=k, min_pts=3)
+    out = np.full((90, 120), -1, dtype=np.int32)
+    previous = None
+    for density in (0.02, 0.3, 0.0, 0.1, 0.6, 0.01):
+        grid = rng.random(out.shape) < density
+        grid[rng.integers(0, 90), :] = True  # one full row
+        clusterer(grid, out, stale=previous)
+        np.testing.assert_array_equal(out, hexguide.grid_dbscan(grid, k=k, min_pts=3))
+        out.reshape(-1)[np.flatnonzero(grid)[::7]] = 1000  # what adopt_noise may set
+        previous = np.flatnonzero(grid).astype(np.int32)
+    with pytest.raises(ValueError, match="stale"):
+        clusterer(grid, out, stale=np.array([out.size], dtype=np.int32))
+    with pytest.raises(TypeError, match="stale"):
+        clusterer(grid, out, stale=np.array([0], dtype=np.int64))
+    with pytest.raises(ValueError, match="stale"):
+        clusterer(grid, stale=np.array([0], dtype=np.int32))

@@ -45,9 +45,12 @@ class GridDbscan {
   // row-major, fully overwritten (-1 for free and noise cells). Throws std::invalid_argument for
   // negative sizes, null pointers with a non-empty grid, or row_stride < cols. When `core` is
   // not null it receives rows x cols bytes (contiguous): 1 for core cells, 0 elsewhere.
+  // `labels_free`: the caller guarantees that `labels` already holds -1 in every cell (a grid
+  // reset at the few cells a previous labelling set), so only the occupied cells are written
+  // and a large, mostly free grid is not rewritten whole.
   GridDbscanStats run(const std::uint8_t* occupancy, std::ptrdiff_t rows, std::ptrdiff_t cols,
                       std::int32_t* labels, std::ptrdiff_t row_stride = -1,
-                      std::uint8_t* core = nullptr);
+                      std::uint8_t* core = nullptr, bool labels_free = false);
 
  private:
   struct Segment {
@@ -65,7 +68,7 @@ class GridDbscan {
   template <typename Count>
   GridDbscanStats run_impl(const std::uint8_t* occupancy, std::ptrdiff_t rows, std::ptrdiff_t cols,
                            std::ptrdiff_t row_stride, std::int32_t reach, std::int32_t* labels,
-                           std::uint8_t* core);
+                           std::uint8_t* core, bool labels_free);
 
   std::int32_t lowest_label_within_reach(std::ptrdiff_t row, std::int32_t col, std::ptrdiff_t rows,
                                          std::int32_t reach) const;
@@ -77,8 +80,9 @@ class GridDbscan {
   std::vector<std::uint32_t> column_sums32_;
   std::vector<std::uint16_t> counts16_;
   std::vector<std::uint32_t> counts32_;
-  std::vector<std::uint8_t> state_;  // per cell of the current row: 0 free, 1 non-core, 2 core
-  std::vector<std::int32_t> row_occupied_;
+  std::vector<std::int32_t> occupied_;  // columns of the occupied cells, row after row
+  std::vector<std::int32_t> row_first_occupied_;
+  std::vector<std::uint8_t> core_flags_;  // per occupied cell of the current row: 1 if core
   std::vector<Segment> segments_;
   std::vector<std::int32_t> row_first_segment_;
   std::vector<Run> runs_;

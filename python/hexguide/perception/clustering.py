@@ -101,12 +101,17 @@ class GridDbscan:
         occupancy: Any,
         out: NDArray[np.int32] | None = None,
         core: NDArray[np.bool_] | None = None,
+        stale: NDArray[np.int32] | None = None,
     ) -> NDArray[np.int32]:
         """Labels (rows, cols) int32 of `occupancy` (rows, cols) bool/uint8; written into `out`
         (int32, same shape, C-contiguous) when given, and the core-cell mask into `core` (bool,
-        same shape, C-contiguous) when given. See `grid_dbscan`."""
+        same shape, C-contiguous) when given. See `grid_dbscan`.
+
+        `stale` (int32 flat indices, with `out`): `out` holds -1 everywhere but at these cells
+        (those an earlier labelling set), so only they and the occupied cells are written
+        instead of the whole grid."""
         grid = _occupancy(occupancy)
-        return self._impl(grid, out, core)
+        return self._impl(grid, out, core, stale)
 
     def __repr__(self) -> str:
         return f"GridDbscan(k={self.k}, min_pts={self.min_pts})"

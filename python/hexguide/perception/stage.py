@@ -314,6 +314,9 @@ class Perception:
         self._map = _core.LocalMap(config.map_config())
         self._labels = np.full((n, n), -1, dtype=np.int32)
         self._crop_buffer = np.empty((0, 3), dtype=np.float32)
+        # The cells of `_labels` the last frame labelled (its obstacle cells; None: unknown, the
+        # whole grid is rewritten): only they need resetting before the next clustering.
+        self._labelled: Optional[NDArray[np.int32]] = None
         self._clusterer = GridDbscan(config.k, config.min_pts)
         self._noise_reach = max(1, round(config.noise_reach / config.resolution))
         self._cover = _core.CoverOptions()
@@ -410,7 +413,10 @@ class Perception:
         stats = self._map.update(kept, x, y)
         binary = self._map.binary
         t2 = clock()
-        self._clusterer(binary, self._labels)
+        # Every label the last frame set lies on one of its obstacle cells (DBSCAN labels
+        # occupied cells, adopt_noise some of them).
+        stale, self._labelled = self._labelled, None
+        self._clusterer(binary, self._labels, stale=stale)
         n_clusters = self._clusterer.clusters
         obstacle_cells = self._map.obstacle_cells
         if cfg.noise_reach > 0.0:
@@ -424,6 +430,7 @@ class Perception:
                     ((x - ox) / res, (y - oy) / res),
                     cfg.noise_range / res,
                 )
+        self._labelled = obstacle_cells
         t3 = clock()
         cover = self._cover
         cover.footprint_x = x
