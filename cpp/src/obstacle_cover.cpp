@@ -32,6 +32,12 @@ class Coverer {
   void fit(Piece& piece) const {
     const std::size_t n = piece.xy.size() / 2;
     piece.ellipse = cells_ellipse(piece.xy.data(), n, x0_, y0_, res_);
+    score(piece);
+  }
+
+  // The excess area and the footprint test of the piece's ellipse, for its cells.
+  void score(Piece& piece) const {
+    const std::size_t n = piece.xy.size() / 2;
     const double area = kPi * piece.ellipse.a * piece.ellipse.b;
     const double cell = std::max(res_, options_.min_cell);
     piece.excess =
@@ -196,7 +202,7 @@ std::vector<CoveredEllipse> cover_clusters(const std::int32_t* labels, std::ptrd
     coverer.fit(piece);
     if (2.0 * std::max(piece.ellipse.a, piece.ellipse.b) <= options.min_split_length) {
       piece.whole = true;
-      coverer.fit(piece);
+      coverer.score(piece);  // the same cells: the same ellipse, only no longer split for area
     }
   }
   // Footprint pieces first (whatever the cap), then the largest excess area.
