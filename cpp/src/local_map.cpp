@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -29,6 +30,18 @@ bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
 std::int64_t floor_div(std::int64_t a, std::int64_t b) {
   const std::int64_t q = a / b;
   return (a % b != 0 && (a < 0) != (b < 0)) ? q - 1 : q;
+}
+
+// `a` where the mask is all ones, `b` where it is zero, bit for bit and without a branch.
+float select_bits(std::uint32_t mask, float a, float b) {
+  std::uint32_t x;
+  std::uint32_t y;
+  std::memcpy(&x, &a, sizeof(x));
+  std::memcpy(&y, &b, sizeof(y));
+  const std::uint32_t bits = (x & mask) | (y & ~mask);
+  float out;
+  std::memcpy(&out, &bits, sizeof(out));
+  return out;
 }
 
 double median(std::vector<float>& values) {
@@ -422,7 +435,13 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
     float* __restrict lo = zmin_.data();
     float* __restrict hi = zmax_.data();
     std::uint8_t* __restrict seen = count_.data();
-    const std::int32_t* cells = cells_.data();
+    std::int32_t* cells = cells_.data();
+    // Whether a return is its cell's first follows the rings, not a pattern a branch predictor
+    // learns: the first return's values are selects, and the cell is appended to touched_
+    // always and kept by advancing the count only for a first return.
+    touched_.resize(n);
+    std::int32_t* __restrict touched = touched_.data();
+    std::size_t n_touched = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const std::int32_t cell = cells[i];
       if (cell < 0) {
@@ -430,20 +449,21 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       }
       const float z = xyz[3 * i + 2];
       if (!std::isfinite(z)) {
-        cells_[i] = -1;
+        cells[i] = -1;
         continue;
       }
       const std::uint8_t count = seen[cell];
-      if (count == 0) {
-        touched_.push_back(cell);
-        lo[cell] = z;
-        hi[cell] = z;
-      } else {
-        lo[cell] = std::min(lo[cell], z);
-        hi[cell] = std::max(hi[cell], z);
-      }
+      const auto first = static_cast<std::uint32_t>(count == 0);
+      touched[n_touched] = cell;
+      n_touched += first;
+      // The first return's z replaces the cell's NaN through a mask (selects on floats are
+      // compiled back into branches).
+      const std::uint32_t take = 0u - first;
+      lo[cell] = select_bits(take, z, std::min(lo[cell], z));
+      hi[cell] = select_bits(take, z, std::max(hi[cell], z));
       seen[cell] = static_cast<std::uint8_t>(count + (count < 255 ? 1 : 0));
     }
+    touched_.resize(n_touched);
   }
   newest_cells_ = touched_.size();
   for (std::size_t k = 0; k < newest_cells_; ++k) {

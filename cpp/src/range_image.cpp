@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 
@@ -39,10 +40,10 @@ RangeImage::RangeImage(const RangeImageLayout& layout) : layout_(layout) {
 
 void RangeImage::clear() {
   // Only the bins the last build set (a scan fills a fraction of them).
-  for (const std::int32_t index : used_) {
-    bins_image_[static_cast<std::size_t>(index)] = Bin{};
+  for (std::size_t k = 0; k < used_count_; ++k) {
+    bins_image_[static_cast<std::size_t>(used_[k])] = Bin{};
   }
-  used_.clear();
+  used_count_ = 0;
   empty_ = true;
 }
 
@@ -99,20 +100,37 @@ void RangeImage::build(const float* xyz, std::size_t n, double sx, double sy, do
   const std::int32_t* bin = bins_.data();
   const float* range = ranges_.data();
   empty_ = n == 0;
+  // Whether a return is a bin's first or nearer than its last follows no pattern a branch
+  // predictor could learn: a bin's index is appended to used_ always and kept by advancing the
+  // count only for a first return, and the bin is updated without a branch.
+  if (used_.size() < n) {
+    used_.resize(n);
+  }
+  std::int32_t* __restrict used = used_.data();
+  std::size_t n_used = 0;
+  Bin* bins = bins_image_.data();
   for (std::size_t i = 0; i < n; ++i) {
     const std::int32_t index = bin[i];
     if (index < 0) {
       continue;
     }
-    Bin& cell = bins_image_[static_cast<std::size_t>(index)];
-    if (cell.index < 0) {
-      used_.push_back(index);
-    }
-    if (cell.index < 0 || range[i] < cell.range) {
-      cell.range = range[i];
-      cell.index = static_cast<std::int32_t>(i);
-    }
+    Bin& cell = bins[index];
+    // The sign bit of the index says whether the bin is still empty; the bin is replaced
+    // through a mask (a compiler turns selects on it back into branches).
+    const auto first = static_cast<std::uint32_t>(cell.index) >> 31;
+    used[n_used] = index;
+    n_used += first;
+    const std::uint32_t take = 0u - (first | static_cast<std::uint32_t>(range[i] < cell.range));
+    std::uint32_t old_range;
+    std::uint32_t new_range;
+    std::memcpy(&old_range, &cell.range, sizeof(float));
+    std::memcpy(&new_range, &range[i], sizeof(float));
+    const std::uint32_t range_bits = (new_range & take) | (old_range & ~take);
+    std::memcpy(&cell.range, &range_bits, sizeof(float));
+    cell.index = static_cast<std::int32_t>((static_cast<std::uint32_t>(i) & take) |
+                                           (static_cast<std::uint32_t>(cell.index) & ~take));
   }
+  used_count_ = n_used;
 }
 
 bool RangeImage::seen_through(double x, double y, double half, double bottom, double top,

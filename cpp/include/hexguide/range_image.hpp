@@ -72,7 +72,8 @@ class RangeImage {
     std::int32_t index = -1;
   };
   std::vector<Bin> bins_image_;
-  std::vector<std::int32_t> used_;  // bins set since the last clear
+  std::vector<std::int32_t> used_;  // bins set since the last clear: the first used_count_
+  std::size_t used_count_ = 0;
   std::vector<std::int32_t> bins_;  // per return of the last build (workspace)
   std::vector<float> ranges_;
   std::vector<float> soa_;
