@@ -230,8 +230,11 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
     return Return{xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2], image.range(i)};
   };
   auto compare = [&](const Return& a, const Return& b) {
-    const Return& n = a.r <= b.r ? a : b;
-    const Return& f = a.r <= b.r ? b : a;
+    // Which of the two is nearer is as likely either way: indexed, not branched on.
+    const Return* pair[2] = {&a, &b};
+    const auto farther_first = static_cast<std::size_t>(!(a.r <= b.r));
+    const Return& n = *pair[farther_first];
+    const Return& f = *pair[1 - farther_first];
     if (!(f.r > n.r) || !(n.r > 0.0)) {
       return;
     }
@@ -456,11 +459,15 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       const auto first = static_cast<std::uint32_t>(count == 0);
       touched[n_touched] = cell;
       n_touched += first;
-      // The first return's z replaces the cell's NaN through a mask (selects on floats are
-      // compiled back into branches).
-      const std::uint32_t take = 0u - first;
-      lo[cell] = select_bits(take, z, std::min(lo[cell], z));
-      hi[cell] = select_bits(take, z, std::max(hi[cell], z));
+      // z replaces the cell's NaN (its first return) or a higher lowest and a lower highest
+      // return through masks (std::min and std::max on floats are compiled into branches
+      // here): the same values as those, bit for bit.
+      const float low = lo[cell];
+      const float high = hi[cell];
+      const std::uint32_t below = static_cast<std::uint32_t>(z < low);
+      const std::uint32_t above = static_cast<std::uint32_t>(high < z);
+      lo[cell] = select_bits(0u - (first | below), z, low);
+      hi[cell] = select_bits(0u - (first | above), z, high);
       seen[cell] = static_cast<std::uint8_t>(count + (count < 255 ? 1 : 0));
     }
     touched_.resize(n_touched);
@@ -560,9 +567,15 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       if (certain) {
         certain_.push_back(cell);
       }
-    } else if (keep_ground && zmin < coarse_ground_[coarse]) {
-      coarse_ground_[coarse] = zmin;
-      coarse_ground_cell_[coarse] = cell;
+    } else if (keep_ground) {
+      // The lowest ground return of the coarse cell (the first of equals) through a mask:
+      // whether this one is lower follows no pattern.
+      const float lowest = coarse_ground_[coarse];
+      const std::uint32_t take = 0u - static_cast<std::uint32_t>(zmin < lowest);
+      coarse_ground_[coarse] = select_bits(take, zmin, lowest);
+      coarse_ground_cell_[coarse] = static_cast<std::int32_t>(
+          (static_cast<std::uint32_t>(cell) & take) |
+          (static_cast<std::uint32_t>(coarse_ground_cell_[coarse]) & ~take));
     }
   }
   if (keep_ground) {
