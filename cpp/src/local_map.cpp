@@ -271,21 +271,29 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
   // column is the ring below the current one.
   below_.assign(static_cast<std::size_t>(cols), -1);
   for (int row = 0; row <= last_row; ++row) {
+    // Each bin is asked once whether it is within reach: as the neighbour of the bin before it,
+    // and the answer kept for its own turn.
+    const std::int32_t first = image.nearest(row, 0);
+    const bool first_within = within(first);
+    std::int32_t i = first;
+    bool i_within = first_within;
     for (int col = 0; col < cols; ++col) {
-      const std::int32_t i = image.nearest(row, col);
-      if (!within(i)) {
-        continue;
+      const bool wraps = col + 1 == cols;
+      const std::int32_t beside = wraps ? first : image.nearest(row, col + 1);
+      const bool beside_within = wraps ? first_within : within(beside);
+      if (i_within) {
+        const Return p = at(i);
+        std::int32_t& below = below_[static_cast<std::size_t>(col)];
+        if (below >= 0) {
+          compare(at(below), p);
+        }
+        if (beside_within) {
+          compare(p, at(beside));
+        }
+        below = i;
       }
-      const Return p = at(i);
-      std::int32_t& below = below_[static_cast<std::size_t>(col)];
-      if (below >= 0) {
-        compare(at(below), p);
-      }
-      const std::int32_t beside = image.nearest(row, col + 1 < cols ? col + 1 : 0);
-      if (within(beside)) {
-        compare(p, at(beside));
-      }
-      below = i;
+      i = beside;
+      i_within = beside_within;
     }
   }
   // The last return of a column has no F: the ray above it met nothing within the crop, which
