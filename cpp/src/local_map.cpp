@@ -448,10 +448,13 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
     std::uint8_t* __restrict seen = count_.data();
     std::int32_t* cells = cells_.data();
     // Whether a return is its cell's first follows the rings, not a pattern a branch predictor
-    // learns: the first return's values are selects, and the cell is appended to touched_
-    // always and kept by advancing the count only for a first return.
-    touched_.resize(n);
-    std::int32_t* __restrict touched = touched_.data();
+    // learns: the first return's values are masked in, and every return's cell is written to
+    // the workspace, kept by advancing the count only for a first return. The workspace only
+    // grows (only its first n_touched entries count), so no scan fills it.
+    if (first_cells_.size() < n) {
+      first_cells_.resize(n);
+    }
+    std::int32_t* __restrict touched = first_cells_.data();
     std::size_t n_touched = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const std::int32_t cell = cells[i];
@@ -478,7 +481,7 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       hi[cell] = select_bits(0u - (first | above), z, high);
       seen[cell] = static_cast<std::uint8_t>(count + (count < 255 ? 1 : 0));
     }
-    touched_.resize(n_touched);
+    touched_.assign(touched, touched + n_touched);
   }
   newest_cells_ = touched_.size();
   for (std::size_t k = 0; k < newest_cells_; ++k) {

@@ -179,9 +179,10 @@ class LocalMap {
   std::vector<float> zmin_;
   std::vector<float> height_;
   std::vector<std::uint8_t> binary_;
-  std::vector<std::uint8_t> count_;      // per cell: the newest scan's returns (saturating)
-  std::vector<std::int32_t> memory_at_;  // per cell: index into memory_, -1 if none
-  std::vector<std::int32_t> touched_;    // cells with data this scan
+  std::vector<std::uint8_t> count_;        // per cell: the newest scan's returns (saturating)
+  std::vector<std::int32_t> memory_at_;    // per cell: index into memory_, -1 if none
+  std::vector<std::int32_t> touched_;      // cells with data this scan
+  std::vector<std::int32_t> first_cells_;  // workspace of the scatter: the newest scan's cells
   std::vector<std::int32_t> obstacles_;
   std::vector<std::int32_t> certain_;
   std::vector<std::int32_t> structure_;
