@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -29,6 +30,18 @@ bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
 std::int64_t floor_div(std::int64_t a, std::int64_t b) {
   const std::int64_t q = a / b;
   return (a % b != 0 && (a < 0) != (b < 0)) ? q - 1 : q;
+}
+
+// `a` where the mask is all ones, `b` where it is zero, bit for bit and without a branch.
+float select_bits(std::uint32_t mask, float a, float b) {
+  std::uint32_t x;
+  std::uint32_t y;
+  std::memcpy(&x, &a, sizeof(x));
+  std::memcpy(&y, &b, sizeof(y));
+  const std::uint32_t bits = (x & mask) | (y & ~mask);
+  float out;
+  std::memcpy(&out, &bits, sizeof(out));
+  return out;
 }
 
 double median(std::vector<float>& values) {
@@ -217,8 +230,11 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
     return Return{xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2], image.range(i)};
   };
   auto compare = [&](const Return& a, const Return& b) {
-    const Return& n = a.r <= b.r ? a : b;
-    const Return& f = a.r <= b.r ? b : a;
+    // Which of the two is nearer is as likely either way: indexed, not branched on.
+    const Return* pair[2] = {&a, &b};
+    const auto farther_first = static_cast<std::size_t>(!(a.r <= b.r));
+    const Return& n = *pair[farther_first];
+    const Return& f = *pair[1 - farther_first];
     if (!(f.r > n.r) || !(n.r > 0.0)) {
       return;
     }
@@ -255,21 +271,29 @@ void LocalMap::ray_edges(const float* xyz, LocalMapStats& stats) {
   // column is the ring below the current one.
   below_.assign(static_cast<std::size_t>(cols), -1);
   for (int row = 0; row <= last_row; ++row) {
+    // Each bin is asked once whether it is within reach: as the neighbour of the bin before it,
+    // and the answer kept for its own turn.
+    const std::int32_t first = image.nearest(row, 0);
+    const bool first_within = within(first);
+    std::int32_t i = first;
+    bool i_within = first_within;
     for (int col = 0; col < cols; ++col) {
-      const std::int32_t i = image.nearest(row, col);
-      if (!within(i)) {
-        continue;
+      const bool wraps = col + 1 == cols;
+      const std::int32_t beside = wraps ? first : image.nearest(row, col + 1);
+      const bool beside_within = wraps ? first_within : within(beside);
+      if (i_within) {
+        const Return p = at(i);
+        std::int32_t& below = below_[static_cast<std::size_t>(col)];
+        if (below >= 0) {
+          compare(at(below), p);
+        }
+        if (beside_within) {
+          compare(p, at(beside));
+        }
+        below = i;
       }
-      const Return p = at(i);
-      std::int32_t& below = below_[static_cast<std::size_t>(col)];
-      if (below >= 0) {
-        compare(at(below), p);
-      }
-      const std::int32_t beside = image.nearest(row, col + 1 < cols ? col + 1 : 0);
-      if (within(beside)) {
-        compare(p, at(beside));
-      }
-      below = i;
+      i = beside;
+      i_within = beside_within;
     }
   }
   // The last return of a column has no F: the ray above it met nothing within the crop, which
@@ -422,7 +446,16 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
     float* __restrict lo = zmin_.data();
     float* __restrict hi = zmax_.data();
     std::uint8_t* __restrict seen = count_.data();
-    const std::int32_t* cells = cells_.data();
+    std::int32_t* cells = cells_.data();
+    // Whether a return is its cell's first follows the rings, not a pattern a branch predictor
+    // learns: the first return's values are masked in, and every return's cell is written to
+    // the workspace, kept by advancing the count only for a first return. The workspace only
+    // grows (only its first n_touched entries count), so no scan fills it.
+    if (first_cells_.size() < n) {
+      first_cells_.resize(n);
+    }
+    std::int32_t* __restrict touched = first_cells_.data();
+    std::size_t n_touched = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const std::int32_t cell = cells[i];
       if (cell < 0) {
@@ -430,20 +463,25 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       }
       const float z = xyz[3 * i + 2];
       if (!std::isfinite(z)) {
-        cells_[i] = -1;
+        cells[i] = -1;
         continue;
       }
       const std::uint8_t count = seen[cell];
-      if (count == 0) {
-        touched_.push_back(cell);
-        lo[cell] = z;
-        hi[cell] = z;
-      } else {
-        lo[cell] = std::min(lo[cell], z);
-        hi[cell] = std::max(hi[cell], z);
-      }
+      const auto first = static_cast<std::uint32_t>(count == 0);
+      touched[n_touched] = cell;
+      n_touched += first;
+      // z replaces the cell's NaN (its first return) or a higher lowest and a lower highest
+      // return through masks (std::min and std::max on floats are compiled into branches
+      // here): the same values as those, bit for bit.
+      const float low = lo[cell];
+      const float high = hi[cell];
+      const std::uint32_t below = static_cast<std::uint32_t>(z < low);
+      const std::uint32_t above = static_cast<std::uint32_t>(high < z);
+      lo[cell] = select_bits(0u - (first | below), z, low);
+      hi[cell] = select_bits(0u - (first | above), z, high);
       seen[cell] = static_cast<std::uint8_t>(count + (count < 255 ? 1 : 0));
     }
+    touched_.assign(touched, touched + n_touched);
   }
   newest_cells_ = touched_.size();
   for (std::size_t k = 0; k < newest_cells_; ++k) {
@@ -540,9 +578,15 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       if (certain) {
         certain_.push_back(cell);
       }
-    } else if (keep_ground && zmin < coarse_ground_[coarse]) {
-      coarse_ground_[coarse] = zmin;
-      coarse_ground_cell_[coarse] = cell;
+    } else if (keep_ground) {
+      // The lowest ground return of the coarse cell (the first of equals) through a mask:
+      // whether this one is lower follows no pattern.
+      const float lowest = coarse_ground_[coarse];
+      const std::uint32_t take = 0u - static_cast<std::uint32_t>(zmin < lowest);
+      coarse_ground_[coarse] = select_bits(take, zmin, lowest);
+      coarse_ground_cell_[coarse] = static_cast<std::int32_t>(
+          (static_cast<std::uint32_t>(cell) & take) |
+          (static_cast<std::uint32_t>(coarse_ground_cell_[coarse]) & ~take));
     }
   }
   if (keep_ground) {
