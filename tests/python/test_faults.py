@@ -356,7 +356,7 @@ def test_disjoint_safe_sets_put_the_user_first(split_structure):
     settled = [r for r in records if r.t > 2.0 and r.status.n_obstacles >= 2]
     assert settled, "both walls must be seen"
     assert all(r.status.mpc_status in ("solved", "solved_inaccurate") for r in settled)
-    # the user's barrier is kept at the robot's expense (kappa_user = 100 kappa_robot): the
+    # the user's barrier is kept at the robot's expense (kappa_user = 10 kappa_robot): the
     # robot gives up its own margin first and the user's clearance does not shrink
     last = settled[-1].status
     assert last.h_user_min > last.h_robot_min
