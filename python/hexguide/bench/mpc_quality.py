@@ -311,7 +311,7 @@ _SOLVERS: Dict[Tuple[Any, ...], Tuple[FCMPC, Reference]] = {}
 def _solvers(
     cbf: str, constraint: str, z: int, overrides: Dict[str, Any]
 ) -> Tuple[FCMPC, Reference]:
-    key = (cbf, constraint, z, tuple(sorted(overrides.items())))
+    key = (cbf, constraint, z, repr(sorted(overrides.items())))  # values may be lists
     if key not in _SOLVERS:
         cfg = real_time_config(cbf, constraint, z, overrides)
         _SOLVERS[key] = (FCMPC(cfg), Reference(cfg))
