@@ -55,8 +55,7 @@ def _scans(path: Path, scenes: int, scans: int) -> None:
     import numpy as np
 
     from hexguide.bench.perception import _frames
-    from hexguide.experiments.perception_scenes import PERIOD
-    from hexguide.sim.mujoco_lidar import MujocoLidar
+    from hexguide.experiments.perception_scenes import scene_scans
     from hexguide.sim.scene_suite import make_scene
 
     data = {}
@@ -65,17 +64,8 @@ def _scans(path: Path, scenes: int, scans: int) -> None:
     data["bench_poses"] = np.array([p for _, p in frames], dtype=np.float64)
     for seed in range(scenes):
         scene = make_scene(seed)
-        lidar = MujocoLidar(scene.geoms, scene.sensor, seed=seed)
-        walkers = {index: (start, velocity) for index, start, velocity in scene.walkers}
-        mocap = [g.label for g in scene.geoms if g.mocap]
         poses = []
-        for k in range(scans):
-            t = k * PERIOD
-            for body, label in enumerate(mocap):
-                start, velocity = walkers[label]
-                lidar.move(body, (start[0] + velocity[0] * t, start[1] + velocity[1] * t, start[2]))
-            pose = scene.pose(t)
-            scan = lidar.scan(pose, scene.ground_height(pose[0], pose[1]))
+        for k, (_, pose, scan) in enumerate(scene_scans(scene, seed, scans)):
             data[f"s{seed}_c{k}"] = np.asarray(scan.points)
             poses.append(pose)
         data[f"s{seed}_poses"] = np.array(poses, dtype=np.float64)

@@ -34,7 +34,7 @@ import math
 import statistics
 import time
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,7 +44,7 @@ from .. import _core
 from ..bench._timing import add_output_arguments, emit, markdown_table
 from ..perception.stage import Perception, PerceptionConfig
 from ..planning.cbf import ellipse_signed_distance
-from ..sim.mujoco_lidar import MujocoLidar
+from ..sim.mujoco_lidar import MujocoLidar, MujocoScan
 from ..sim.scene_suite import GROUNDS, SuiteScene, make_scene
 
 NAME = "perception-scenes"
@@ -223,6 +223,23 @@ class SceneRun:
     seconds: float
 
 
+def scene_scans(
+    scene: SuiteScene, seed: int, scans: int
+) -> Iterator[Tuple[float, Tuple[float, float, float], MujocoScan]]:
+    """(time, the robot's pose, its MuJoCo scan) of `scene`, one every PERIOD s, the walkers
+    moved along their straight lines (the LiDAR's noise seeded by `seed`)."""
+    lidar = MujocoLidar(scene.geoms, scene.sensor, seed=seed)
+    walkers = {index: (start, velocity) for index, start, velocity in scene.walkers}
+    mocap = [g.label for g in scene.geoms if g.mocap]
+    for k in range(scans):
+        t = k * PERIOD
+        for body, label in enumerate(mocap):
+            start, velocity = walkers[label]
+            lidar.move(body, (start[0] + velocity[0] * t, start[1] + velocity[1] * t, start[2]))
+        pose = scene.pose(t)
+        yield t, pose, lidar.scan(pose, scene.ground_height(pose[0], pose[1]))
+
+
 def run_scene(
     seed: int,
     scans: int = 12,
@@ -234,9 +251,6 @@ def run_scene(
     are PerceptionConfig fields to change (the sensor height is the scene's)."""
     started = time.perf_counter()
     scene = make_scene(seed)
-    lidar = MujocoLidar(scene.geoms, scene.sensor, seed=seed)
-    walkers = {index: (start, velocity) for index, start, velocity in scene.walkers}
-    mocap = [g.label for g in scene.geoms if g.mocap]
     config = PerceptionConfig(
         resolution=resolution, sensor_height=scene.sensor.mount_height, **(overrides or {})
     )
@@ -244,13 +258,8 @@ def run_scene(
     paper = PaperFrontEnd(resolution) if baseline else None
     result = None
     paper_ellipses = None
-    for k in range(scans):
-        t = k * PERIOD
-        for body, label in enumerate(mocap):
-            start, velocity = walkers[label]
-            lidar.move(body, (start[0] + velocity[0] * t, start[1] + velocity[1] * t, start[2]))
-        pose = scene.pose(t)
-        scan = lidar.scan(pose, scene.ground_height(pose[0], pose[1]))
+    # the last scan, its time and pose are scored below
+    for t, pose, scan in scene_scans(scene, seed, scans):  # noqa: B007
         result = ours.process(scan.points, pose)
         if paper is not None:
             paper_ellipses = paper.process(scan.points, pose)
