@@ -2,11 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
 #include <string>
+
+#include "hexguide/bit_select.hpp"
 
 namespace hexguide {
 namespace {
@@ -30,18 +31,6 @@ bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
 std::int64_t floor_div(std::int64_t a, std::int64_t b) {
   const std::int64_t q = a / b;
   return (a % b != 0 && (a < 0) != (b < 0)) ? q - 1 : q;
-}
-
-// `a` where the mask is all ones, `b` where it is zero, bit for bit and without a branch.
-float select_bits(std::uint32_t mask, float a, float b) {
-  std::uint32_t x;
-  std::uint32_t y;
-  std::memcpy(&x, &a, sizeof(x));
-  std::memcpy(&y, &b, sizeof(y));
-  const std::uint32_t bits = (x & mask) | (y & ~mask);
-  float out;
-  std::memcpy(&out, &bits, sizeof(out));
-  return out;
 }
 
 double median(std::vector<float>& values) {
@@ -475,10 +464,8 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       // here): the same values as those, bit for bit.
       const float low = lo[cell];
       const float high = hi[cell];
-      const std::uint32_t below = static_cast<std::uint32_t>(z < low);
-      const std::uint32_t above = static_cast<std::uint32_t>(high < z);
-      lo[cell] = select_bits(0u - (first | below), z, low);
-      hi[cell] = select_bits(0u - (first | above), z, high);
+      lo[cell] = select_bits(select_mask((first != 0) | (z < low)), z, low);
+      hi[cell] = select_bits(select_mask((first != 0) | (high < z)), z, high);
       seen[cell] = static_cast<std::uint8_t>(count + (count < 255 ? 1 : 0));
     }
     touched_.assign(touched, touched + n_touched);
@@ -582,11 +569,9 @@ LocalMapStats LocalMap::update(const float* xyz, std::size_t n, double robot_x, 
       // The lowest ground return of the coarse cell (the first of equals) through a mask:
       // whether this one is lower follows no pattern.
       const float lowest = coarse_ground_[coarse];
-      const std::uint32_t take = 0u - static_cast<std::uint32_t>(zmin < lowest);
+      const std::uint32_t take = select_mask(zmin < lowest);
       coarse_ground_[coarse] = select_bits(take, zmin, lowest);
-      coarse_ground_cell_[coarse] = static_cast<std::int32_t>(
-          (static_cast<std::uint32_t>(cell) & take) |
-          (static_cast<std::uint32_t>(coarse_ground_cell_[coarse]) & ~take));
+      coarse_ground_cell_[coarse] = select_bits(take, cell, coarse_ground_cell_[coarse]);
     }
   }
   if (keep_ground) {

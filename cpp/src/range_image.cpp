@@ -2,9 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <limits>
 #include <stdexcept>
+
+#include "hexguide/bit_select.hpp"
 
 namespace hexguide {
 namespace {
@@ -120,15 +121,9 @@ void RangeImage::build(const float* xyz, std::size_t n, double sx, double sy, do
     const auto first = static_cast<std::uint32_t>(cell.index) >> 31;
     used[n_used] = index;
     n_used += first;
-    const std::uint32_t take = 0u - (first | static_cast<std::uint32_t>(range[i] < cell.range));
-    std::uint32_t old_range;
-    std::uint32_t new_range;
-    std::memcpy(&old_range, &cell.range, sizeof(float));
-    std::memcpy(&new_range, &range[i], sizeof(float));
-    const std::uint32_t range_bits = (new_range & take) | (old_range & ~take);
-    std::memcpy(&cell.range, &range_bits, sizeof(float));
-    cell.index = static_cast<std::int32_t>((static_cast<std::uint32_t>(i) & take) |
-                                           (static_cast<std::uint32_t>(cell.index) & ~take));
+    const std::uint32_t take = select_mask((first != 0) | (range[i] < cell.range));
+    cell.range = select_bits(take, range[i], cell.range);
+    cell.index = select_bits(take, static_cast<std::int32_t>(i), cell.index);
   }
   used_count_ = n_used;
 }
